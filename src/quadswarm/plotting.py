@@ -1,0 +1,667 @@
+"""Figures of a run dataset (the histories and formation views of the paper, figs 3-23).
+
+Every ``fig_*`` function takes a run dataset (layout of ``docs/timeseries.md``) and returns a
+:class:`matplotlib.figure.Figure` drawn on its own Agg canvas: no ``pyplot`` state is created or
+touched, so the functions are safe in threads and batch jobs. :func:`plot_run` writes the whole
+set as PNG files, each atomically.
+
+Followers are labelled "QUAV 1", "QUAV 2", … from the ``agent`` coordinate and the virtual leader
+is drawn black dashed. With more than ``LEGEND_MAX_AGENTS`` followers the per-agent legend is
+dropped and the agents are drawn as thin lines coloured by index (viridis), one line collection
+per panel. For speed every line is subsampled in time to at most ``max_points`` instants (a
+uniform stride that keeps the first and last instant), so short spikes between kept instants
+may not show. Non-finite values (a diverged run) are left as gaps.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+from .graph import adjacent_pairs
+from .results import atomic_path
+
+__all__ = [
+    "LEGEND_MAX_AGENTS",
+    "MAX_POINTS",
+    "fig_attitudes",
+    "fig_controls",
+    "fig_distances",
+    "fig_formation_3d",
+    "fig_formation_errors",
+    "fig_formation_top",
+    "fig_positions",
+    "fig_velocities",
+    "fig_wind",
+    "plot_run",
+]
+
+MAX_POINTS = 2000
+"""Default maximum number of time instants drawn per line."""
+
+LEGEND_MAX_AGENTS = 10
+"""Above this many followers: no per-agent legend, thin colormapped lines."""
+
+_TIME_LABEL = "time [s]"
+_LEADER_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
+_POLYGON_COLOR = "0.35"
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    """Float copy of ``a`` with non-finite entries replaced by NaN (drawn as gaps)."""
+    a = np.asarray(a, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
+def _time_index(n_time: int, max_points: int) -> np.ndarray:
+    """Uniform-stride indices of at most ~``max_points`` instants, first and last included."""
+    if n_time == 0:
+        return np.zeros(0, dtype=int)
+    stride = max(1, math.ceil(n_time / max(int(max_points), 2)))
+    idx = np.arange(0, n_time, stride)
+    if idx[-1] != n_time - 1:
+        idx = np.append(idx, n_time - 1)
+    return idx
+
+
+def _subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
+    n = ds.sizes.get("time", 0)
+    if n <= max_points:
+        return ds
+    return ds.isel(time=_time_index(n, max_points))
+
+
+def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
+    """``title`` if given, else ``base`` with the scenario, controller and divergence noted."""
+    if title is not None:
+        return title
+    parts = [str(ds.attrs[k]) for k in ("scenario", "controller") if ds.attrs.get(k)]
+    text = base + (f" — {' / '.join(parts)}" if parts else "")
+    if ds.attrs.get("status") == "diverged":
+        text += " (diverged)"
+    return text
+
+
+def _new_figure(figsize: tuple[float, float], title: str) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    fig.suptitle(title)
+    return fig
+
+
+def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, list[Axes]]:
+    fig = _new_figure((8.5, 1.0 + row_height * nrows), title)
+    axes = list(fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0])
+    for ax in axes:
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+    axes[-1].set_xlabel(_TIME_LABEL)
+    return fig, axes
+
+
+class _Agents:
+    """Labels, colours and line drawing for the followers of a dataset."""
+
+    def __init__(self, ds: xr.Dataset) -> None:
+        names = [str(a) for a in ds["agent"].values]
+        self.labels = [f"QUAV {a}" for a in names]
+        self.n = len(names)
+        self.many = self.n > LEGEND_MAX_AGENTS
+        if self.many:
+            self.colors: list = list(colormaps["viridis"](np.linspace(0.0, 1.0, self.n)))
+            self.range_label = f"QUAV {names[0]}–{names[-1]} (colour: index)"
+        else:
+            self.colors = [f"C{i % 10}" for i in range(self.n)]
+            self.range_label = ""
+        self.lw = 0.5 if self.many else 1.2
+
+    def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str = "-") -> None:
+        """Draw one line per agent; ``y`` is (T, N)."""
+        y = _finite(y)
+        if self.many:
+            seg = np.empty((self.n, t.size, 2))
+            seg[..., 0] = t
+            seg[..., 1] = y.T
+            ax.add_collection(
+                LineCollection(seg, colors=self.colors, linewidths=self.lw, linestyles=linestyle)
+            )
+            ax.autoscale_view()
+        else:
+            for i in range(self.n):
+                ax.plot(t, y[:, i], color=self.colors[i], lw=self.lw, ls=linestyle)
+
+    def handles(self) -> list[Line2D]:
+        """Legend proxies: one per agent, or one for the whole colormapped range."""
+        if self.many:
+            mid = self.colors[self.n // 2]
+            return [Line2D([], [], color=mid, lw=1.5, label=self.range_label)]
+        return [
+            Line2D([], [], color=c, lw=self.lw, label=lab)
+            for c, lab in zip(self.colors, self.labels, strict=True)
+        ]
+
+
+def _leader_handle() -> Line2D:
+    return Line2D([], [], label="Leader", **_LEADER_STYLE)
+
+
+def _legend(fig: Figure, handles: Sequence[Line2D]) -> None:
+    if handles:
+        fig.legend(handles=list(handles), loc="outside right upper", fontsize="small")
+
+
+def _axes_legend(ax: Axes, handles: Sequence[Line2D]) -> None:
+    """Legend of one panel, outside it on the right."""
+    ax.legend(handles=list(handles), loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+
+
+def _series(
+    ds: xr.Dataset,
+    *,
+    base: str,
+    title: str | None,
+    panels: Sequence[tuple[str, np.ndarray, np.ndarray | None, np.ndarray | None]],
+    extra_handles: Sequence[Line2D] = (),
+    row_height: float = 2.0,
+) -> Figure:
+    """Stacked time histories; each panel is ``(ylabel, agents (T, N), leader (T,), ref (T, N))``.
+
+    ``leader`` is drawn black dashed, ``ref`` (a per-agent reference) dotted in agent colours.
+    """
+    agents = _Agents(ds)
+    t = np.asarray(ds["time"].values, dtype=float)
+    fig, axes = _stacked(len(panels), _title(ds, base, title), row_height)
+    has_leader = False
+    for ax, (ylabel, y, leader, ref) in zip(axes, panels, strict=True):
+        agents.lines(ax, t, y)
+        if ref is not None:
+            agents.lines(ax, t, ref, linestyle=":")
+        if leader is not None:
+            ax.plot(t, _finite(leader), **_LEADER_STYLE)
+            has_leader = True
+        ax.set_ylabel(ylabel)
+    handles = agents.handles() + ([_leader_handle()] if has_leader else []) + list(extra_handles)
+    _legend(fig, handles)
+    return fig
+
+
+# --- time histories -------------------------------------------------------------------------
+
+
+def fig_positions(
+    ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
+) -> Figure:
+    """Positions x, y, z of every follower and of the leader (dashed) vs time (paper figs 3, 14).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Run dataset (``docs/timeseries.md``).
+    title : str, optional
+        Figure title; default names the quantity, scenario and controller.
+    max_points : int
+        At most this many time instants per line (uniform subsampling).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three stacked axes sharing the time axis.
+    """
+    d = _subsample(ds, max_points)
+    pos, lead = d["position"], d["leader_position"]
+    panels = [(f"{a} [m]", pos.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"]
+    return _series(d, base="Positions", title=title, panels=panels)
+
+
+def fig_velocities(
+    ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
+) -> Figure:
+    """Velocities of every follower and of the leader (dashed) vs time (paper figs 4, 15).
+
+    Parameters are those of :func:`fig_positions`; returns three stacked axes.
+    """
+    d = _subsample(ds, max_points)
+    vel, lead = d["velocity"], d["leader_velocity"]
+    panels = [
+        (f"$v_{a}$ [m/s]", vel.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"
+    ]
+    return _series(d, base="Velocities", title=title, panels=panels)
+
+
+def fig_attitudes(
+    ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
+) -> Figure:
+    """Roll, pitch, yaw in degrees vs time, desired attitude η^d dotted (paper figs 5, 16).
+
+    Parameters are those of :func:`fig_positions`; returns three stacked axes.
+    """
+    d = _subsample(ds, max_points)
+    att, des = np.rad2deg(d["attitude"]), np.rad2deg(d["desired_attitude"])
+    symbols = {"phi": r"$\phi$", "theta": r"$\theta$", "psi": r"$\psi$"}
+    panels = [
+        (f"{symbols[a]} [deg]", att.sel(angle=a).values, None, des.sel(angle=a).values)
+        for a in ("phi", "theta", "psi")
+    ]
+    desired = Line2D([], [], color="0.3", ls=":", lw=1.2, label="desired (dotted)")
+    return _series(
+        d,
+        base="Attitudes",
+        title=title,
+        panels=panels,
+        extra_handles=[desired],
+    )
+
+
+def fig_controls(
+    ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
+) -> Figure:
+    """Thrust u_z [N] and torques u_φ, u_θ, u_ψ [N m] vs time (paper figs 6, 17).
+
+    Parameters are those of :func:`fig_positions`; returns four stacked axes.
+    """
+    d = _subsample(ds, max_points)
+    u = d["control"]
+    labels = {
+        "thrust": "$u_z$ [N]",
+        "tau_phi": r"$u_\phi$ [N m]",
+        "tau_theta": r"$u_\theta$ [N m]",
+        "tau_psi": r"$u_\psi$ [N m]",
+    }
+    panels = [(lab, u.sel(input=k).values, None, None) for k, lab in labels.items()]
+    return _series(
+        d,
+        base="Control inputs",
+        title=title,
+        panels=panels,
+        row_height=1.7,
+    )
+
+
+def fig_wind(ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS) -> Figure:
+    """Wind speed |W| and its x, y, z components at each follower vs time (paper fig 13).
+
+    Only meaningful when the run has wind (otherwise every line is zero). Parameters are those
+    of :func:`fig_positions`; returns four stacked axes.
+    """
+    d = _subsample(ds, max_points)
+    w = _finite(d["wind"].transpose("time", "agent", "axis").values)
+    panels = [("$|W|$ [m/s]", np.linalg.norm(w, axis=-1), None, None)]
+    panels += [(f"$W_{a}$ [m/s]", w[:, :, k], None, None) for k, a in enumerate("xyz")]
+    return _series(d, base="Wind speed", title=title, panels=panels, row_height=1.7)
+
+
+def fig_formation_errors(
+    ds: xr.Dataset,
+    zoom: tuple[float, float] | None = None,
+    *,
+    title: str | None = None,
+    max_points: int = MAX_POINTS,
+) -> Figure:
+    """Formation errors e_x, e_y, e_z = ξ_i − ξ_0 − δ_i0 of every follower (paper fig 10a).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Run dataset.
+    zoom : (t0, t1), optional
+        Time window [s] magnified in an inset of each panel (the paper uses (30, 70) and
+        (20, 80)); the inset is the only child axes of its panel (``ax.child_axes``).
+    title, max_points
+        As in :func:`fig_positions`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three stacked axes, each with one inset when ``zoom`` is given.
+    """
+    if zoom is not None:
+        t0, t1 = (float(v) for v in zoom)
+        if not t1 > t0:
+            raise ValueError(f"zoom must be (t0, t1) with t1 > t0, got {zoom!r}")
+    d = _subsample(ds, max_points)
+    err = d["formation_error"]
+    panels = [(f"$e_{a}$ [m]", err.sel(axis=a).values, None, None) for a in "xyz"]
+    fig = _series(d, base="Formation errors", title=title, panels=panels)
+    if zoom is None:
+        return fig
+    # Zoom on the full-resolution data inside the window, itself subsampled.
+    t_full = np.asarray(ds["time"].values, dtype=float)
+    window = ds.isel(time=np.flatnonzero((t_full >= t0) & (t_full <= t1)))
+    window = _subsample(window, max_points)
+    tw = np.asarray(window["time"].values, dtype=float)
+    agents = _Agents(ds)
+    for ax, a in zip(fig.axes, "xyz", strict=True):
+        inset = ax.inset_axes((0.55, 0.4, 0.43, 0.47))
+        y = _finite(window["formation_error"].sel(axis=a).values)
+        agents.lines(inset, tw, y)
+        inset.set_xlim(t0, t1)
+        if np.isfinite(y).any():
+            lo, hi = np.nanmin(y), np.nanmax(y)
+            pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
+            inset.set_ylim(lo - pad, hi + pad)
+        inset.tick_params(labelsize="x-small")
+        inset.grid(True, linewidth=0.3, alpha=0.5)
+        ax.indicate_inset_zoom(inset, edgecolor="0.4")
+    return fig
+
+
+def fig_distances(
+    ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
+) -> Figure:
+    """Adjacent follower distances and follower-to-leader distances vs time (paper fig 10b).
+
+    Adjacent pairs come from :func:`quadswarm.graph.adjacent_pairs` on ``formation_offset``;
+    the target distances |δ_i0 − δ_j0| and |δ_i0| are drawn as horizontal dashed lines.
+
+    Parameters are those of :func:`fig_positions`; returns two stacked axes (the upper one
+    says so when there are no adjacent pairs, e.g. a single follower).
+    """
+    d = _subsample(ds, max_points)
+    t = np.asarray(d["time"].values, dtype=float)
+    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
+    names = [str(a) for a in d["agent"].values]
+    agents = _Agents(d)
+    fig, (ax_adj, ax_lead) = _stacked(2, _title(d, "Inter-agent distances", title), 2.6)
+    t_span = (t[0], t[-1]) if t.size else (0.0, 1.0)
+
+    target_handle = Line2D([], [], color="k", ls="--", lw=1.0, label="target")
+    pairs = adjacent_pairs(off)
+    if pairs:
+        i, j = (np.array(p) for p in zip(*pairs, strict=True))
+        dist = np.linalg.norm(pos[:, i] - pos[:, j], axis=-1)
+        target = np.linalg.norm(off[i] - off[j], axis=-1)
+        if len(pairs) > LEGEND_MAX_AGENTS:
+            colors = colormaps["plasma"](np.linspace(0.0, 0.9, len(pairs)))
+            seg = np.empty((len(pairs), t.size, 2))
+            seg[..., 0] = t
+            seg[..., 1] = dist.T
+            ax_adj.add_collection(LineCollection(seg, colors=colors, linewidths=0.5))
+            ax_adj.autoscale_view()
+            pair_handles = [
+                Line2D([], [], color=colors[len(pairs) // 2], label=f"{len(pairs)} adjacent pairs")
+            ]
+        else:
+            pair_handles = []
+            for k, (a, b) in enumerate(pairs):
+                label = f"QUAV {names[a]}–{names[b]}"
+                ax_adj.plot(t, dist[:, k], lw=1.2, color=f"C{k % 10}")
+                pair_handles.append(Line2D([], [], lw=1.2, color=f"C{k % 10}", label=label))
+        ax_adj.hlines(
+            np.unique(np.round(target, 9)), *t_span, colors="k", linestyles="--", linewidths=1.0
+        )
+        _axes_legend(ax_adj, pair_handles + [target_handle])
+    else:
+        ax_adj.text(
+            0.5,
+            0.5,
+            "no adjacent follower pairs",
+            transform=ax_adj.transAxes,
+            ha="center",
+            va="center",
+            color="0.4",
+        )
+    ax_adj.set_ylabel("adjacent distance [m]")
+
+    agents.lines(ax_lead, t, np.linalg.norm(pos - lead[:, None, :], axis=-1))
+    targets = np.unique(np.round(np.linalg.norm(off, axis=-1), 9))
+    ax_lead.hlines(targets, *t_span, colors="k", linestyles="--", linewidths=1.0)
+    ax_lead.set_ylabel("distance to leader [m]")
+    _axes_legend(ax_lead, agents.handles() + [target_handle])
+    return fig
+
+
+# --- formation views ------------------------------------------------------------------------
+
+
+def _snapshot_index(n_time: int, snapshots: int) -> np.ndarray:
+    """``snapshots`` instants evenly spread from first to last (one snapshot: the last)."""
+    if n_time == 0 or snapshots <= 0:
+        return np.zeros(0, dtype=int)
+    if snapshots == 1:
+        return np.array([n_time - 1])
+    return np.unique(np.linspace(0, n_time - 1, snapshots).round().astype(int))
+
+
+def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
+    """Trajectories (subsampled) and snapshot positions/segments (full resolution)."""
+    d = _subsample(ds, max_points)
+    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    off = np.asarray(ds["formation_offset"].transpose("agent", "axis").values, dtype=float)
+    pairs = adjacent_pairs(off)
+    idx = _snapshot_index(ds.sizes.get("time", 0), snapshots)
+    snap_pos = _finite(ds["position"].transpose("time", "agent", "axis").values[idx])
+    snap_lead = _finite(ds["leader_position"].transpose("time", "axis").values[idx])
+    if pairs:
+        i, j = (np.array(p) for p in zip(*pairs, strict=True))
+        seg = np.stack([snap_pos[:, i], snap_pos[:, j]], axis=2)  # (S, P, 2, 3)
+    else:
+        seg = np.zeros((idx.size, 0, 2, 3))
+    return {
+        "pos": pos,
+        "lead": lead,
+        "snap_t": np.asarray(ds["time"].values, float)[idx],
+        "snap_pos": snap_pos,
+        "snap_lead": snap_lead,
+        "seg": seg,
+    }
+
+
+def _formation_handles(agents: _Agents, n_snap: int) -> list[Line2D]:
+    handles = agents.handles() + [_leader_handle()]
+    if n_snap:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=_POLYGON_COLOR,
+                marker="o",
+                ms=4,
+                lw=1.0,
+                label="formation (snapshots)",
+            )
+        )
+    return handles
+
+
+def _limits(*arrays: np.ndarray) -> np.ndarray | None:
+    """(3, 2) min/max per axis over point arrays ``(..., 3)``, with a 5 % margin."""
+    pts = np.concatenate([a.reshape(-1, 3) for a in arrays])
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if pts.size == 0:
+        return None
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = np.maximum(0.05 * (hi - lo), 0.5)
+    return np.column_stack([lo - pad, hi + pad])
+
+
+def fig_formation_3d(
+    ds: xr.Dataset,
+    snapshots: int = 4,
+    *,
+    title: str | None = None,
+    max_points: int = MAX_POINTS,
+) -> Figure:
+    """3-D trajectories of the followers and the leader with formation snapshots (paper fig 7a).
+
+    At ``snapshots`` instants evenly spread over the run (first and last included) the
+    followers are marked and adjacent pairs (:func:`quadswarm.graph.adjacent_pairs`) are joined,
+    which draws the formation polygon; the leader is marked with a star.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Run dataset.
+    snapshots : int
+        Number of snapshot instants (0: none).
+    title, max_points
+        As in :func:`fig_positions`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One 3-D axes.
+    """
+    agents = _Agents(ds)
+    f = _formation_data(ds, snapshots, max_points)
+    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (3-D)", title))
+    ax = fig.add_subplot(projection="3d")
+    pos, lead = f["pos"], f["lead"]
+    if agents.many:
+        ax.add_collection3d(
+            Line3DCollection(np.swapaxes(pos, 0, 1), colors=agents.colors, linewidths=agents.lw)
+        )
+    else:
+        for k in range(agents.n):
+            ax.plot(pos[:, k, 0], pos[:, k, 1], pos[:, k, 2], color=agents.colors[k], lw=agents.lw)
+    ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **_LEADER_STYLE)
+    for s, t_s in enumerate(f["snap_t"]):
+        if f["seg"].shape[1]:
+            ax.add_collection3d(
+                Line3DCollection(f["seg"][s], colors=_POLYGON_COLOR, linewidths=1.0)
+            )
+        p = f["snap_pos"][s]
+        ax.scatter(
+            p[:, 0], p[:, 1], p[:, 2], c=agents.colors, s=6 if agents.many else 18, depthshade=False
+        )
+        lx, ly, lz = f["snap_lead"][s]
+        ax.scatter([lx], [ly], [lz], c="k", marker="*", s=50, depthshade=False)
+        if np.isfinite([lx, ly, lz]).all():
+            ax.text(lx, ly, lz, f"  t = {t_s:.3g} s", fontsize="x-small")
+    lim = _limits(pos, lead[:, None, :], f["snap_pos"])
+    if lim is not None:
+        ax.set_xlim(*lim[0])
+        ax.set_ylim(*lim[1])
+        ax.set_zlim(*lim[2])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    _legend(fig, _formation_handles(agents, f["snap_t"].size))
+    return fig
+
+
+def fig_formation_top(
+    ds: xr.Dataset,
+    snapshots: int = 4,
+    *,
+    title: str | None = None,
+    max_points: int = MAX_POINTS,
+) -> Figure:
+    """Top (x-y) view of the trajectories with formation snapshots (paper fig 7b).
+
+    Same content and parameters as :func:`fig_formation_3d`, drawn with equal axis scales;
+    returns one axes.
+    """
+    agents = _Agents(ds)
+    f = _formation_data(ds, snapshots, max_points)
+    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (top view)", title))
+    ax = fig.add_subplot()
+    pos, lead = f["pos"], f["lead"]
+    if agents.many:
+        seg = np.swapaxes(pos[:, :, :2], 0, 1)
+        ax.add_collection(LineCollection(seg, colors=agents.colors, linewidths=agents.lw))
+    else:
+        for k in range(agents.n):
+            ax.plot(pos[:, k, 0], pos[:, k, 1], color=agents.colors[k], lw=agents.lw)
+    ax.plot(lead[:, 0], lead[:, 1], **_LEADER_STYLE)
+    for s, t_s in enumerate(f["snap_t"]):
+        if f["seg"].shape[1]:
+            ax.add_collection(
+                LineCollection(f["seg"][s][..., :2], colors=_POLYGON_COLOR, linewidths=1.0)
+            )
+        p = f["snap_pos"][s]
+        ax.scatter(p[:, 0], p[:, 1], c=agents.colors, s=6 if agents.many else 18, zorder=3)
+        lx, ly = f["snap_lead"][s][:2]
+        ax.scatter([lx], [ly], c="k", marker="*", s=50, zorder=3)
+        if np.isfinite([lx, ly]).all():
+            ax.annotate(
+                f"t = {t_s:.3g} s",
+                (lx, ly),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize="x-small",
+            )
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    _legend(fig, _formation_handles(agents, f["snap_t"].size))
+    return fig
+
+
+# --- the whole set --------------------------------------------------------------------------
+
+
+def _has_wind(ds: xr.Dataset) -> bool:
+    return "wind" in ds and bool(np.any(np.nan_to_num(ds["wind"].values) != 0))
+
+
+def plot_run(
+    ds: xr.Dataset,
+    out_dir: str | os.PathLike[str],
+    *,
+    zoom: tuple[float, float] | None = None,
+    dpi: int = 120,
+) -> list[Path]:
+    """Write the figure set of a run as PNG files in ``out_dir`` (created if missing).
+
+    Files: ``positions.png``, ``velocities.png``, ``attitudes.png``, ``controls.png``,
+    ``formation_3d.png``, ``formation_top.png``, ``formation_errors.png``, ``distances.png``,
+    and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written atomically
+    (:func:`quadswarm.results.atomic_path`), so no half-written PNG is ever left.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Run dataset.
+    out_dir : path
+        Output folder.
+    zoom : (t0, t1), optional
+        Inset window [s] of the formation-error figure.
+    dpi : int
+        Resolution of the PNG files.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order above.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures: list[tuple[str, Callable[[], Figure]]] = [
+        ("positions.png", lambda: fig_positions(ds)),
+        ("velocities.png", lambda: fig_velocities(ds)),
+        ("attitudes.png", lambda: fig_attitudes(ds)),
+        ("controls.png", lambda: fig_controls(ds)),
+        ("formation_3d.png", lambda: fig_formation_3d(ds)),
+        ("formation_top.png", lambda: fig_formation_top(ds)),
+        ("formation_errors.png", lambda: fig_formation_errors(ds, zoom)),
+        ("distances.png", lambda: fig_distances(ds)),
+    ]
+    if _has_wind(ds):
+        figures.append(("wind.png", lambda: fig_wind(ds)))
+    written = []
+    for name, make in figures:
+        fig = make()
+        target = out / name
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format="png", dpi=dpi)
+        written.append(target)
+    return written

@@ -1,0 +1,285 @@
+"""Quadcopter vehicle model: parameters, rotor mixer and rigid-body dynamics (eqs 8-13).
+
+State of one agent, 12 floats (SI units, radians)::
+
+    [x, y, z, u, v, w, φ, θ, ψ, φ̇, θ̇, ψ̇]  =  [ξ (m), ν (m/s), η (rad), η̇ (rad/s)]
+
+(the paper orders it ``[x, ẋ, y, ẏ, …]``, eq 13; the content is the same). Inputs, 4 floats:
+``[u_z (N), u_φ, u_θ, u_ψ (N m)]``.
+
+The plant integrates eq 11 as printed (Euler-angle rates in the rotational equations, the
+paper's small-angle form of eq 8). Its parameters are packed into one float vector per agent
+(layout ``P_*`` below) so that the compiled loop needs no Python objects.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from ._jit import jit
+
+__all__ = [
+    "QuadParams",
+    "mixer_matrix",
+    "plant_derivative",
+    "rotation_matrix",
+]
+
+# --- packed plant-parameter vector -----------------------------------------------------------
+P_MASS, P_JX, P_JY, P_JZ, P_JR = 0, 1, 2, 3, 4
+P_KX, P_KY, P_KZ = 5, 6, 7  # translational drag k̄ [N s/m]
+P_KPHI, P_KTHETA, P_KPSI = 8, 9, 10  # aerodynamic friction k̄ [N m s²]
+P_FRICTION_ODD = 11  # 1.0: −k̄ φ̇|φ̇|; 0.0: literal −k̄ φ̇² (eq 11)
+P_GRAVITY = 12
+N_PLANT = 13
+
+
+@dataclass(frozen=True)
+class QuadParams:
+    """Physical parameters of one quadcopter (SI units).
+
+    Attributes
+    ----------
+    mass_kg : float
+        Mass m [kg].
+    inertia_kgm2 : tuple of 3 floats
+        Principal moments (J_x, J_y, J_z) [kg m²].
+    rotor_inertia_kgm2 : float
+        Rotor inertia J_r of the gyroscopic term [kg m²].
+    drag_Ns_per_m : tuple of 3 floats
+        Translational drag coefficients (k̄_x, k̄_y, k̄_z) [N s/m] (eq 11, F_a of eq 8).
+    friction_Nms2 : tuple of 3 floats
+        Aerodynamic friction coefficients (k̄_φ, k̄_θ, k̄_ψ) [N m s²] (eq 11, τ_a of eq 8).
+    arm_length_m : float
+        Distance l from the centre of mass to each rotor [m].
+    thrust_coeff : float
+        κ_t: rotor thrust = κ_t Ω² [N s²] (eq 10).
+    yaw_coeff : float
+        κ_d: rotor reaction torque = κ_d Ω² [N m s²] (eq 10).
+    rotor_speed_max_radps : float
+        Maximum rotor speed [rad/s], used only when actuator limits are switched on.
+    gravity_mps2 : float
+        Gravitational acceleration g [m/s²].
+    assumed : tuple of str
+        Names of the fields whose values are assumptions (not given by the paper).
+    """
+
+    mass_kg: float
+    inertia_kgm2: tuple[float, float, float]
+    rotor_inertia_kgm2: float
+    drag_Ns_per_m: tuple[float, float, float]
+    friction_Nms2: tuple[float, float, float]
+    arm_length_m: float
+    thrust_coeff: float
+    yaw_coeff: float
+    rotor_speed_max_radps: float
+    gravity_mps2: float = 9.81
+    assumed: tuple[str, ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        positive = {
+            "mass_kg": self.mass_kg,
+            "arm_length_m": self.arm_length_m,
+            "thrust_coeff": self.thrust_coeff,
+            "yaw_coeff": self.yaw_coeff,
+            "rotor_speed_max_radps": self.rotor_speed_max_radps,
+            "gravity_mps2": self.gravity_mps2,
+        }
+        positive.update({f"inertia_kgm2[{k}]": v for k, v in enumerate(self.inertia_kgm2)})
+        for name, value in positive.items():
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"vehicle parameter {name} must be positive, got {value}")
+        nonneg = [self.rotor_inertia_kgm2, *self.drag_Ns_per_m, *self.friction_Nms2]
+        if any(not (math.isfinite(v) and v >= 0) for v in nonneg):
+            raise ValueError("rotor inertia, drag and friction coefficients must be >= 0")
+
+    @classmethod
+    def dji_f450(cls) -> QuadParams:
+        """DJI F450 preset.
+
+        Mass and inertia are the paper's: its scenario 1 prints the +20 % values
+        (1.963 kg; 0.027, 0.029, 0.041 kg m²), so the nominal ones are those / 1.2
+        (paper-notes §1; Table 1 itself did not survive). Everything else is **assumed**
+        F450-class data (the paper's values are not recoverable): arm 0.225 m (half the
+        450 mm diagonal), κ_t = 9e-6 N s² and Ω_max = 1000 rad/s (≈ 9 N per rotor, 36 N in
+        total), κ_d = 1.5e-7 N m s², J_r = 6e-5 kg m², k̄ = 0.01 N s/m, k̄_η = 1e-3 N m s².
+        """
+        return cls(
+            mass_kg=1.963 / 1.2,
+            inertia_kgm2=(0.027 / 1.2, 0.029 / 1.2, 0.041 / 1.2),
+            rotor_inertia_kgm2=6e-5,
+            drag_Ns_per_m=(0.01, 0.01, 0.01),
+            friction_Nms2=(1e-3, 1e-3, 1e-3),
+            arm_length_m=0.225,
+            thrust_coeff=9e-6,
+            yaw_coeff=1.5e-7,
+            rotor_speed_max_radps=1000.0,
+            assumed=(
+                "rotor_inertia_kgm2",
+                "drag_Ns_per_m",
+                "friction_Nms2",
+                "arm_length_m",
+                "thrust_coeff",
+                "yaw_coeff",
+                "rotor_speed_max_radps",
+            ),
+        )
+
+    def with_overrides(self, **values: object) -> QuadParams:
+        """Copy with some fields replaced (validated again); overridden fields are no longer
+        marked as assumed."""
+        unknown = set(values) - {f.name for f in fields(self)}
+        if unknown:
+            raise ValueError(f"unknown vehicle parameter(s): {', '.join(sorted(unknown))}")
+        tuples = {k: tuple(float(x) for x in v) for k, v in values.items() if isinstance(v, list)}
+        assumed = tuple(a for a in self.assumed if a not in values)
+        return replace(self, **{**values, **tuples, "assumed": assumed})
+
+    def scaled(self, mass_factor: float = 0.0, inertia_factor: float = 0.0) -> QuadParams:
+        """Parametric uncertainty of Remark 2: m (1 + p_m), J (1 + p_J)."""
+        if mass_factor <= -1 or inertia_factor <= -1:
+            raise ValueError("uncertainty factors must be > -1 (mass and inertia stay positive)")
+        return replace(
+            self,
+            mass_kg=self.mass_kg * (1 + mass_factor),
+            inertia_kgm2=tuple(j * (1 + inertia_factor) for j in self.inertia_kgm2),
+        )
+
+    @property
+    def hover_thrust_N(self) -> float:
+        """Thrust that balances gravity, m g [N]."""
+        return self.mass_kg * self.gravity_mps2
+
+    def plant_vector(
+        self,
+        drag: bool = True,
+        gyroscopic: bool = True,
+        friction: bool = True,
+        friction_odd: bool = False,
+    ) -> np.ndarray:
+        """Packed parameter vector for :func:`plant_derivative`.
+
+        The modeling-uncertainty terms of Assumption 1 / eq 12 (drag F_a, gyroscopic τ_g,
+        friction τ_a) are switched off by zeroing their coefficients.
+        """
+        p = np.zeros(N_PLANT)
+        p[P_MASS] = self.mass_kg
+        p[P_JX : P_JZ + 1] = self.inertia_kgm2
+        p[P_JR] = self.rotor_inertia_kgm2 if gyroscopic else 0.0
+        p[P_KX : P_KZ + 1] = self.drag_Ns_per_m if drag else 0.0
+        p[P_KPHI : P_KPSI + 1] = self.friction_Nms2 if friction else 0.0
+        p[P_FRICTION_ODD] = 1.0 if friction_odd else 0.0
+        p[P_GRAVITY] = self.gravity_mps2
+        return p
+
+
+def mixer_matrix(params: QuadParams) -> np.ndarray:
+    """Rotor mixer of eq 10 for a consistent X configuration: ``u = M Ω²``.
+
+    The paper's sign patterns of eq 10 and of ω_r are not mutually consistent (paper-notes
+    §1); this one is. Body axes x forward, y left, z up. Rotors 1 front-right, 2 front-left,
+    3 rear-left, 4 rear-right at (±l/√2, ±l/√2); rotors 1 and 3 spin one way, 2 and 4 the
+    other, so the yaw row and the residual speed ω_r = Ω1 − Ω2 + Ω3 − Ω4 share one pattern.
+    Rows: thrust Σ κ_t Ω², roll κ_t Σ y_k Ω², pitch −κ_t Σ x_k Ω², yaw κ_d Σ s_k Ω².
+    """
+    a = params.arm_length_m / math.sqrt(2.0)
+    kt, kd = params.thrust_coeff, params.yaw_coeff
+    x = np.array([a, a, -a, -a])
+    y = np.array([-a, a, a, -a])
+    spin = np.array([1.0, -1.0, 1.0, -1.0])
+    return np.vstack([kt * np.ones(4), kt * y, -kt * x, kd * spin])
+
+
+@jit
+def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Body-to-world rotation R_t of eq 9 (ZYX Euler angles)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    r = np.empty((3, 3))
+    r[0, 0] = cp * ct
+    r[0, 1] = cp * st * sf - sp * cf
+    r[0, 2] = cp * st * cf + sp * sf
+    r[1, 0] = sp * ct
+    r[1, 1] = sp * st * sf + cp * cf
+    r[1, 2] = sp * st * cf - cp * sf
+    r[2, 0] = -st
+    r[2, 1] = ct * sf
+    r[2, 2] = ct * cf
+    return r
+
+
+@jit
+def plant_derivative(x, u, omega_r, accel_dist, p, out):
+    """Right-hand side of eq 11 for one agent, written into ``out`` (12,).
+
+    Parameters
+    ----------
+    x : (12,) array
+        State ``[ξ, ν, η, η̇]``.
+    u : (4,) array
+        Applied thrust [N] and torques [N m].
+    omega_r : float
+        Residual rotor speed Ω1 − Ω2 + Ω3 − Ω4 [rad/s] (gyroscopic term).
+    accel_dist : (6,) array
+        External disturbances as accelerations [m/s², rad/s²] added to (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
+        (eqs 62 and 64 give them in these units; eq 11 writes them inside the 1/m bracket).
+    p : (N_PLANT,) array
+        Packed parameters (:meth:`QuadParams.plant_vector`).
+    """
+    phi, theta, psi = x[6], x[7], x[8]
+    dphi, dtheta, dpsi = x[9], x[10], x[11]
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    m = p[P_MASS]
+    jx, jy, jz, jr = p[P_JX], p[P_JY], p[P_JZ], p[P_JR]
+    uz = u[0]
+    for k in range(3):
+        out[k] = x[3 + k]
+        out[6 + k] = x[9 + k]
+    out[3] = ((cf * st * cp + sf * sp) * uz - p[P_KX] * x[3]) / m + accel_dist[0]
+    out[4] = ((cf * st * sp - sf * cp) * uz - p[P_KY] * x[4]) / m + accel_dist[1]
+    out[5] = (cf * ct * uz - p[P_KZ] * x[5]) / m - p[P_GRAVITY] + accel_dist[2]
+    if p[P_FRICTION_ODD] > 0.5:
+        fphi, ftheta, fpsi = dphi * abs(dphi), dtheta * abs(dtheta), dpsi * abs(dpsi)
+    else:
+        fphi, ftheta, fpsi = dphi * dphi, dtheta * dtheta, dpsi * dpsi
+    out[9] = ((jy - jz) * dtheta * dpsi - jr * dtheta * omega_r - p[P_KPHI] * fphi + u[1]) / jx
+    out[10] = ((jz - jx) * dphi * dpsi + jr * dphi * omega_r - p[P_KTHETA] * ftheta + u[2]) / jy
+    out[11] = ((jx - jy) * dphi * dtheta - p[P_KPSI] * fpsi + u[3]) / jz
+    out[9] += accel_dist[3]
+    out[10] += accel_dist[4]
+    out[11] += accel_dist[5]
+
+
+@jit
+def apply_mixer(u_cmd, mixer, mixer_inv, omega_max, limited, u_out, omega_out):
+    """Rotor speeds from commanded inputs (eq 10 inverted), optionally with speed limits.
+
+    ``Ω² = M⁻¹ u``. With ``limited`` the squared speeds are clipped to ``[0, Ω_max²]`` and the
+    applied inputs recomputed as ``M Ω²``; otherwise the actuator is ideal (``u`` applied as
+    commanded, the paper's setting) and Ω = sqrt(max(Ω², 0)) is only reported.
+    Returns the residual rotor speed ω_r = Ω1 − Ω2 + Ω3 − Ω4 [rad/s].
+    """
+    for r in range(4):
+        w2 = 0.0
+        for c in range(4):
+            w2 += mixer_inv[r, c] * u_cmd[c]
+        if w2 < 0.0:
+            w2 = 0.0
+        if limited and w2 > omega_max * omega_max:
+            w2 = omega_max * omega_max
+        omega_out[r] = math.sqrt(w2)
+    for c in range(4):
+        if limited:
+            acc = 0.0
+            for r in range(4):
+                acc += mixer[c, r] * omega_out[r] * omega_out[r]
+            u_out[c] = acc
+        else:
+            u_out[c] = u_cmd[c]
+    return omega_out[0] - omega_out[1] + omega_out[2] - omega_out[3]
