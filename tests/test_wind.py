@@ -77,8 +77,12 @@ def test_dryden_scales_custom_min_altitude_and_upper_clamp():
 @pytest.mark.parametrize(("sigma", "length", "airspeed"), [(1.0, 23.0, 8.0), (0.7, 3.0, 1.0)])
 def test_psd_integrates_to_variance(component, sigma, length, airspeed):
     val, err = integrate.quad(
-        lambda w: dryden_psd(np.array(w), sigma, length, airspeed, component), 0.0, np.inf,
-        epsabs=0.0, epsrel=1e-10, limit=200,
+        lambda w: dryden_psd(np.array(w), sigma, length, airspeed, component),
+        0.0,
+        np.inf,
+        epsabs=0.0,
+        epsrel=1e-10,
+        limit=200,
     )
     assert val == pytest.approx(sigma**2, rel=1e-6)
 
@@ -86,13 +90,16 @@ def test_psd_integrates_to_variance(component, sigma, length, airspeed):
 def test_psd_forms():
     w = np.array([0.0, 0.5, 2.0])
     tau = 10.0 / 5.0
-    np.testing.assert_allclose(dryden_psd(w, 2.0, 10.0, 5.0, "u"),
-                               4.0 * 2 * tau / np.pi / (1 + (tau * w) ** 2))
-    np.testing.assert_allclose(dryden_psd(w, 2.0, 10.0, 5.0, "v"),
-                               4.0 * tau / np.pi * (1 + 3 * (tau * w) ** 2)
-                               / (1 + (tau * w) ** 2) ** 2)
-    np.testing.assert_array_equal(dryden_psd(w, 2.0, 10.0, 5.0, "v"),
-                                  dryden_psd(w, 2.0, 10.0, 5.0, "w"))
+    np.testing.assert_allclose(
+        dryden_psd(w, 2.0, 10.0, 5.0, "u"), 4.0 * 2 * tau / np.pi / (1 + (tau * w) ** 2)
+    )
+    np.testing.assert_allclose(
+        dryden_psd(w, 2.0, 10.0, 5.0, "v"),
+        4.0 * tau / np.pi * (1 + 3 * (tau * w) ** 2) / (1 + (tau * w) ** 2) ** 2,
+    )
+    np.testing.assert_array_equal(
+        dryden_psd(w, 2.0, 10.0, 5.0, "v"), dryden_psd(w, 2.0, 10.0, 5.0, "w")
+    )
 
 
 @pytest.mark.parametrize("component", ["u", "v"])
@@ -104,8 +111,9 @@ def test_realisation_matches_mil_filter(component):
     omega = np.logspace(-3, 2, 50)
     n = a.shape[0]
     resp = np.array([(c @ np.linalg.solve(1j * w * np.eye(n) - a, b))[0, 0] for w in omega])
-    np.testing.assert_allclose(np.abs(resp) ** 2 / np.pi,
-                               dryden_psd(omega, sigma, length, airspeed, component), rtol=1e-10)
+    np.testing.assert_allclose(
+        np.abs(resp) ** 2 / np.pi, dryden_psd(omega, sigma, length, airspeed, component), rtol=1e-10
+    )
     p = solve_continuous_lyapunov(a, -(b @ b.T))
     assert (c @ p @ c.T)[0, 0] == pytest.approx(sigma**2, rel=1e-12)
 
@@ -119,8 +127,9 @@ def test_van_loan_exact_against_closed_form(r):
     of T/tau, including T >> tau where a plain Van Loan exponential overflows."""
     a, b, _ = _state_space("v", 1.0, 1.0, 1.0)
     phi, qd = _van_loan(a, b @ b.T, r)
-    np.testing.assert_allclose(phi, math.exp(-r) * np.array([[1.0, r], [0.0, 1.0]]),
-                               rtol=1e-9, atol=1e-300)
+    np.testing.assert_allclose(
+        phi, math.exp(-r) * np.array([[1.0, r], [0.0, 1.0]]), rtol=1e-9, atol=1e-300
+    )
     e = math.exp(-2 * r)
     i0 = -math.expm1(-2 * r) / 2
     # series for small r avoids cancellation in the closed forms of ∫u e^-2u and ∫u^2 e^-2u
@@ -252,8 +261,9 @@ def test_frame_directions():
     np.testing.assert_allclose(np.cross(r[:, 0], r[:, 1]), r[:, 2], atol=1e-15)
 
 
-def _check_u_along(x: np.ndarray, e_u: np.ndarray, e_v: np.ndarray, dt: float,
-                   airspeed: float) -> None:
+def _check_u_along(
+    x: np.ndarray, e_u: np.ndarray, e_v: np.ndarray, dt: float, airspeed: float
+) -> None:
     length, sigma = TURB.scales()
     lag = round(length[0] / airspeed / dt)
     tau_lag = lag * dt * airspeed / length[0]
@@ -261,8 +271,7 @@ def _check_u_along(x: np.ndarray, e_u: np.ndarray, e_v: np.ndarray, dt: float,
     assert pu.std() == pytest.approx(sigma[0], rel=0.05)
     assert pv.std() == pytest.approx(sigma[1], rel=0.05)
     assert _lag_autocorr(pu, lag) == pytest.approx(math.exp(-tau_lag), abs=0.03)
-    assert _lag_autocorr(pv, lag) == pytest.approx(math.exp(-tau_lag) * (1 - tau_lag / 2),
-                                                   abs=0.03)
+    assert _lag_autocorr(pv, lag) == pytest.approx(math.exp(-tau_lag) * (1 - tau_lag / 2), abs=0.03)
     assert abs(np.mean(pu * pv)) < 0.03 * sigma[0] * sigma[1]
 
 
@@ -355,8 +364,10 @@ def test_fast_enough():
         ({"w20_mps": -1.0, "altitude_m": 5.0}, "w20_mps must be >= 0"),
         ({"w20_mps": 8.0, "altitude_m": 5.0, "airspeed_mps": 0.0}, "airspeed_mps must be > 0"),
         ({"w20_mps": 8.0, "altitude_m": 5.0, "airspeed_mps": -2.0}, "airspeed_mps must be > 0"),
-        ({"w20_mps": 8.0, "altitude_m": 5.0, "airspeed_floor_mps": 0.0},
-         "airspeed_floor_mps must be > 0"),
+        (
+            {"w20_mps": 8.0, "altitude_m": 5.0, "airspeed_floor_mps": 0.0},
+            "airspeed_floor_mps must be > 0",
+        ),
         ({"w20_mps": 8.0, "altitude_m": 5.0, "min_altitude_m": 0.0}, "min_altitude_m"),
         ({"w20_mps": 8.0, "altitude_m": 5.0, "min_altitude_m": 400.0}, "min_altitude_m"),
         ({"w20_mps": float("nan"), "altitude_m": 5.0}, "w20_mps must be finite"),

@@ -168,8 +168,9 @@ class DrydenTurbulence:
         """
         return dryden_scales(self.altitude_m, self.w20_mps, self.min_altitude_m)
 
-    def resolved_airspeed(self, mean_wind_mps: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
-                          ) -> float:
+    def resolved_airspeed(
+        self, mean_wind_mps: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
+    ) -> float:
         """Airspeed ``V`` [m/s] used by the forming filters.
 
         Parameters
@@ -188,8 +189,9 @@ class DrydenTurbulence:
         return max(speed, float(self.airspeed_floor_mps))
 
 
-def dryden_scales(altitude_m: float, w20_mps: float,
-                  min_altitude_m: float = 3.048) -> tuple[np.ndarray, np.ndarray]:
+def dryden_scales(
+    altitude_m: float, w20_mps: float, min_altitude_m: float = 3.048
+) -> tuple[np.ndarray, np.ndarray]:
     """Dryden scale lengths and intensities at low altitude (MIL-F-8785C; paper-notes §8).
 
     With ``h`` the altitude in feet, clamped into ``[min_altitude_m, 1000 ft]`` (the low-altitude
@@ -237,8 +239,9 @@ def _check_component(component: str) -> str:
     return component
 
 
-def dryden_psd(omega_rad_s: np.ndarray, sigma_mps: float, length_m: float, airspeed_mps: float,
-               component: str) -> np.ndarray:
+def dryden_psd(
+    omega_rad_s: np.ndarray, sigma_mps: float, length_m: float, airspeed_mps: float, component: str
+) -> np.ndarray:
     """One-sided Dryden power spectral density (MIL-F-8785C; paper-notes §8).
 
     ``Φ(ω) = |H(jω)|²`` of the forming filter (gains for noise of intensity π), normalised so
@@ -286,8 +289,9 @@ def dryden_psd(omega_rad_s: np.ndarray, sigma_mps: float, length_m: float, airsp
     return sigma**2 * (tau / np.pi) * (1.0 + 3.0 * x2) / (1.0 + x2) ** 2
 
 
-def _state_space(component: str, sigma_mps: float, length_m: float,
-                 airspeed_mps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _state_space(
+    component: str, sigma_mps: float, length_m: float, airspeed_mps: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous state-space realisation ``(A, B, C)`` of a Dryden forming filter.
 
     The realisation is driven by *unit*-intensity white noise (``E η(t)η(s) = δ(t - s)``), so its
@@ -304,8 +308,11 @@ def _state_space(component: str, sigma_mps: float, length_m: float,
     _check_component(component)
     tau = length_m / airspeed_mps
     if component == "u":
-        return (np.array([[-1.0 / tau]]), np.array([[sigma_mps * math.sqrt(2.0 / tau)]]),
-                np.array([[1.0]]))
+        return (
+            np.array([[-1.0 / tau]]),
+            np.array([[sigma_mps * math.sqrt(2.0 / tau)]]),
+            np.array([[1.0]]),
+        )
     a = np.array([[-1.0, 1.0], [0.0, -1.0]]) / tau
     b = np.array([[0.0], [math.sqrt(2.0 / tau)]])
     c = (sigma_mps / math.sqrt(2.0)) * np.array([[1.0 - _SQRT3, _SQRT3]])
@@ -365,8 +372,9 @@ def _psd_cholesky(q: np.ndarray) -> np.ndarray:
     return low * np.where(np.diag(low) < 0.0, -1.0, 1.0)  # positive diagonal, like Cholesky
 
 
-def _ou_series(n_samples: int, n_streams: int, dt_s: float, sigma: float, tau: float,
-               rng: np.random.Generator) -> np.ndarray:
+def _ou_series(
+    n_samples: int, n_streams: int, dt_s: float, sigma: float, tau: float, rng: np.random.Generator
+) -> np.ndarray:
     """Stationary Ornstein-Uhlenbeck process, exact discretisation, shape (n_streams, n_samples).
 
     ``x_0 ~ N(0, σ²)``, ``x_k = e^(-T/τ) x_(k-1) + σ sqrt(1 - e^(-2T/τ)) n_k``, ``n_k ~ N(0, 1)``.
@@ -378,9 +386,15 @@ def _ou_series(n_samples: int, n_streams: int, dt_s: float, sigma: float, tau: f
     return lfilter([1.0], [1.0, -phi], drive, axis=-1)
 
 
-def _second_order_series(n_samples: int, n_streams: int, dt_s: float, sigma: float,
-                         length_m: float, airspeed_mps: float,
-                         rng: np.random.Generator) -> np.ndarray:
+def _second_order_series(
+    n_samples: int,
+    n_streams: int,
+    dt_s: float,
+    sigma: float,
+    length_m: float,
+    airspeed_mps: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """Stationary Dryden v/w process, exact discretisation, shape (n_streams, n_samples).
 
     State recursion ``x_k = Φ x_(k-1) + L_d n_k`` (``Φ = expm(A T)``, ``L_d L_dᵀ = Q_d`` from Van
@@ -445,9 +459,14 @@ def _turbulence_frame(mean_wind_mps: np.ndarray) -> np.ndarray:
     return np.array([[cu, -su, 0.0], [su, cu, 0.0], [0.0, 0.0, 1.0]])
 
 
-def wind_series(n_samples: int, dt_s: float, rng: np.random.Generator,
-                mean_wind_mps: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
-                turbulence: DrydenTurbulence | None = None, n_streams: int = 1) -> np.ndarray:
+def wind_series(
+    n_samples: int,
+    dt_s: float,
+    rng: np.random.Generator,
+    mean_wind_mps: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+    turbulence: DrydenTurbulence | None = None,
+    n_streams: int = 1,
+) -> np.ndarray:
     """Total wind (mean + Dryden turbulence) in the world frame (MIL-F-8785C; paper-notes §8).
 
     Samples are at the instants ``t_k = k dt_s``, ``k = 0 .. n_samples - 1``. Each Dryden
@@ -524,12 +543,14 @@ def wind_series(n_samples: int, dt_s: float, rng: np.random.Generator,
     out[:, :, 0] += frame[0, 0] * u.T
     out[:, :, 1] += frame[1, 0] * u.T
     del u
-    v = _second_order_series(n_samples, n_streams, dt, float(sigma[1]), float(length[1]),
-                             airspeed, rng)
+    v = _second_order_series(
+        n_samples, n_streams, dt, float(sigma[1]), float(length[1]), airspeed, rng
+    )
     out[:, :, 0] += frame[0, 1] * v.T
     out[:, :, 1] += frame[1, 1] * v.T
     del v
-    w = _second_order_series(n_samples, n_streams, dt, float(sigma[2]), float(length[2]),
-                             airspeed, rng)
+    w = _second_order_series(
+        n_samples, n_streams, dt, float(sigma[2]), float(length[2]), airspeed, rng
+    )
     out[:, :, 2] += w.T
     return out
