@@ -190,6 +190,10 @@ def test_time_subsampling():
     ds = synthetic(paper_triangle(), n_time=5001)
     fig = plotting.fig_positions(ds, max_points=500)
     assert all(line.get_xdata().size <= 501 for line in fig.axes[0].get_lines())
+    # many agents: the per-panel point budget lowers the instants per line, within bounds
+    assert plotting._points_per_line(2000, 3) == 2000
+    assert plotting._points_per_line(2000, 1000) == plotting.PANEL_POINT_BUDGET // 1000
+    assert plotting._points_per_line(2000, 10**6) == plotting.MIN_POINTS
 
 
 def test_failed_write_leaves_no_file(ds3, tmp_path, monkeypatch):

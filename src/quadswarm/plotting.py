@@ -8,9 +8,12 @@ set as PNG files, each atomically.
 Followers are labelled "QUAV 1", "QUAV 2", … from the ``agent`` coordinate and the virtual leader
 is drawn black dashed. With more than ``LEGEND_MAX_AGENTS`` followers the per-agent legend is
 dropped and the agents are drawn as thin lines coloured by index (viridis), one line collection
-per panel. For speed every line is subsampled in time to at most ``max_points`` instants (a
-uniform stride that keeps the first and last instant), so short spikes between kept instants
-may not show. Non-finite values (a diverged run) are left as gaps.
+per panel. For speed every line is subsampled in time to at most ``max_points`` instants
+(default ``MAX_POINTS`` = 2000; a uniform stride that keeps the first and last instant), and
+with many agents to fewer, so that a panel draws at most ``PANEL_POINT_BUDGET`` points (never
+fewer than ``MIN_POINTS`` instants per line): a 1000-agent run renders in seconds per figure.
+Short spikes between kept instants may not show. Non-finite values (a diverged run) are left
+as gaps.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from .results import atomic_path
 __all__ = [
     "LEGEND_MAX_AGENTS",
     "MAX_POINTS",
+    "MIN_POINTS",
+    "PANEL_POINT_BUDGET",
     "fig_attitudes",
     "fig_controls",
     "fig_distances",
@@ -50,6 +55,12 @@ __all__ = [
 
 MAX_POINTS = 2000
 """Default maximum number of time instants drawn per line."""
+
+PANEL_POINT_BUDGET = 500_000
+"""Many agents: fewer instants per line so that one panel draws at most this many points."""
+
+MIN_POINTS = 200
+"""The point budget never cuts a line below this many instants."""
 
 LEGEND_MAX_AGENTS = 10
 """Above this many followers: no per-agent legend, thin colormapped lines."""
@@ -79,11 +90,17 @@ def _time_index(n_time: int, max_points: int) -> np.ndarray:
     return idx
 
 
+def _points_per_line(max_points: int, n_lines: int) -> int:
+    """``max_points``, lowered so that a panel draws at most ``PANEL_POINT_BUDGET`` points."""
+    return max(MIN_POINTS, min(int(max_points), PANEL_POINT_BUDGET // max(n_lines, 1)))
+
+
 def _subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
     n = ds.sizes.get("time", 0)
-    if n <= max_points:
+    per_line = _points_per_line(max_points, ds.sizes.get("agent", 1))
+    if n <= per_line:
         return ds
-    return ds.isel(time=_time_index(n, max_points))
+    return ds.isel(time=_time_index(n, per_line))
 
 
 def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
@@ -214,7 +231,8 @@ def fig_positions(
     title : str, optional
         Figure title; default names the quantity, scenario and controller.
     max_points : int
-        At most this many time instants per line (uniform subsampling).
+        At most this many time instants per line (uniform subsampling; fewer with many
+        agents, see the module notes).
 
     Returns
     -------
@@ -340,7 +358,7 @@ def fig_formation_errors(
         return fig
     # Zoom on the full-resolution data inside the window, itself subsampled.
     t_full = np.asarray(ds["time"].values, dtype=float)
-    window = ds.isel(time=np.flatnonzero((t_full >= t0) & (t_full <= t1)))
+    window = ds[["formation_error"]].isel(time=np.flatnonzero((t_full >= t0) & (t_full <= t1)))
     window = _subsample(window, max_points)
     tw = np.asarray(window["time"].values, dtype=float)
     agents = _Agents(ds)
@@ -446,8 +464,9 @@ def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
     off = np.asarray(ds["formation_offset"].transpose("agent", "axis").values, dtype=float)
     pairs = adjacent_pairs(off)
     idx = _snapshot_index(ds.sizes.get("time", 0), snapshots)
-    snap_pos = _finite(ds["position"].transpose("time", "agent", "axis").values[idx])
-    snap_lead = _finite(ds["leader_position"].transpose("time", "axis").values[idx])
+    snap = ds[["position", "leader_position"]].isel(time=idx)
+    snap_pos = _finite(snap["position"].transpose("time", "agent", "axis").values)
+    snap_lead = _finite(snap["leader_position"].transpose("time", "axis").values)
     if pairs:
         i, j = (np.array(p) for p in zip(*pairs, strict=True))
         seg = np.stack([snap_pos[:, i], snap_pos[:, j]], axis=2)  # (S, P, 2, 3)

@@ -213,13 +213,18 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
     for step in range(n_steps + 1):
         t = step * dt
         sum_of_sines(leader_base, leader_terms, t, leader)
+        record = step % rec_every == 0 and n_rec < rec_x.shape[0]
+        if record:  # controller states as they are at t, before this instant's update
+            for i in range(n):
+                for c in range(cvar_idx.shape[0]):
+                    rec_cvar[n_rec, i, c] = cstate[i, cvar_idx[c]]
         if step % ctrl_every == 0 and step < n_steps:
             controller_step(cid, t, x, leader, ptr, idx, w, pin, offsets, nominal, cparams,
                             cstate, ctrl_dt, u_cmd, att, work)
             for i in range(n):
                 omega_r[i] = apply_mixer(u_cmd[i], mixer, mixer_inv, omega_max, limited,
                                          u[i], omega[i])
-        if step % rec_every == 0 and n_rec < rec_x.shape[0]:
+        if record:
             rec_x[n_rec] = x
             rec_u[n_rec] = u
             rec_att[n_rec] = att
@@ -229,8 +234,6 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
             for i in range(n):
                 wind_at(wind, wind_dt, t, wind_stream[i], wnd)
                 rec_wind[n_rec, i] = wnd
-                for c in range(cvar_idx.shape[0]):
-                    rec_cvar[n_rec, i, c] = cstate[i, cvar_idx[c]]
             n_rec += 1
         if step == n_steps:
             break

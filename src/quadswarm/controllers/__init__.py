@@ -23,7 +23,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from .._jit import jit
-from . import abrinftsmc
+from . import abrinftsmc, openloop
 
 __all__ = ["REGISTRY", "ControllerSpec", "controller_step", "get_controller"]
 
@@ -58,6 +58,10 @@ REGISTRY: dict[str, ControllerSpec] = {
         abrinftsmc.ABRINFTSMCOptions, abrinftsmc.build, abrinftsmc.WORK.size,
         abrinftsmc.RECORDED, dict(abrinftsmc.LITERAL_OPTIONS),
     ),
+    "open-loop": ControllerSpec(
+        "open-loop", 1, "constant inputs or hover trim, no feedback (tests and trim checks)",
+        openloop.OpenLoopOptions, openloop.build, 0, [],
+    ),
 }
 
 
@@ -77,3 +81,6 @@ def controller_step(cid, t, x, leader, ptr, idx, w, pin, offsets, nominal, param
     if cid == 0:
         abrinftsmc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
                         period, u_out, att_out, work)
+    elif cid == 1:
+        openloop.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
+                      period, u_out, att_out, work)

@@ -1,0 +1,102 @@
+"""Command-line interface: ``quadswarm scenarios``, ``quadswarm run``.
+
+Bad input (unknown scenario or controller, malformed YAML, an invalid value, an existing
+output directory without ``--force``) gives one line on stderr and exit status 2. A run that
+diverges still writes its results, says so on stderr and exits with status 1.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .config import ScenarioError, list_presets
+
+app = typer.Typer(
+    add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+    help="Simulate and control quadcopter formations (Ccari et al. 2024 and beyond).",
+)
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported as one line."""
+
+
+def _fail(message: str, code: int = 2) -> None:
+    typer.echo(f"quadswarm: error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"output path {out} exists and is not a directory")
+    if out.exists() and any(out.iterdir()) and not force:
+        raise UsageError(f"output directory {out} already exists and is not empty "
+                         "(use --force to overwrite its files)")
+
+
+@app.command()
+def scenarios() -> None:
+    """List the preset scenarios, one line each."""
+    presets = list_presets()
+    width = max(map(len, presets))
+    for name, description in presets.items():
+        typer.echo(f"{name:<{width}}  {description}")
+
+
+@app.command()
+def controllers() -> None:
+    """List the registered controllers, one line each."""
+    from .controllers import REGISTRY
+
+    width = max(map(len, REGISTRY))
+    for name, spec in REGISTRY.items():
+        typer.echo(f"{name:<{width}}  {spec.summary}")
+
+
+@app.command("run")
+def run_command(
+    scenario: Annotated[str, typer.Argument(help="preset name or path to a scenario YAML")],
+    controller: Annotated[str | None, typer.Option(help="controller name")] = None,
+    out: Annotated[Path | None, typer.Option(help="output directory")] = None,
+    duration: Annotated[float | None, typer.Option(help="override duration [s]")] = None,
+    seed: Annotated[int | None, typer.Option(help="override the random seed")] = None,
+    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
+    plots: Annotated[bool, typer.Option(help="write PNG figures")] = True,
+) -> None:
+    """Fly SCENARIO and write timeseries.nc, metrics.json, scenario.yaml and figures."""
+    from .api import run, write_run
+    from .config import load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+        changes = {k: v for k, v in (("duration_s", duration), ("seed", seed)) if v is not None}
+        if changes:
+            sc = sc.with_changes(**changes)
+        name = controller or sc.controller
+        out_dir = out or Path("runs") / f"{sc.name}-{name}"
+        _prepare_out(out_dir, force)
+        result = run(sc, controller=name)
+    except (ScenarioError, UsageError, ValueError) as exc:
+        _fail(str(exc))
+    write_run(result, out_dir, plots=plots)
+    typer.echo(
+        f"{sc.name} / {result.controller}: {result.status} ({result.message}); simulation "
+        f"wall time {result.wall_time_s:.3f} s, {result.real_time_factor:,.0f}x real time; "
+        f"results in {out_dir}"
+    )
+    if not result.ok:
+        typer.echo(f"quadswarm: run diverged: {result.message}", err=True)
+        raise typer.Exit(1)
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    """Console entry point."""
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""Scenario files: presets as the paper sets them, validation, building."""
+
+import numpy as np
+import pytest
+
+from quadswarm.config import ScenarioError, build_setup, list_presets, load_scenario
+
+
+def test_presets_listed_with_descriptions():
+    presets = list_presets()
+    assert {"paper-s1", "paper-s2", "hexagon-6"} <= set(presets)
+    assert all(presets.values())
+
+
+def test_paper_s1_as_the_paper_sets_it():
+    sc = load_scenario("paper-s1")
+    assert sc.uncertainty.mass == 0.2 and sc.uncertainty.inertia == 0.2
+    assert sc.disturbances.gusts.on_s == 15.0 and sc.disturbances.wind is None
+    setup = build_setup(sc)
+    np.testing.assert_allclose(setup.x0[:, 0:3], [[-1, 3, 0.01], [-1, -1, 0.01], [1, -3, 0.01]])
+    np.testing.assert_allclose(setup.plant[:, 0], 1.963)  # m (1 + 20 %), eq 62 text
+    np.testing.assert_allclose(setup.plant[:, 1:4], [[0.027, 0.029, 0.041]] * 3)
+    np.testing.assert_allclose(setup.nominal[:, 0], 1.963 / 1.2)
+    np.testing.assert_allclose(setup.leader.evaluate(0.0)[0], [2.5, 0.0, 3.0])
+
+
+def test_paper_s2_as_the_paper_sets_it():
+    sc = load_scenario("paper-s2")
+    setup = build_setup(sc)
+    np.testing.assert_allclose(setup.plant[:, 0], 1.963 / 1.2 * 1.3)
+    np.testing.assert_allclose(setup.x0[:, 0:3], [[-1, 4, 0.01], [0.01, -2, 0.01], [1, 1, 0.01]])
+    p = setup.leader.evaluate(np.pi / 0.4 / 2)[0]  # eq 65: y = 2.5 sin(0.4 t)
+    assert p[1] == pytest.approx(2.5)
+    speed = np.linalg.norm(setup.wind[:, 0, :], axis=1)
+    assert 5.0 < speed.max() < 12.0  # "wind speeds that can reach 8 m/s" (Fig. 13)
+
+
+def test_file_path_and_preset_name_both_accepted(tmp_path):
+    f = tmp_path / "mine.yaml"
+    f.write_text(load_scenario("paper-s1").to_yaml())
+    sc = load_scenario(str(f))
+    assert sc.duration_s == 100.0 and sc.name == "paper-s1"
+
+
+@pytest.mark.parametrize("text,msg", [
+    ("duration_s: [1,\n", "malformed YAML at line"),
+    ("- 1\n- 2\n", "mapping"),
+    ("durationn_s: 3\n", "durationn_s: Extra inputs"),
+    ("dt_s: 0\n", "dt_s: Input should be greater than 0"),
+    ("controller: nope\n", "unknown controller 'nope'"),
+    ("controller_options: {abrinftsmc: {k_xii: 1}}\n", "k_xii"),
+    ("uncertainty: {random_mass: [0.3, 0.1]}\n", "low <= high"),
+])
+def test_invalid_files_give_one_clear_line(tmp_path, text, msg):
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError, match=msg) as info:
+        load_scenario(str(f))
+    assert "\n" not in str(info.value)
+
+
+def test_build_errors_are_scenario_errors():
+    sc = load_scenario("paper-s1").with_changes(
+        initial={"positions_m": [[0, 0, 0]]})
+    with pytest.raises(ScenarioError, match="needs 3 positions"):
+        build_setup(sc)
+    sc = load_scenario("paper-s1").with_changes(duration_s=1.0, record_period_s=0.0015)
+    with pytest.raises(ValueError, match="whole multiple"):
+        build_setup(sc).steps()
+
+
+def test_unknown_scenario_lists_presets():
+    with pytest.raises(ScenarioError, match="paper-s1"):
+        load_scenario("no-such-scenario")
+
+
+def test_force_units_divide_gusts_by_true_mass():
+    sc = load_scenario("paper-s1")
+    sc = sc.with_changes(disturbances={"gusts": {"units": "force"}})
+    setup = build_setup(sc)
+    np.testing.assert_allclose(setup.gust_gain[:, 0], 1 / 1.963)
+    np.testing.assert_allclose(setup.gust_gain[:, 3], 1 / 0.027)
+
+
+def test_per_agent_and_random_uncertainty_reproducible():
+    sc = load_scenario("paper-s1").with_changes(
+        uncertainty={"per_agent_mass": [0.0, 0.1, 0.2], "random_inertia": [-0.3, 0.3]})
+    a, b = build_setup(sc), build_setup(sc)
+    np.testing.assert_allclose(a.plant[:, 0], 1.963 / 1.2 * np.array([1.0, 1.1, 1.2]))
+    np.testing.assert_array_equal(a.plant, b.plant)
+    c = build_setup(sc.with_changes(seed=5))
+    assert not np.array_equal(a.plant[:, 1], c.plant[:, 1])

@@ -1,0 +1,133 @@
+"""The closed loop: integrator order, exit statuses, the paper's scenarios, generality."""
+
+import math
+
+import numpy as np
+import pytest
+
+import quadswarm as qs
+from quadswarm.config import build_setup
+from quadswarm.simulator import simulate
+
+from .helpers import open_loop
+
+
+def test_free_fall_is_exact_for_rk4():
+    res = simulate(build_setup(open_loop(1.0, 0.01, z0=10.0)))
+    assert res.ok
+    t = res.dataset.time.values
+    z = res.dataset.position.sel(agent="1", axis="z").values
+    np.testing.assert_allclose(z, 10.0 - 0.5 * 9.81 * t**2, atol=1e-10)
+
+
+def test_hover_trim_holds_position():
+    res = simulate(build_setup(open_loop(5.0, 0.001, hover_trim=True, record_period_s=0.1,
+                                         drag=True, friction=True, gyroscopic=True)))
+    pos = res.dataset.position.sel(agent="1").values
+    np.testing.assert_allclose(pos - pos[0], 0.0, atol=1e-9)
+
+
+def _final_state(dt):
+    # smooth nonlinear case: thrust above trim, small torques, drag, friction, gyroscopic
+    sc = open_loop(1.0, dt, inputs=(17.0, 0.004, -0.003, 0.002), drag=True, friction=True,
+                   gyroscopic=True, record_period_s=0.05)
+    ds = simulate(build_setup(sc)).dataset
+    return np.concatenate([ds.position.values[-1].ravel(), ds.attitude.values[-1].ravel()])
+
+
+def test_rk4_converges_with_fourth_order():
+    ref = _final_state(0.05 / 64)
+    errors = [np.abs(_final_state(dt) - ref).max() for dt in (0.05, 0.025, 0.0125)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.7) and np.all(orders < 4.3), (errors, orders)
+
+
+def test_crash_is_reported_with_time_and_agent_and_history_kept():
+    sc = open_loop(3.0, 0.001, z0=1.0, record_period_s=0.01)
+    res = simulate(build_setup(sc))
+    assert res.status == "diverged"
+    t_crash = math.sqrt(2 * (1.0 + 0.05) / 9.81)
+    assert "agent 1" in res.message and "crash" in res.message
+    t_msg = float(res.message.split("t = ")[1].split(" s")[0])
+    assert t_msg == pytest.approx(t_crash, abs=2e-3)
+    ds = res.dataset
+    assert ds.time.values[-1] <= t_crash and ds.time.values[-1] > t_crash - 0.02
+    assert np.all(np.isfinite(ds.position.values))
+
+
+def test_tilt_beyond_limit_is_a_divergence():
+    sc = open_loop(5.0, 0.001, inputs=(16.0, 0.5, 0.0, 0.0), record_period_s=0.01)
+    res = simulate(build_setup(sc))
+    assert res.status == "diverged" and "tilt" in res.message
+    assert np.degrees(np.abs(res.dataset.attitude.sel(angle="phi").values)).max() < 91
+
+
+def _assert_paper_claims(result, settle_s=10.0):
+    m = result.metrics
+    assert result.ok, result.message
+    for agent, axes in m["settling_time_s"].items():
+        for axis, value in axes.items():
+            assert value is not None and value < settle_s, (agent, axis, value)
+    worst_rmse = max(v for a in m["rmse_after_transient_m"].values() for v in a.values())
+    assert worst_rmse < 0.01
+    assert m["adjacent_distance_m"]["max_abs_error_after_transient"] < 0.02
+    assert m["leader_distance_m"]["max_abs_error_after_transient"] < 0.02
+
+
+@pytest.mark.parametrize("preset", ["paper-s1", "paper-s2"])
+def test_paper_scenarios_converge(preset):
+    result = qs.run(preset)
+    _assert_paper_claims(result)
+    assert result.metrics["adjacent_distance_m"]["target"] == pytest.approx(3.0)
+    assert result.metrics["leader_distance_m"]["target"] == pytest.approx(math.sqrt(3))
+
+
+def test_hexagon_ring_with_other_leader_converges():
+    result = qs.run("hexagon-6")
+    assert result.dataset.sizes["agent"] == 6
+    assert len(result.metrics["adjacent_distance_m"]["final"]) == 6
+    _assert_paper_claims(result)
+
+
+def test_literal_reading_diverges_and_keeps_history():
+    result = qs.run("paper-s1", controller="abrinftsmc-literal", duration_s=10.0)
+    assert result.status == "diverged"
+    t_end = float(result.dataset.time[-1])
+    assert 0.5 < t_end < 5.0
+    assert np.all(np.isfinite(result.dataset.position.values))
+    assert result.metrics["status"] == "diverged"
+
+
+def test_sampled_and_held_controller_agrees_with_every_step():
+    fast = qs.run("paper-s1", duration_s=30.0)
+    held = qs.run("paper-s1", duration_s=30.0, control_period_s=0.004)
+    assert held.ok
+    e_fast = fast.dataset.formation_error.sel(time=slice(20, None))
+    e_held = held.dataset.formation_error.sel(time=slice(20, None))
+    assert float(np.abs(e_held - e_fast).max()) < 2e-3
+
+
+@pytest.mark.parametrize("source", ["delayed", "zero"])
+def test_neighbour_acceleration_alternatives_also_converge(source):
+    result = qs.run("paper-s1", duration_s=30.0, controller_options={
+        "abrinftsmc": {"neighbour_acceleration": source}})
+    _assert_paper_claims(result)
+
+
+def test_adaptive_gains_recorded_and_non_decreasing():
+    result = qs.run("paper-s1", duration_s=5.0)
+    k = result.dataset.controller_state
+    assert k.sizes["controller_var"] == 12
+    assert float(k.sel(controller_var="k1_x").isel(time=0)[0]) == pytest.approx(2.0)
+    assert np.all(np.diff(k.values, axis=0) >= -1e-15)  # law 40 without leakage only grows
+
+
+def test_same_seed_same_run_and_provenance():
+    a = qs.run("paper-s2", duration_s=3.0)
+    b = qs.run("paper-s2", duration_s=3.0)
+    c = qs.run("paper-s2", duration_s=3.0, seed=99)
+    np.testing.assert_array_equal(a.dataset.position.values, b.dataset.position.values)
+    assert not np.array_equal(a.dataset.wind.values, c.dataset.wind.values)
+    attrs = a.dataset.attrs
+    assert attrs["seed"] == 2 and attrs["scenario"] == "paper-s2"
+    assert attrs["quadswarm_version"] and "figure-eight" in attrs["scenario_yaml"]
