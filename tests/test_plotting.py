@@ -80,15 +80,9 @@ def _check_pngs(paths, out_dir, expected: set[str]) -> None:
     assert {p.name for p in out_dir.iterdir()} == expected  # no temp files left
 
 
-def test_plot_run_without_wind(ds3, tmp_path):
-    out = tmp_path / "figs"
-    paths = plotting.plot_run(ds3, out, zoom=(5.0, 10.0), dpi=60)
-    _check_pngs(paths, out, BASE_FILES)
-
-
 def test_plot_run_with_wind(tmp_path):
     ds = synthetic(paper_triangle(), wind=True)
-    paths = plotting.plot_run(ds, tmp_path, dpi=60)
+    paths = plotting.plot_run(ds, tmp_path, zoom=(5.0, 10.0), dpi=60)
     _check_pngs(paths, tmp_path, BASE_FILES | {"wind.png"})
 
 
@@ -116,7 +110,7 @@ def test_figure_axes(ds3, func, n_axes):
 
 def test_agent_labels_and_leader_in_legend(ds3):
     fig = plotting.fig_positions(ds3)
-    labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels == ["QUAV 1", "QUAV 2", "QUAV 3", "Leader"]
     assert [ax.get_ylabel() for ax in fig.axes] == ["x [m]", "y [m]", "z [m]"]
     assert fig.axes[-1].get_xlabel() == "time [s]"
@@ -133,6 +127,11 @@ def test_zoom_inset(ds3):
     for ax in fig.axes:
         assert len(ax.child_axes) == 1
         assert ax.child_axes[0].get_xlim() == pytest.approx((5.0, 12.0))
+    # a window reaching past the end of the run is clipped; one outside it leaves an empty inset
+    clipped = plotting.fig_formation_errors(ds3, zoom=(15.0, 100.0))
+    assert clipped.axes[0].child_axes[0].get_xlim() == pytest.approx((15.0, 20.0))
+    outside = plotting.fig_formation_errors(ds3, zoom=(30.0, 40.0))
+    assert all(len(ax.child_axes) == 1 for ax in outside.axes)
     with pytest.raises(ValueError, match="zoom"):
         plotting.fig_formation_errors(ds3, zoom=(10.0, 5.0))
 
@@ -156,12 +155,13 @@ def test_single_agent(tmp_path):
 
 def test_many_agents(tmp_path):
     n = 50
-    ds = synthetic(Formation(grid_graph(n), np.ones(n), grid_offsets(n, 2.0)), wind=True)
+    ds = synthetic(Formation(grid_graph(n), np.ones(n), grid_offsets(n, 2.0)))
     fig = plotting.fig_positions(ds)
-    labels = [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert labels == ["QUAV 1–50 (colour: index)", "Leader"]
-    paths = plotting.plot_run(ds, tmp_path, zoom=(5.0, 10.0), dpi=50)
-    _check_pngs(paths, tmp_path, BASE_FILES | {"wind.png"})
+    out = tmp_path / "nested" / "figs"  # created on demand
+    paths = plotting.plot_run(ds, out, zoom=(5.0, 10.0), dpi=50)
+    _check_pngs(paths, out, BASE_FILES)  # no wind: no wind.png
 
 
 def test_diverged_truncated_run(tmp_path):
@@ -177,10 +177,13 @@ def test_diverged_truncated_run(tmp_path):
     _check_pngs(paths, tmp_path, BASE_FILES)
 
 
-def test_single_instant(tmp_path):
-    ds = synthetic(paper_triangle(), n_time=1)
-    paths = plotting.plot_run(ds, tmp_path, zoom=(1.0, 2.0), dpi=50)
-    _check_pngs(paths, tmp_path, BASE_FILES)
+@pytest.mark.parametrize(
+    "func", [plotting.fig_formation_3d, plotting.fig_formation_top, plotting.fig_distances]
+)
+def test_single_instant(func):
+    """A run that diverged right after t = 0 keeps one instant: the figures still draw."""
+    func(synthetic(paper_triangle(), n_time=1)).canvas.draw()
+    plotting.fig_formation_errors(synthetic(paper_triangle(), n_time=1), zoom=(1.0, 2.0))
 
 
 def test_time_subsampling():

@@ -77,6 +77,13 @@ class FormationConfig(_Model):
                    "custom"] = "paper-chain"
     adjacency: list[list[float]] | None = None
     pinning: list[float] | None = None
+    pinned_agents: list[int] | Literal["all"] | None = None
+
+    @model_validator(mode="after")
+    def _one_pinning(self) -> FormationConfig:
+        if self.pinning is not None and self.pinned_agents is not None:
+            raise ValueError("give either pinning (weights) or pinned_agents (indices), not both")
+        return self
 
 
 class InitialConfig(_Model):
@@ -295,8 +302,7 @@ def build_formation(fc: FormationConfig) -> graph_mod.Formation:
     """Formation (graph + offsets) from its configuration."""
     if fc.shape == "paper-triangle" and fc.graph == "paper-chain" and fc.n_agents in (None, 3):
         base = graph_mod.paper_triangle()
-        pin = base.pinning if fc.pinning is None else np.array(fc.pinning)
-        return graph_mod.Formation(base.adjacency, pin, base.offsets_m)
+        return graph_mod.Formation(base.adjacency, _pinning(fc, 3), base.offsets_m)
     offsets = _offsets(fc)
     n = offsets.shape[0]
     if fc.graph == "custom":
@@ -311,8 +317,21 @@ def build_formation(fc: FormationConfig) -> graph_mod.Formation:
             "complete": lambda k: np.ones((k, k)) - np.eye(k),
             "grid": graph_mod.grid_graph,
         }[fc.graph](n)
-    pinning = np.eye(1, n).ravel() if fc.pinning is None else np.array(fc.pinning, dtype=float)
-    return graph_mod.Formation(adjacency, pinning, offsets)
+    return graph_mod.Formation(adjacency, _pinning(fc, n), offsets)
+
+
+def _pinning(fc: FormationConfig, n: int) -> np.ndarray:
+    """Leader weights b_i: given, from 1-based ``pinned_agents`` (weight 1), or b = e_1."""
+    if fc.pinning is not None:
+        return np.array(fc.pinning, dtype=float)
+    if fc.pinned_agents == "all":
+        return np.ones(n)
+    b = np.zeros(n)
+    for k in fc.pinned_agents or [1]:
+        if not 1 <= k <= n:
+            raise ValueError(f"formation.pinned_agents: {k} is not a follower (1..{n})")
+        b[k - 1] = 1.0
+    return b
 
 
 def _offsets(fc: FormationConfig) -> np.ndarray:

@@ -176,14 +176,23 @@ def _leader_handle() -> Line2D:
     return Line2D([], [], label="Leader", **_LEADER_STYLE)
 
 
-def _legend(fig: Figure, handles: Sequence[Line2D]) -> None:
-    if handles:
-        fig.legend(handles=list(handles), loc="outside right upper", fontsize="small")
-
-
 def _axes_legend(ax: Axes, handles: Sequence[Line2D]) -> None:
     """Legend of one panel, outside it on the right."""
     ax.legend(handles=list(handles), loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+
+
+def _targets(ax: Axes, values: np.ndarray, t_span: tuple[float, float]) -> None:
+    """Target distances as horizontal dashed lines (thin and light when there are many)."""
+    many = values.size > LEGEND_MAX_AGENTS
+    ax.hlines(
+        values,
+        *t_span,
+        colors="k",
+        linestyles="--",
+        linewidths=0.4 if many else 1.0,
+        alpha=0.5 if many else 1.0,
+        zorder=3,
+    )
 
 
 def _series(
@@ -212,7 +221,7 @@ def _series(
             has_leader = True
         ax.set_ylabel(ylabel)
     handles = agents.handles() + ([_leader_handle()] if has_leader else []) + list(extra_handles)
-    _legend(fig, handles)
+    _axes_legend(axes[0], handles)
     return fig
 
 
@@ -337,7 +346,8 @@ def fig_formation_errors(
         Run dataset.
     zoom : (t0, t1), optional
         Time window [s] magnified in an inset of each panel (the paper uses (30, 70) and
-        (20, 80)); the inset is the only child axes of its panel (``ax.child_axes``).
+        (20, 80)); the inset is the only child axes of its panel (``ax.child_axes``). The
+        window is clipped to the recorded time span (a truncated run).
     title, max_points
         As in :func:`fig_positions`.
 
@@ -356,23 +366,41 @@ def fig_formation_errors(
     fig = _series(d, base="Formation errors", title=title, panels=panels)
     if zoom is None:
         return fig
-    # Zoom on the full-resolution data inside the window, itself subsampled.
+    # Zoom on the full-resolution data inside the window, itself subsampled. The window is
+    # clipped to the recorded span (a truncated run may end inside or before it).
     t_full = np.asarray(ds["time"].values, dtype=float)
+    if t_full.size and t0 < t_full[-1] and t1 > t_full[0]:
+        t0, t1 = max(t0, t_full[0]), min(t1, t_full[-1])
+        has_data = t1 > t0
+    else:
+        has_data = False
     window = ds[["formation_error"]].isel(time=np.flatnonzero((t_full >= t0) & (t_full <= t1)))
     window = _subsample(window, max_points)
     tw = np.asarray(window["time"].values, dtype=float)
     agents = _Agents(ds)
     for ax, a in zip(fig.axes, "xyz", strict=True):
         inset = ax.inset_axes((0.55, 0.4, 0.43, 0.47))
+        inset.tick_params(labelsize="x-small")
+        inset.grid(True, linewidth=0.3, alpha=0.5)
+        inset.set_xlim(t0, t1)
+        if not has_data:
+            inset.text(
+                0.5,
+                0.5,
+                "no data in the zoom window",
+                transform=inset.transAxes,
+                ha="center",
+                va="center",
+                fontsize="x-small",
+                color="0.4",
+            )
+            continue
         y = _finite(window["formation_error"].sel(axis=a).values)
         agents.lines(inset, tw, y)
-        inset.set_xlim(t0, t1)
         if np.isfinite(y).any():
             lo, hi = np.nanmin(y), np.nanmax(y)
             pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
             inset.set_ylim(lo - pad, hi + pad)
-        inset.tick_params(labelsize="x-small")
-        inset.grid(True, linewidth=0.3, alpha=0.5)
         ax.indicate_inset_zoom(inset, edgecolor="0.4")
     return fig
 
@@ -420,9 +448,7 @@ def fig_distances(
                 label = f"QUAV {names[a]}–{names[b]}"
                 ax_adj.plot(t, dist[:, k], lw=1.2, color=f"C{k % 10}")
                 pair_handles.append(Line2D([], [], lw=1.2, color=f"C{k % 10}", label=label))
-        ax_adj.hlines(
-            np.unique(np.round(target, 9)), *t_span, colors="k", linestyles="--", linewidths=1.0
-        )
+        _targets(ax_adj, np.unique(np.round(target, 9)), t_span)
         _axes_legend(ax_adj, pair_handles + [target_handle])
     else:
         ax_adj.text(
@@ -438,7 +464,7 @@ def fig_distances(
 
     agents.lines(ax_lead, t, np.linalg.norm(pos - lead[:, None, :], axis=-1))
     targets = np.unique(np.round(np.linalg.norm(off, axis=-1), 9))
-    ax_lead.hlines(targets, *t_span, colors="k", linestyles="--", linewidths=1.0)
+    _targets(ax_lead, targets, t_span)
     ax_lead.set_ylabel("distance to leader [m]")
     _axes_legend(ax_lead, agents.handles() + [target_handle])
     return fig
@@ -571,7 +597,12 @@ def fig_formation_3d(
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    _legend(fig, _formation_handles(agents, f["snap_t"].size))
+    # constrained layout does not reserve room for a 3-D axes' outside legend: use the figure's
+    fig.legend(
+        handles=_formation_handles(agents, f["snap_t"].size),
+        loc="outside right upper",
+        fontsize="small",
+    )
     return fig
 
 
@@ -621,7 +652,7 @@ def fig_formation_top(
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    _legend(fig, _formation_handles(agents, f["snap_t"].size))
+    _axes_legend(ax, _formation_handles(agents, f["snap_t"].size))
     return fig
 
 

@@ -24,9 +24,10 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
+from numba import prange
 from pydantic import BaseModel
 
-from ._jit import jit
+from ._jit import jit, jit_parallel
 from .controllers import ControllerSpec, controller_step
 from .disturbances import gust_at, quadratic_drag, wind_at
 from .graph import Formation
@@ -34,7 +35,7 @@ from .results import build_dataset, package_version
 from .trajectory import SumOfSines, sum_of_sines
 from .vehicle import apply_mixer, plant_derivative
 
-__all__ = ["SimulationResult", "SimulationSetup", "simulate", "STATUS_NAMES"]
+__all__ = ["STATUS_NAMES", "SimulationResult", "SimulationSetup", "simulate", "simulate_batch"]
 
 OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY = 0, 1, 2, 3, 4
 STATUS_NAMES = {
@@ -137,11 +138,11 @@ class SimulationResult:
 
 
 @jit
-def swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust_base, gust_terms, gust_on,
-                     wind, wind_dt, wind_stream, kd, scratch, dx):
-    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent)."""
-    gust, dist, wnd, tmp = scratch[0, :6], scratch[1, :6], scratch[2, :3], scratch[3:6, :6]
-    gust_at(gust_base, gust_terms, gust_on, t, tmp, gust)
+def swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust, wind, wind_dt, wind_stream, kd,
+                     scratch, dx):
+    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent);
+    ``gust`` (6,) is the gust acceleration at t."""
+    dist, wnd = scratch[1, :6], scratch[2, :3]
     for i in range(x.shape[0]):
         for k in range(6):
             dist[k] = gust[k] * gust_gain[i, k]
@@ -206,7 +207,9 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
     omega = np.zeros((n, 4))
     omega_r = np.zeros(n)
     leader = np.zeros((3, 3))
-    scratch = np.zeros((6, 6))
+    scratch = np.zeros((3, 6))
+    tmp = np.zeros((3, 6))
+    g0, gh, g1 = np.zeros(6), np.zeros(6), np.zeros(6)
     wnd = np.zeros(3)
     ctrl_dt = ctrl_every * dt
     n_rec = 0
@@ -241,18 +244,25 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
             for c in range(4):
                 if not math.isfinite(u[i, c]):
                     return DIVERGED_NAN, step, i, n_rec
-        # classical RK4 with the inputs held over the step
-        swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust_base, gust_terms, gust_on,
-                         wind, wind_dt, wind_stream, kd, scratch, k1)
+        # classical RK4 with the inputs held over the step; gusts depend on time only, so
+        # they are evaluated once per distinct stage time (t, t + dt/2, t + dt)
+        if step == 0:
+            gust_at(gust_base, gust_terms, gust_on, t, tmp, g0)
+        else:
+            g0[:] = g1
+        gust_at(gust_base, gust_terms, gust_on, t + 0.5 * dt, tmp, gh)
+        gust_at(gust_base, gust_terms, gust_on, t + dt, tmp, g1)
+        swarm_derivative(t, x, u, omega_r, plant, gust_gain, g0, wind, wind_dt, wind_stream,
+                         kd, scratch, k1)
         axpy(xt, x, 0.5 * dt, k1)
-        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gust_base,
-                         gust_terms, gust_on, wind, wind_dt, wind_stream, kd, scratch, k2)
+        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gh, wind, wind_dt,
+                         wind_stream, kd, scratch, k2)
         axpy(xt, x, 0.5 * dt, k2)
-        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gust_base,
-                         gust_terms, gust_on, wind, wind_dt, wind_stream, kd, scratch, k3)
+        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gh, wind, wind_dt,
+                         wind_stream, kd, scratch, k3)
         axpy(xt, x, dt, k3)
-        swarm_derivative(t + dt, xt, u, omega_r, plant, gust_gain, gust_base, gust_terms,
-                         gust_on, wind, wind_dt, wind_stream, kd, scratch, k4)
+        swarm_derivative(t + dt, xt, u, omega_r, plant, gust_gain, g1, wind, wind_dt,
+                         wind_stream, kd, scratch, k4)
         rk4_combine(x, dt, k1, k2, k3, k4)
         sum_of_sines(leader_base, leader_terms, t + dt, leader)
         status, agent = check_state(x, leader[0], cos_tilt_limit, ground_z, flyaway)
@@ -261,44 +271,59 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
     return OK, n_steps, -1, n_rec
 
 
-def simulate(setup: SimulationSetup) -> SimulationResult:
-    """Run one simulation; never raises for a diverging run (see the module docstring)."""
+# argument positions of run_loop that are per-run arrays in a batch (the rest is shared)
+_PER_RUN = ("x0", "plant", "gust_gain", "nominal", "cparams", "cstate", "work", "wind",
+            "wind_stream", "kd")
+_RECORDS = ("rec_x", "rec_u", "rec_att", "rec_omega", "rec_wind", "rec_leader", "rec_cvar")
+
+
+def _loop_arguments(setup: SimulationSetup) -> dict[str, Any]:
+    """The inputs of :func:`run_loop` for one setup, by name, in call order."""
     n_steps, ctrl_every, rec_every = setup.steps()
     n = setup.formation.n_agents
     spec = setup.controller
     params, cstate = spec.build(setup.controller_options, setup.x0, ctrl_every * setup.dt_s)
-    work = np.zeros((n, spec.n_work))
-    cvar_idx = np.array([k for _, k in spec.recorded], dtype=np.int64)
-    n_rec = n_steps // rec_every + 1
-    rec = {
-        "x": np.zeros((n_rec, n, 12)), "u": np.zeros((n_rec, n, 4)),
-        "att": np.zeros((n_rec, n, 3)), "omega": np.zeros((n_rec, n, 4)),
-        "wind": np.zeros((n_rec, n, 3)), "leader": np.zeros((n_rec, 6)),
-        "cvar": np.zeros((n_rec, n, cvar_idx.size)),
-    }
     f = setup.formation
-    t0 = time.perf_counter()
-    status, step, agent, written = run_loop(
-        np.ascontiguousarray(setup.x0, dtype=float), setup.plant, setup.gust_gain,
-        setup.mixer, np.linalg.inv(setup.mixer), float(setup.rotor_speed_max_radps),
-        bool(setup.actuator_limits), setup.nominal, spec.id, params, cstate, work,
-        f.neighbour_ptr, f.neighbour_idx, f.neighbour_weight, f.pinning, f.offsets_m,
-        setup.leader.base, setup.leader.terms, setup.gusts.base, setup.gusts.terms,
-        float(setup.gust_on_s), setup.wind, float(setup.wind_dt_s),
-        setup.wind_stream.astype(np.int64), setup.wind_drag_per_m, float(setup.dt_s),
-        n_steps, ctrl_every, rec_every, math.cos(setup.tilt_limit_rad),
-        float(setup.ground_z_m), float(setup.flyaway_m),
-        rec["x"], rec["u"], rec["att"], rec["omega"], rec["wind"], rec["leader"],
-        rec["cvar"], cvar_idx,
-    )
-    wall = time.perf_counter() - t0
-    t_fail = step * setup.dt_s
+    return {
+        "x0": np.ascontiguousarray(setup.x0, dtype=float), "plant": setup.plant,
+        "gust_gain": setup.gust_gain, "mixer": setup.mixer,
+        "mixer_inv": np.linalg.inv(setup.mixer),
+        "omega_max": float(setup.rotor_speed_max_radps), "limited": bool(setup.actuator_limits),
+        "nominal": setup.nominal, "cid": spec.id, "cparams": params, "cstate": cstate,
+        "work": np.zeros((n, spec.n_work)), "ptr": f.neighbour_ptr, "idx": f.neighbour_idx,
+        "w": f.neighbour_weight, "pin": f.pinning, "offsets": f.offsets_m,
+        "leader_base": setup.leader.base, "leader_terms": setup.leader.terms,
+        "gust_base": setup.gusts.base, "gust_terms": setup.gusts.terms,
+        "gust_on": float(setup.gust_on_s), "wind": setup.wind, "wind_dt": float(setup.wind_dt_s),
+        "wind_stream": setup.wind_stream.astype(np.int64), "kd": setup.wind_drag_per_m,
+        "dt": float(setup.dt_s), "n_steps": n_steps, "ctrl_every": ctrl_every,
+        "rec_every": rec_every, "cos_tilt_limit": math.cos(setup.tilt_limit_rad),
+        "ground_z": float(setup.ground_z_m), "flyaway": float(setup.flyaway_m),
+    }
+
+
+def _record_arrays(setup: SimulationSetup, batch: tuple[int, ...] = ()) -> dict[str, np.ndarray]:
+    n_steps, _, rec_every = setup.steps()
+    n, n_rec = setup.formation.n_agents, n_steps // rec_every + 1
+    n_cvar = len(setup.controller.recorded)
+    shapes = {"rec_x": (n, 12), "rec_u": (n, 4), "rec_att": (n, 3), "rec_omega": (n, 4),
+              "rec_wind": (n, 3), "rec_leader": (6,), "rec_cvar": (n, n_cvar)}
+    out = {k: np.zeros((*batch, n_rec, *shape)) for k, shape in shapes.items()}
+    out["cvar_idx"] = np.array([k for _, k in setup.controller.recorded], dtype=np.int64)
+    return out
+
+
+def _result(setup: SimulationSetup, rec: dict[str, np.ndarray], status: int, step: int,
+            agent: int, written: int, wall: float) -> SimulationResult:
+    _, _, rec_every = setup.steps()
+    spec = setup.controller
     if status == OK:
         label, message = "ok", f"completed {setup.duration_s:g} s"
     else:
         label = "diverged"
-        message = (f"diverged at t = {t_fail:.4f} s: agent {agent + 1}: {STATUS_NAMES[status]}; "
-                   f"history kept up to t = {(written - 1) * rec_every * setup.dt_s:.4f} s")
+        message = (f"diverged at t = {step * setup.dt_s:.4f} s: agent {agent + 1}: "
+                   f"{STATUS_NAMES[status]}; history kept up to "
+                   f"t = {(written - 1) * rec_every * setup.dt_s:.4f} s")
     k = slice(0, written)
     attrs = {
         "quadswarm_version": package_version(), "scenario": setup.name,
@@ -307,10 +332,80 @@ def simulate(setup: SimulationSetup) -> SimulationResult:
         "message": message, **setup.attrs,
     }
     ds = build_dataset(
-        time_s=np.arange(written) * rec_every * setup.dt_s, state=rec["x"][k],
-        control=rec["u"][k], desired_attitude=rec["att"][k], rotor_speed=rec["omega"][k],
-        wind_mps=rec["wind"][k], leader_position_m=rec["leader"][k, 0:3],
-        leader_velocity_mps=rec["leader"][k, 3:6], controller_state=rec["cvar"][k],
-        controller_var_names=[name for name, _ in spec.recorded], formation=f, attrs=attrs,
+        time_s=np.arange(written) * rec_every * setup.dt_s, state=rec["rec_x"][k],
+        control=rec["rec_u"][k], desired_attitude=rec["rec_att"][k],
+        rotor_speed=rec["rec_omega"][k], wind_mps=rec["rec_wind"][k],
+        leader_position_m=rec["rec_leader"][k, 0:3],
+        leader_velocity_mps=rec["rec_leader"][k, 3:6], controller_state=rec["rec_cvar"][k],
+        controller_var_names=[name for name, _ in spec.recorded], formation=setup.formation,
+        attrs=attrs,
     )
     return SimulationResult(ds, label, message, wall, int(step))
+
+
+def simulate(setup: SimulationSetup) -> SimulationResult:
+    """Run one simulation; never raises for a diverging run (see the module docstring)."""
+    args = _loop_arguments(setup)
+    rec = _record_arrays(setup)
+    run_loop(*{**args, "n_steps": 0}.values(), *rec.values())  # compile (or load) first
+    t0 = time.perf_counter()
+    status, step, agent, written = run_loop(*args.values(), *rec.values())
+    wall = time.perf_counter() - t0
+    return _result(setup, rec, status, step, agent, written, wall)
+
+
+@jit_parallel
+def run_batch_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal,
+                   cid, cparams, cstate, work, ptr, idx, w, pin, offsets,
+                   leader_base, leader_terms, gust_base, gust_terms, gust_on,
+                   wind, wind_dt, wind_stream, kd, dt, n_steps, ctrl_every, rec_every,
+                   cos_tilt_limit, ground_z, flyaway,
+                   rec_x, rec_u, rec_att, rec_omega, rec_wind, rec_leader, rec_cvar, cvar_idx,
+                   outcome):
+    """:func:`run_loop` for B independent runs on all cores; the per-run inputs and records
+    have a leading batch axis; ``outcome`` (B, 4) gets (status, step, agent, records)."""
+    for b in prange(x0.shape[0]):
+        st, k, a, nrec = run_loop(
+            x0[b], plant[b], gust_gain[b], mixer, mixer_inv, omega_max, limited, nominal[b],
+            cid, cparams[b], cstate[b], work[b], ptr, idx, w, pin, offsets,
+            leader_base, leader_terms, gust_base, gust_terms, gust_on,
+            wind[b], wind_dt, wind_stream[b], kd[b], dt, n_steps, ctrl_every, rec_every,
+            cos_tilt_limit, ground_z, flyaway,
+            rec_x[b], rec_u[b], rec_att[b], rec_omega[b], rec_wind[b], rec_leader[b],
+            rec_cvar[b], cvar_idx)
+        outcome[b, 0], outcome[b, 1], outcome[b, 2], outcome[b, 3] = st, k, a, nrec
+
+
+def simulate_batch(setups: list[SimulationSetup]) -> list[SimulationResult]:
+    """Run B setups of one structure as one compiled call over all cores.
+
+    The runs may differ in seed, parametric uncertainty, initial state, wind and controller
+    gains; they must share the formation, the controller, the leader and gust model and the
+    timing. Run for run, the results equal those of :func:`simulate`. ``wall_time_s`` of each
+    result is the batch's wall time divided by B.
+    """
+    if not setups:
+        return []
+    per_run = [_loop_arguments(s) for s in setups]
+    first = per_run[0]
+    for b, args in enumerate(per_run[1:], start=1):
+        for key, value in args.items():
+            ref = first[key]
+            same = (np.shape(value) == np.shape(ref) if key in _PER_RUN
+                    else np.array_equal(value, ref))
+            if not same:
+                raise ValueError(f"batch run {b} differs from run 0 in {key!r}: a batch needs "
+                                 "one scenario structure (formation, controller, timing)")
+    args = {k: (np.ascontiguousarray(np.stack([a[k] for a in per_run])) if k in _PER_RUN
+                else v) for k, v in first.items()}
+    rec = _record_arrays(setups[0], (len(setups),))
+    outcome = np.zeros((len(setups), 4), dtype=np.int64)
+    run_batch_loop(*{**args, "n_steps": 0}.values(), *rec.values(), outcome)  # compile first
+    t0 = time.perf_counter()
+    run_batch_loop(*args.values(), *rec.values(), outcome)
+    wall = (time.perf_counter() - t0) / len(setups)
+    results = []
+    for b, setup in enumerate(setups):
+        rec_b = {k: v[b] for k, v in rec.items() if k != "cvar_idx"}
+        results.append(_result(setup, rec_b, *outcome[b], wall))
+    return results

@@ -76,6 +76,8 @@ def sum_of_sines(base, terms, t, out):
         acc = 0.0
         for k in range(terms.shape[1]):
             amp, w, ph = terms[a, k, 0], terms[a, k, 1], terms[a, k, 2]
+            if amp == 0.0:  # zero padding
+                continue
             arg = w * t + ph
             s, c = math.sin(arg), math.cos(arg)
             p += amp * s

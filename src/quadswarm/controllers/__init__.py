@@ -23,7 +23,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from .._jit import jit
-from . import abrinftsmc, openloop
+from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 
 __all__ = ["REGISTRY", "ControllerSpec", "controller_step", "get_controller"]
 
@@ -62,6 +62,18 @@ REGISTRY: dict[str, ControllerSpec] = {
         "open-loop", 1, "constant inputs or hover trim, no feedback (tests and trim checks)",
         openloop.OpenLoopOptions, openloop.build, 0, [],
     ),
+    "pcfsmc": ControllerSpec(
+        "pcfsmc", 2, "baseline [35], reconstructed: predictor-based constrained fixed-time SMC",
+        pcfsmc.PCFSMCOptions, pcfsmc.build, pcfsmc.WORK.size, pcfsmc.RECORDED,
+    ),
+    "drfc": ControllerSpec(
+        "drfc", 3, "baseline [34], reconstructed: distributed first-order SMC, boundary layer",
+        drfc.DRFCOptions, drfc.build, drfc.WORK.size, drfc.RECORDED,
+    ),
+    "pid": ControllerSpec(
+        "pid", 4, "classical cascaded PID (PX4-style), on the consensus error",
+        pid.PIDOptions, pid.build, pid.WORK.size, pid.RECORDED,
+    ),
 }
 
 
@@ -84,3 +96,12 @@ def controller_step(cid, t, x, leader, ptr, idx, w, pin, offsets, nominal, param
     elif cid == 1:
         openloop.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
                       period, u_out, att_out, work)
+    elif cid == 2:
+        pcfsmc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
+                    period, u_out, att_out, work)
+    elif cid == 3:
+        drfc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
+                  period, u_out, att_out, work)
+    elif cid == 4:
+        pid.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
+                 period, u_out, att_out, work)

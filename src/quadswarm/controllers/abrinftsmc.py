@@ -139,22 +139,14 @@ RECORDED = [
 ]
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
 
-_p, _s = PARAMS.offset, STATE.offset
-K_XI, A1, B1, A2, B2, LAM = _p["k_xi"], _p["alpha1"], _p["beta1"], _p["alpha2"], _p["beta2"], _p["lam"]
-K1_0, K2_0, G1, G2, EPS = _p["k1"], _p["k2"], _p["gamma1"], _p["gamma2"], _p["eps"]
-K_ETA, A1E, B1E, A2E, B2E = (_p["k_eta"], _p["alpha1_eta"], _p["beta1_eta"], _p["alpha2_eta"],
-                             _p["beta2_eta"])
-LAM_E, K1E_0, K2E_0, G1E, G2E, EPS_E = (_p["lam_eta"], _p["k1_eta"], _p["k2_eta"],
-                                        _p["gamma1_eta"], _p["gamma2_eta"], _p["eps_eta"])
-LEAK, FILT, WN, ZETA, FILTERED = _p["leak"], _p["filter"], _p["omega_n"], _p["zeta"], _p["filtered"]
-ACCEL, ATAN2, VFLOOR, TILT, PSI_D = _p["accel_mode"], _p["atan2"], _p["vfloor"], _p["tilt_max"], _p["psi_d"]
-SWEEPS, TOL = _p["sweeps"], _p["tol"]
-S_I1, S_I2, S_K1, S_K2 = _s["i1"], _s["i2"], _s["k1"], _s["k2"]
-S_J1, S_J2, S_Q1, S_Q2 = _s["j1"], _s["j2"], _s["q1"], _s["q2"]
-S_FP, S_FV, S_F = _s["filter_pos"], _s["filter_vel"], _s["f"]
-WORK = Layout(("e2", 3), ("sigma", 3), ("s", 3), ("deg", 1), ("own", 3), ("e1", 3),
+(K_XI, A1, B1, A2, B2, LAM, K1_0, K2_0, G1, G2, EPS, K_ETA, A1E, B1E, A2E, B2E, LAM_E, K1E_0,
+ K2E_0, G1E, G2E, EPS_E, LEAK, FILT, WN, ZETA, FILTERED, ACCEL, ATAN2, VFLOOR, TILT, PSI_D,
+ SWEEPS, TOL) = PARAMS.offset.values()
+S_I1, S_I2, S_K1, S_K2, S_J1, S_J2, S_Q1, S_Q2, S_FP, S_FV, S_F = STATE.offset.values()
+WORK = Layout(("rate1", 3), ("rate2", 3), ("s", 3), ("deg", 1), ("own", 3), ("e1", 3),
               ("de1", 3), ("nu_ref", 3))
-"""Per-agent scratch of one control step (no allocation inside the loop)."""
+"""Per-agent scratch of one control step (no allocation inside the loop): the two surface
+integrands α e + β sig(e) (eq 26), s, d_i, the agent's own part of f, e1, ė1, Σ a_ij ν_j."""
 W_OWN, W_DEG, W_E1, W_DE1, W_NU = (WORK.offset[k] for k in ("own", "deg", "e1", "de1", "nu_ref"))
 
 
@@ -199,7 +191,8 @@ def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out,
     deg = work[:, W_DEG]
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
     for i in range(n):
-        e1, de1, nu_ref = work[i, W_E1 : W_E1 + 3], work[i, W_DE1 : W_DE1 + 3], work[i, W_NU : W_NU + 3]
+        e1, de1 = work[i, W_E1 : W_E1 + 3], work[i, W_DE1 : W_DE1 + 3]
+        nu_ref = work[i, W_NU : W_NU + 3]
         d = formation_errors(i, x, leader, ptr, idx, w, pin, offsets, e1, de1, nu_ref)
         deg[i] = d
         for a in range(3):
@@ -207,13 +200,11 @@ def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out,
             e2 = x[i, 3 + a] - (nu_ref[a] - kxi * e1[a]) / d
             sg = e2 + cs[i, S_I1 + a]
             s = sg + cs[i, S_I2 + a]
-            work[i, a], work[i, 3 + a], work[i, 6 + a] = e2, sg, s
-            own[i, a] = (
-                (pin[i] * leader[2, a] - kxi * de1[a]) / d
-                - power_rate(e2, p[A1 + a], p[B1 + a], lam, eps)
-                - power_rate(sg, p[A2 + a], p[B2 + a], lam, eps)
-                + reaching_law(s, cs[i, S_K1 + a], cs[i, S_K2 + a], lam, eps)
-            )
+            r1 = power_rate(e2, p[A1 + a], p[B1 + a], lam, eps)
+            r2 = power_rate(sg, p[A2 + a], p[B2 + a], lam, eps)
+            work[i, a], work[i, 3 + a], work[i, 6 + a] = r1, r2, s
+            own[i, a] = ((pin[i] * leader[2, a] - kxi * de1[a]) / d - r1 - r2
+                         + reaching_law(s, cs[i, S_K1 + a], cs[i, S_K2 + a], lam, eps))
     f = cs[:, S_F : S_F + 3]
     neighbour_accelerations(own, ptr, idx, w, deg, int(p[ACCEL]), f, int(p[SWEEPS]), p[TOL])
     filt = p[FILT : FILT + 6].reshape((2, 3))
@@ -241,18 +232,15 @@ def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out,
             sge = e2e + cs[i, S_J1 + a]
             se = sge + cs[i, S_J2 + a]
             coupling = f_eta0 if a == 0 else (f_eta1 if a == 1 else f_eta2)
-            ctrl = (
-                ddref - keta * de1e
-                - power_rate(e2e, p[A1E + a], p[B1E + a], lam_e, eps_e)
-                - power_rate(sge, p[A2E + a], p[B2E + a], lam_e, eps_e)
-                - coupling
-                + reaching_law(se, cs[i, S_Q1 + a], cs[i, S_Q2 + a], lam_e, eps_e)
-            )
+            r1 = power_rate(e2e, p[A1E + a], p[B1E + a], lam_e, eps_e)
+            r2 = power_rate(sge, p[A2E + a], p[B2E + a], lam_e, eps_e)
+            ctrl = (ddref - keta * de1e - r1 - r2 - coupling
+                    + reaching_law(se, cs[i, S_Q1 + a], cs[i, S_Q2 + a], lam_e, eps_e))
             inertia = jx if a == 0 else (jy if a == 1 else jz)
             u_out[i, 1 + a] = inertia * ctrl
             # advance the inner-loop states over the control period
-            cs[i, S_J1 + a] += period * power_rate(e2e, p[A1E + a], p[B1E + a], lam_e, eps_e)
-            cs[i, S_J2 + a] += period * power_rate(sge, p[A2E + a], p[B2E + a], lam_e, eps_e)
+            cs[i, S_J1 + a] += period * r1
+            cs[i, S_J2 + a] += period * r2
             dq1, dq2 = adaptive_gain_rates(se, p[G1E + a], p[G2E + a], lam_e, p[LEAK],
                                            cs[i, S_Q1 + a], cs[i, S_Q2 + a],
                                            p[K1E_0 + a], p[K2E_0 + a])
@@ -262,9 +250,9 @@ def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out,
             cs[i, S_FP + a], cs[i, S_FV + a] = fp, fv
         # advance the outer-loop states
         for a in range(3):
-            e2, sg, s = work[i, a], work[i, 3 + a], work[i, 6 + a]
-            cs[i, S_I1 + a] += period * power_rate(e2, p[A1 + a], p[B1 + a], lam, eps)
-            cs[i, S_I2 + a] += period * power_rate(sg, p[A2 + a], p[B2 + a], lam, eps)
+            r1, r2, s = work[i, a], work[i, 3 + a], work[i, 6 + a]
+            cs[i, S_I1 + a] += period * r1
+            cs[i, S_I2 + a] += period * r2
             dk1, dk2 = adaptive_gain_rates(s, p[G1 + a], p[G2 + a], lam, p[LEAK],
                                            cs[i, S_K1 + a], cs[i, S_K2 + a],
                                            p[K1_0 + a], p[K2_0 + a])

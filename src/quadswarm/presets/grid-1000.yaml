@@ -1,0 +1,37 @@
+description: "1000 followers on a 3 m square grid, 4-neighbour lattice graph, every follower also hears the leader; a large-team speed case"
+# Not from the paper: the scaling case of docs/performance.md. Cost per step is linear in
+# agents and edges (sparse neighbour lists); neighbour accelerations use the previous step's
+# commands (one sparse pass) instead of the Gauss-Seidel solve, and the record is 10 Hz to
+# keep memory bounded.
+duration_s: 10.0
+dt_s: 0.001
+record_period_s: 0.1
+seed: 1000
+uncertainty:
+  random_mass: [-0.2, 0.2]
+  random_inertia: [-0.2, 0.2]
+formation:
+  shape: grid
+  n_agents: 1000
+  spacing_m: 3.0
+  graph: grid
+  pinned_agents: all
+initial:
+  random_spread_m: 0.5
+leader:
+  type: circle
+  radius_m: 2.5
+  omega_rad_s: 0.2
+  altitude_m: 3.0
+disturbances:
+  gusts:
+    model: paper-eq62
+    on_s: 5.0
+controller: abrinftsmc
+controller_options:
+  abrinftsmc:
+    neighbour_acceleration: delayed
+safety:
+  flyaway_m: 500.0
+metrics:
+  transient_s: 8.0
