@@ -141,3 +141,19 @@ def test_invalid_parameters_rejected(field, value):
 def test_unknown_override_rejected():
     with pytest.raises(ValueError, match="unknown vehicle parameter"):
         F450.with_overrides(wingspan=1.0)
+
+
+def test_mixer_limits_keep_torque_priority():
+    m = mixer_matrix(F450)
+    inv = np.linalg.inv(m)
+    u_out, omega = np.zeros(4), np.zeros(4)
+    # too much thrust with a moderate roll torque: thrust is cut, the torque is kept
+    apply_mixer(np.array([50.0, 0.5, 0.0, 0.0]), m, inv, F450.rotor_speed_max_radps, True,
+                u_out, omega)
+    assert np.all(omega <= F450.rotor_speed_max_radps + 1e-9) and np.all(omega >= 0)
+    assert u_out[1] == pytest.approx(0.5) and u_out[0] < 36.0
+    # a torque beyond the whole speed range is scaled down, its direction kept
+    apply_mixer(np.array([18.0, 50.0, 0.0, 0.0]), m, inv, F450.rotor_speed_max_radps, True,
+                u_out, omega)
+    assert 0 < u_out[1] < 50.0 and abs(u_out[2]) < 1e-9
+    assert omega.max() == pytest.approx(F450.rotor_speed_max_radps) and omega.min() == 0

@@ -10,8 +10,9 @@ The protocol is written out in ``docs/baselines.md``; in short:
 3. For every grid point of a baseline: admissible if the run is ok, every agent/axis settles,
    and the peak thrust is ≤ P_ref (no more actuator authority than the reference).
 4. Choice: the admissible point whose settling profile is closest to the reference's,
-   D = mean_ij |T_ij − T_ref,ij|; points within 0.05 s of the best D are ranked by peak
-   thrust, then by the torque chattering index.
+   D = mean_ij |T_ij − T_ref,ij|; points within 0.01 s (one record step) of the best D are
+   ranked by peak thrust, then by the torque chattering index, then by grid order (smallest
+   gains first).
 
 The chosen gains are the defaults of the options models; ``--check`` verifies that they are.
 ``--compare`` then runs the full paper-s1 and paper-s2 scenarios (as shipped, 100 s) with every
@@ -38,7 +39,7 @@ from quadswarm.controllers import get_controller
 from quadswarm.metrics import compute_metrics
 from quadswarm.simulator import simulate
 
-TIE_S = 0.05  # settling times this close to the best count as equal
+TIE_S = 0.01  # profile distances this close to the best count as equal (one record step)
 
 
 def tuning_case(duration_s: float) -> Scenario:
@@ -92,9 +93,24 @@ def summary(scenario: Scenario, controller: str, options: dict[str, Any] | None 
 
 def pcfsmc_grid():
     for alpha, k, h in itertools.product((0.5, 1.0, 1.5, 2.0, 3.0, 4.0),
-                                         (1.0, 2.0, 4.0, 8.0, 16.0),
-                                         (0.05, 0.1, 0.2, 0.4, 0.8)):
-        yield {"alpha1": alpha, "alpha2": alpha, "k1": k, "k2": k, "horizon_s": h}
+                                         (0.5, 1.0, 2.0, 4.0, 8.0),
+                                         (0.02, 0.05, 0.1, 0.2, 0.4)):
+        o = {"alpha1": alpha, "alpha2": alpha, "k1": k, "k2": k, "horizon_s": h}
+        if fixed_time_active(o):
+            yield o
+
+
+def fixed_time_active(values: dict[str, Any]) -> bool:
+    """True when the PCFSMC fixed-time reaching law acts for some s.
+
+    The horizon bound replaces the law by ṡ = −s/h wherever h (k1 |s|^(a−1) + k2 |s|^(b−1))
+    > 1; if that holds for every s the design is a linear reaching law, not fixed-time, and is
+    not admitted. The minimum over |s| is at |s|* = [k1 (1 − a) / (k2 (b − 1))]^(1/(b − a)).
+    """
+    o = get_controller("pcfsmc").options(values)
+    k1, k2 = (float(v if isinstance(v, float | int) else min(v)) for v in (o.k1, o.k2))
+    star = (k1 * (1 - o.a) / (k2 * (o.b - 1))) ** (1 / (o.b - o.a))
+    return o.horizon_s * (k1 * star ** (o.a - 1) + k2 * star ** (o.b - 1)) < 1.0
 
 
 def drfc_grid():
@@ -110,7 +126,7 @@ PID_BASE = {"kp_pos": (0.95, 0.95, 1.0), "kp_vel": (1.8, 1.8, 4.0), "ki_vel": (0
 
 
 def pid_grid():
-    for sp, sv, si in itertools.product((1.0, 1.5, 2.0, 2.5, 3.0), (1.0, 1.5, 2.0, 3.0),
+    for sp, sv, si in itertools.product((1.0, 1.5, 2.0, 2.5, 3.0), (1.0, 1.5, 2.0, 3.0, 4.0),
                                         (0.5, 1.0)):
         yield {
             "kp_pos": _scaled(PID_BASE["kp_pos"], sp),
@@ -144,7 +160,7 @@ def choose(rows: list[tuple[dict, dict]], ref: dict):
         return None, [], []
     best = min(profile_distance(s, ref) for _, s in ok)
     ties = [(o, s) for o, s in ok if profile_distance(s, ref) <= best + TIE_S]
-    ties.sort(key=lambda r: (r[1]["thrust_peak_N"], r[1]["chatter_torque"] or 0.0))
+    ties.sort(key=lambda r: (r[1]["thrust_peak_N"], r[1]["chatter_torque"] or 0.0))  # stable
     return ties[0], ok, ties
 
 

@@ -260,20 +260,33 @@ def plant_derivative(x, u, omega_r, accel_dist, p, out):
 def apply_mixer(u_cmd, mixer, mixer_inv, omega_max, limited, u_out, omega_out):
     """Rotor speeds from commanded inputs (eq 10 inverted), optionally with speed limits.
 
-    ``Ω² = M⁻¹ u``. With ``limited`` the squared speeds are clipped to ``[0, Ω_max²]`` and the
-    applied inputs recomputed as ``M Ω²``; otherwise the actuator is ideal (``u`` applied as
-    commanded, the paper's setting) and Ω = sqrt(max(Ω², 0)) is only reported.
-    Returns the residual rotor speed ω_r = Ω1 − Ω2 + Ω3 − Ω4 [rad/s].
+    ``Ω² = M⁻¹ u``. Without ``limited`` the actuator is ideal (``u`` applied as commanded, the
+    paper's setting) and Ω = sqrt(max(Ω², 0)) is only reported. With ``limited`` the squared
+    speeds must lie in ``[0, Ω_max²]``; as in common flight stacks the torques have priority:
+    the collective part (the same for all four rotors in an X configuration) is moved into the
+    feasible range first, and only if no collective fits are the torques scaled down. The
+    applied inputs are then ``M Ω²``. Returns the residual speed ω_r = Ω1 − Ω2 + Ω3 − Ω4.
     """
+    w2max = omega_max * omega_max
+    collective = mixer_inv[0, 0] * u_cmd[0]
+    lo, hi, tmin, tmax = -1e300, 1e300, 1e300, -1e300
     for r in range(4):
-        w2 = 0.0
-        for c in range(4):
-            w2 += mixer_inv[r, c] * u_cmd[c]
-        if w2 < 0.0:
-            w2 = 0.0
-        if limited and w2 > omega_max * omega_max:
-            w2 = omega_max * omega_max
-        omega_out[r] = math.sqrt(w2)
+        tp = 0.0
+        for c in range(1, 4):
+            tp += mixer_inv[r, c] * u_cmd[c]
+        omega_out[r] = tp  # torque part, for now
+        lo, hi = max(lo, -tp), min(hi, w2max - tp)
+        tmin, tmax = min(tmin, tp), max(tmax, tp)
+    scale = 1.0
+    if limited:
+        if lo <= hi:
+            collective = min(max(collective, lo), hi)
+        else:  # torques alone exceed the speed range: scale them to fit exactly
+            scale = w2max / (tmax - tmin)
+            collective = -scale * tmin
+    for r in range(4):
+        w2 = collective + scale * omega_out[r]
+        omega_out[r] = math.sqrt(w2) if w2 > 0.0 else 0.0
     for c in range(4):
         if limited:
             acc = 0.0
