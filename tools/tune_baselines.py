@@ -10,9 +10,9 @@ The protocol is written out in ``docs/baselines.md``; in short:
 3. For every grid point of a baseline: admissible if the run is ok, every agent/axis settles,
    and the peak thrust is ≤ P_ref (no more actuator authority than the reference).
 4. Choice: the admissible point whose settling profile is closest to the reference's,
-   D = mean_ij |T_ij − T_ref,ij|; points within 0.01 s (one record step) of the best D are
-   ranked by peak thrust, then by the torque chattering index, then by grid order (smallest
-   gains first).
+   D = mean_ij |T_ij − T_ref,ij|; points within 0.1 s of the best D (practically the same
+   speed) are ranked by peak thrust (0.1 N steps), then by the torque chattering index
+   (0.1 N m/s steps), then by grid order.
 
 The chosen gains are the defaults of the options models; ``--check`` verifies that they are.
 ``--compare`` then runs the full paper-s1 and paper-s2 scenarios (as shipped, 100 s) with every
@@ -39,7 +39,7 @@ from quadswarm.controllers import get_controller
 from quadswarm.metrics import compute_metrics
 from quadswarm.simulator import simulate
 
-TIE_S = 0.01  # profile distances this close to the best count as equal (one record step)
+TIE_S = 0.1  # profile distances this close to the best count as practically equal [s]
 
 
 def tuning_case(duration_s: float) -> Scenario:
@@ -141,6 +141,9 @@ def _scaled(v: tuple[float, ...], s: float) -> tuple[float, ...]:
 
 
 GRIDS = {"pcfsmc": pcfsmc_grid, "drfc": drfc_grid, "pid": pid_grid}
+SENSITIVITY = {"pcfsmc": ("k1", "k2"), "drfc": ("k", "switching_gain", "boundary_layer"),
+               "pid": ("ki_vel",)}
+"""Gains the nominal case hardly sees but a model error does (reported, not used to choose)."""
 
 
 def profile_distance(s: dict, ref: dict) -> float:
@@ -160,7 +163,8 @@ def choose(rows: list[tuple[dict, dict]], ref: dict):
         return None, [], []
     best = min(profile_distance(s, ref) for _, s in ok)
     ties = [(o, s) for o, s in ok if profile_distance(s, ref) <= best + TIE_S]
-    ties.sort(key=lambda r: (r[1]["thrust_peak_N"], r[1]["chatter_torque"] or 0.0))  # stable
+    ties.sort(key=lambda r: (round(r[1]["thrust_peak_N"], 1),  # stable: then grid order
+                             round(r[1]["chatter_torque"] or 0.0, 1)))
     return ties[0], ok, ties
 
 
@@ -207,6 +211,16 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
                   for t in ties]
         print(f"  {len(ties)} tied candidates; mean z error over the last 5 s with +20 % mass: "
               f"chosen {spread[0]:.4f} m, range [{min(spread):.4f}, {max(spread):.4f}] m")
+        keys = SENSITIVITY[name]
+        near = [(oo, ss) for oo, ss in ok
+                if all(_same(oo[k], o[k]) for k in o if k not in keys)
+                and profile_distance(ss, ref) <= profile_distance(s, ref) + 0.5]
+        print(f"  sensitivity to {', '.join(keys)} (other gains as chosen, D within 0.5 s of the "
+              "choice; not used to choose):")
+        for oo, ss in near:
+            z = summary(mass_case(duration_s), name, oo, transient)["z_error_end_m"]
+            print(f"    {dict((k, oo[k]) for k in keys)}: D={profile_distance(ss, ref):.3f} s  "
+                  f"T={ss['settling_max_s']:.2f} s  z error with +20 % mass {z:.4f} m")
         defaults = get_controller(name).options().model_dump()
         diff = {k: (defaults[k], v) for k, v in o.items()
                 if not _same(defaults[k], v)}

@@ -7,10 +7,10 @@ Python API::
     result.metrics, result.dataset
 """
 
-from .api import RunResult, run, write_run
+from .api import RunResult, run, run_batch, write_run
 from .config import Scenario, ScenarioError, build_setup, list_presets, load_scenario
 from .metrics import compute_metrics
-from .simulator import SimulationSetup, simulate
+from .simulator import SimulationSetup, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
@@ -24,6 +24,8 @@ __all__ = [
     "list_presets",
     "load_scenario",
     "run",
+    "run_batch",
     "simulate",
+    "simulate_batch",
     "write_run",
 ]

@@ -11,6 +11,7 @@ PNG figures.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,9 +21,9 @@ import xarray as xr
 from .config import Scenario, build_setup, load_scenario
 from .metrics import compute_metrics
 from .results import write_json, write_netcdf, write_text
-from .simulator import simulate
+from .simulator import SimulationResult, simulate, simulate_batch
 
-__all__ = ["RunResult", "run", "write_run"]
+__all__ = ["RunResult", "run", "run_batch", "write_run"]
 
 
 @dataclass
@@ -31,7 +32,7 @@ class RunResult:
 
     scenario: Scenario
     controller: str
-    dataset: xr.Dataset
+    dataset: xr.Dataset | None
     metrics: dict[str, Any]
     status: str
     message: str
@@ -62,18 +63,49 @@ def run(scenario: Scenario | str | Path, controller: str | None = None,
     **changes
         Top-level scenario fields to replace, e.g. ``duration_s=10, seed=3``.
     """
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    if changes:
-        sc = sc.with_changes(**changes)
+    sc = _scenario(scenario, changes)
     setup = build_setup(sc, controller)
-    sim = simulate(setup)
+    return _finish(sc, setup.controller.name, simulate(setup))
+
+
+def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
+              controller: str | None = None, *, chunk_size: int = 64,
+              keep_datasets: bool = True, **changes: Any) -> list[RunResult]:
+    """Simulate one scenario for many seeds as compiled batches on all cores.
+
+    Each seed gives its own parametric-uncertainty draws, initial spread and wind (see the
+    scenario's randomness contract); run for run the results equal :func:`run` with that
+    seed. Runs are processed ``chunk_size`` at a time, so memory stays bounded; with
+    ``keep_datasets=False`` only the metrics are kept (``dataset`` is ``None``), for large
+    Monte Carlo studies.
+    """
+    sc = _scenario(scenario, changes)
+    seeds = list(seeds)
+    out: list[RunResult] = []
+    for start in range(0, len(seeds), chunk_size):
+        chunk = [sc.with_changes(seed=s) for s in seeds[start : start + chunk_size]]
+        setups = [build_setup(c, controller) for c in chunk]
+        for c, setup, sim in zip(chunk, setups, simulate_batch(setups), strict=True):
+            result = _finish(c, setup.controller.name, sim)
+            if not keep_datasets:
+                result.dataset = None
+            out.append(result)
+    return out
+
+
+def _scenario(scenario: Scenario | str | Path, changes: dict[str, Any]) -> Scenario:
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    return sc.with_changes(**changes) if changes else sc
+
+
+def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
     mc = sc.metrics
     metrics = compute_metrics(
         sim.dataset, transient_s=mc.transient_s, wall_time_s=sim.wall_time_s,
         band_fraction=mc.settling_band, abs_floor_m=mc.settling_floor_m,
         reference=mc.settling_reference,
     )
-    return RunResult(sc, setup.controller.name, sim.dataset, metrics, sim.status, sim.message,
+    return RunResult(sc, controller, sim.dataset, metrics, sim.status, sim.message,
                      sim.wall_time_s)
 
 

@@ -1,0 +1,74 @@
+"""Batched runs equal single runs; the compiled and pure-Python paths agree; the cache works."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import quadswarm as qs
+from quadswarm.config import load_scenario
+
+VARIED = {"uncertainty": {"random_mass": [-0.3, 0.3], "random_inertia": [-0.3, 0.3]},
+          "initial": {"random_spread_m": 0.5, "positions_m": None}}
+
+
+def test_batch_equals_single_runs_run_for_run():
+    sc = load_scenario("paper-s2").with_changes(duration_s=4.0, **VARIED)
+    seeds = [3, 4, 5]
+    batch = qs.run_batch(sc, seeds, chunk_size=2)
+    for seed, b in zip(seeds, batch, strict=True):
+        single = qs.run(sc, seed=seed)
+        assert b.status == single.status and b.dataset.attrs["seed"] == seed
+        for var in ("position", "attitude", "control", "wind", "controller_state"):
+            np.testing.assert_array_equal(b.dataset[var].values, single.dataset[var].values)
+    # the draws really differ between seeds
+    assert not np.array_equal(batch[0].dataset.position.values, batch[1].dataset.position.values)
+
+
+def test_batch_rejects_mixed_structures():
+    a = qs.build_setup(load_scenario("paper-s1").with_changes(duration_s=1.0))
+    b = qs.build_setup(load_scenario("hexagon-6").with_changes(duration_s=1.0))
+    with pytest.raises(ValueError, match="one scenario structure"):
+        qs.simulate_batch([a, b])
+
+
+def test_metrics_only_batch_keeps_no_dataset():
+    out = qs.run_batch("paper-s1", [1, 2], duration_s=2.0, keep_datasets=False)
+    assert all(r.dataset is None and r.metrics["status"] == "ok" for r in out)
+
+
+SCRIPT = """
+import json, sys, numpy as np, quadswarm as qs
+r = qs.run(sys.argv[1], duration_s=float(sys.argv[2]))
+from quadswarm.simulator import run_loop
+stats = run_loop.stats if hasattr(run_loop, "stats") else None
+print(json.dumps({"x": r.dataset.position.values.tolist(),
+                  "att": r.dataset.attitude.values.tolist(),
+                  "misses": sum(stats.cache_misses.values()) if stats else -1,
+                  "hits": sum(stats.cache_hits.values()) if stats else -1}))
+"""
+
+
+def _subprocess_run(preset, duration, disable_jit):
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1" if disable_jit else "0"}
+    out = subprocess.run([sys.executable, "-c", SCRIPT, preset, str(duration)], env=env,
+                         capture_output=True, text=True, check=True, timeout=900)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("preset,duration", [("paper-s1", 16.0), ("paper-s2", 3.0)])
+def test_compiled_and_pure_python_paths_agree(preset, duration):
+    # paper-s1 past the gust switch-on at 15 s; paper-s2 through the transient in wind
+    compiled = _subprocess_run(preset, duration, disable_jit=False)
+    python = _subprocess_run(preset, duration, disable_jit=True)
+    np.testing.assert_allclose(compiled["x"], python["x"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(compiled["att"], python["att"], rtol=0, atol=1e-9)
+
+
+def test_second_process_loads_the_cache_instead_of_compiling():
+    _subprocess_run("paper-s1", 0.01, disable_jit=False)  # make sure the cache is filled
+    again = _subprocess_run("paper-s1", 0.01, disable_jit=False)
+    assert again["misses"] == 0 and again["hits"] >= 1
