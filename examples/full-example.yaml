@@ -42,6 +42,7 @@ formation:
     - [1, 0, 0]
     - [0, 1, 0]
   pinning: [1.0, 0.0, 0.0]       # b_i: only follower 1 hears the leader (paper-notes §2)
+  # pinned_agents: [1]           # the same by follower number (or all); not with pinning
 
 initial:
   positions_m: [[-1.0, 3.0, 0.01], [-1.0, -1.0, 0.01], [1.0, -3.0, 0.01]]

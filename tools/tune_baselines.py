@@ -141,7 +141,7 @@ def _scaled(v: tuple[float, ...], s: float) -> tuple[float, ...]:
 
 
 GRIDS = {"pcfsmc": pcfsmc_grid, "drfc": drfc_grid, "pid": pid_grid}
-SENSITIVITY = {"pcfsmc": ("k1", "k2"), "drfc": ("k", "switching_gain", "boundary_layer"),
+SENSITIVITY = {"pcfsmc": ("k1", "k2"), "drfc": ("switching_gain", "boundary_layer"),
                "pid": ("ki_vel",)}
 """Gains the nominal case hardly sees but a model error does (reported, not used to choose)."""
 

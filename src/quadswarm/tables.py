@@ -114,20 +114,24 @@ class Table:
     def best(self) -> tuple[frozenset[int], ...]:
         """Per column, the indices of the rows holding the lowest value (as displayed).
 
-        Only finished runs compete, and a column is marked only when at least two of them
-        have a value in it; ties are all marked.
+        Only finished runs compete. In a settling-time table "did not settle" competes as
+        the worst value; elsewhere a missing value does not compete. A column is marked only
+        when at least two rows compete and one of them has a value; ties are all marked.
         """
         out = []
         for k in range(len(self.columns)):
-            cand = {
-                i: float(_fmt(r.values[k], self.digits))
-                for i, r in enumerate(self.rows)
-                if r.ok and r.values[k] is not None
-            }
-            if len(cand) < 2:
+            cand = {}
+            for i, r in enumerate(self.rows):
+                if not r.ok:
+                    continue
+                if r.values[k] is not None:
+                    cand[i] = float(_fmt(r.values[k], self.digits))
+                elif self.kind == "settling_time":
+                    cand[i] = math.inf
+            low = min(cand.values(), default=math.inf)
+            if len(cand) < 2 or not math.isfinite(low):
                 out.append(frozenset())
                 continue
-            low = min(cand.values())
             out.append(frozenset(i for i, v in cand.items() if v == low))
         return tuple(out)
 
@@ -299,7 +303,7 @@ def to_csv(table: Table) -> str:
     lines = [",".join(["controller", "status", *table.columns])]
     for r in table.rows:
         cells = [_csv_quote(r.controller), _csv_quote(_row_status(r))]
-        for k, v in enumerate(r.values):
+        for v in r.values:
             if not r.ok:
                 cells.append(DIVERGED)
             elif v is None:
@@ -392,7 +396,8 @@ def to_latex(table: Table) -> str:
     notes = ["Bold: the lowest value of the column (among the runs that finished)."]
     notes += list(table.notes)
     for note in notes:
-        lines.append(f"\\multicolumn{{{n + 1}}}{{l}}{{\\footnotesize {tex_escape(note)}}} \\\\")
+        lines.append(f"\\multicolumn{{{n + 1}}}{{@{{}}p{{0.95\\linewidth}}@{{}}}}"
+                     f"{{\\footnotesize {tex_escape(note)}}} \\\\")
     lines.append(r"\end{tabular}")
     return "\n".join(lines) + "\n"
 

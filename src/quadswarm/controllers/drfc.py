@@ -64,10 +64,10 @@ class DRFCOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    c: PosGain3 = Field(1.5, description="surface slope c [1/s], per axis")
-    k: NonNegGain3 = Field(1.0, description="proportional reaching gain k [1/s]")
-    switching_gain: NonNegGain3 = Field(2.0, description="switching gain K [m/s²]")
-    boundary_layer: NonNegGain3 = Field(0.5, description="boundary layer Φ [m/s]; 0 = sign")
+    c: PosGain3 = Field(2.0, description="surface slope c [1/s], per axis")
+    k: NonNegGain3 = Field(0.5, description="proportional reaching gain k [1/s]")
+    switching_gain: NonNegGain3 = Field(4.0, description="switching gain K [m/s²]")
+    boundary_layer: NonNegGain3 = Field(1.0, description="boundary layer Φ [m/s]; 0 = sign")
     c_eta: PosGain3 = Field((20.0, 20.0, 5.0), description="attitude surface slope [1/s]")
     k_eta: NonNegGain3 = Field((20.0, 20.0, 5.0), description="attitude proportional gain")
     switching_gain_eta: NonNegGain3 = Field((5.0, 5.0, 1.0), description="[rad/s²]")

@@ -73,8 +73,8 @@ class PCFSMCOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     # outer (position) loop
-    alpha1: NonNegGain3 = Field(0.5, description="α1 of the surface, sig^p term, per axis")
-    alpha2: NonNegGain3 = Field(0.5, description="α2 of the surface, sig^q term, per axis")
+    alpha1: NonNegGain3 = Field(1.0, description="α1 of the surface, sig^p term, per axis")
+    alpha2: NonNegGain3 = Field(1.0, description="α2 of the surface, sig^q term, per axis")
     p: float = Field(0.7, gt=0.5, lt=1, description="surface exponent p, 0.5 < p < 1")
     q: float = Field(1.3, gt=1, description="surface exponent q > 1")
     patch_m: float = Field(0.05, gt=0, description="ε of the non-singular patch [m]")
@@ -82,7 +82,7 @@ class PCFSMCOptions(BaseModel):
     k2: NonNegGain3 = Field(1.0, description="k2 of the reaching law, sig^b term")
     a: float = Field(0.7, gt=0, lt=1, description="reaching exponent a < 1")
     b: float = Field(1.3, gt=1, description="reaching exponent b > 1")
-    horizon_s: float = Field(0.2, gt=0, description="prediction horizon h of the outer loop [s]")
+    horizon_s: float = Field(0.02, gt=0, description="prediction horizon h of the outer loop [s]")
     # inner (attitude) loop
     alpha1_eta: NonNegGain3 = Field((8.0, 8.0, 3.0), description="α1 of the attitude surfaces")
     alpha2_eta: NonNegGain3 = Field((4.0, 4.0, 1.0), description="α2 of the attitude surfaces")

@@ -58,10 +58,10 @@ class PIDOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    kp_pos: NonNegGain3 = Field(1.0, description="position P gain [1/s], per axis")
-    kp_vel: NonNegGain3 = Field((2.0, 2.0, 4.0), description="velocity P gain [1/s]")
-    ki_vel: NonNegGain3 = Field((0.4, 0.4, 2.0), description="velocity I gain [1/s²]")
-    kd_vel: NonNegGain3 = Field((0.2, 0.2, 0.0), description="velocity D gain [–]")
+    kp_pos: NonNegGain3 = Field((1.425, 1.425, 1.5), description="position P gain [1/s], per axis")
+    kp_vel: NonNegGain3 = Field((7.2, 7.2, 16.0), description="velocity P gain [1/s]")
+    ki_vel: NonNegGain3 = Field((0.8, 0.8, 4.0), description="velocity I gain [1/s²]")
+    kd_vel: NonNegGain3 = Field((0.8, 0.8, 0.0), description="velocity D gain [–]")
     integral_limit_mps2: NonNegGain3 = Field(5.0, description="|K_i,v ∫e_v| limit [m/s²]")
     kp_att: NonNegGain3 = Field((8.0, 8.0, 3.0), description="attitude P gain [1/s]")
     kp_rate: NonNegGain3 = Field((30.0, 30.0, 10.0), description="rate P gain [1/s]")
