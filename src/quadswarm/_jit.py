@@ -51,6 +51,11 @@ def jit(fn):
     return numba.njit(cache=True, error_model="numpy", nogil=True)(fn)
 
 
+def jit_inline(fn):
+    """Like :func:`jit`, inlined into its callers by numba (small hot helpers)."""
+    return numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")(fn)
+
+
 def jit_parallel(fn):
     """Like :func:`jit`, with ``numba.prange`` loops run on all cores."""
     return numba.njit(cache=True, error_model="numpy", nogil=True, parallel=True)(fn)

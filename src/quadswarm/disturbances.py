@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .trajectory import SumOfSines, sum_of_sines
 
 __all__ = ["no_gusts", "paper_gusts", "quadratic_drag", "wind_at"]
@@ -40,7 +40,7 @@ def no_gusts() -> SumOfSines:
     return SumOfSines(np.zeros((6, 2)), np.zeros((6, 1, 3)))
 
 
-@jit
+@jit_inline
 def gust_at(base, terms, t_on, t, scratch, out):
     """Gust accelerations (6,) at time ``t``: zero before ``t_on`` (eq 62 switched on)."""
     if t < t_on:
@@ -52,7 +52,7 @@ def gust_at(base, terms, t_on, t, scratch, out):
         out[k] = scratch[0, k]
 
 
-@jit
+@jit_inline
 def wind_at(wind, wind_dt, t, stream, out):
     """Total wind [m/s] of ``stream`` at time ``t``: linear interpolation of the series
     ``wind`` (n_samples, n_streams, 3) sampled every ``wind_dt`` seconds; held after its end."""
@@ -70,7 +70,7 @@ def wind_at(wind, wind_dt, t, stream, out):
         out[a] = (1.0 - w) * wind[k, stream, a] + w * wind[k + 1, stream, a]
 
 
-@jit
+@jit_inline
 def quadratic_drag(velocity, wind, kd, out):
     """Wind drag of eq 64 as accelerations [m/s²]: d = −K_d (ξ̇ − W)|ξ̇ − W| per axis.
 

@@ -27,7 +27,7 @@ import xarray as xr
 from numba import prange
 from pydantic import BaseModel
 
-from ._jit import jit, jit_parallel
+from ._jit import jit, jit_inline, jit_parallel
 from .controllers import ControllerSpec, controller_step
 from .disturbances import gust_at, quadratic_drag, wind_at
 from .graph import Formation
@@ -137,7 +137,7 @@ class SimulationResult:
         return self.status == "ok"
 
 
-@jit
+@jit_inline
 def swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust, wind, wind_dt, wind_stream, kd,
                      scratch, dx):
     """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent);
@@ -151,7 +151,7 @@ def swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust, wind, wind_dt, wi
         plant_derivative(x[i], u[i], omega_r[i], dist, plant[i], dx[i])
 
 
-@jit
+@jit_inline
 def axpy(out, x, a, k):
     """out = x + a k (elementwise, no temporaries)."""
     for i in range(x.shape[0]):
@@ -159,7 +159,7 @@ def axpy(out, x, a, k):
             out[i, j] = x[i, j] + a * k[i, j]
 
 
-@jit
+@jit_inline
 def rk4_combine(x, dt, k1, k2, k3, k4):
     """x += dt/6 (k1 + 2 k2 + 2 k3 + k4), in place."""
     h = dt / 6.0
@@ -168,7 +168,7 @@ def rk4_combine(x, dt, k1, k2, k3, k4):
             x[i, j] += h * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
 
 
-@jit
+@jit_inline
 def check_state(x, leader_pos, cos_tilt_limit, ground_z, flyaway):
     """Exit status of the stacked state: (status code, agent index)."""
     for i in range(x.shape[0]):

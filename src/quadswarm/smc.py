@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import math
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 __all__ = ["adaptive_gain_rates", "power_rate", "reaching_law", "saturation", "sig"]
 
 
-@jit
+@jit_inline
 def sig(x: float, lam: float, eps: float) -> float:
     """Power function sig^λ(x) = |x|^λ sign(x) (eqs 26, 29, 32, 36-39).
 
@@ -28,19 +28,19 @@ def sig(x: float, lam: float, eps: float) -> float:
     return math.copysign(abs(x) ** lam, x)
 
 
-@jit
+@jit_inline
 def power_rate(x: float, alpha: float, beta: float, lam: float, eps: float) -> float:
     """α x + β sig^λ(x): the integrand of the recursive surfaces (eqs 26, 38)."""
     return alpha * x + beta * sig(x, lam, eps)
 
 
-@jit
+@jit_inline
 def reaching_law(s: float, k1: float, k2: float, lam: float, eps: float) -> float:
     """Power-rate reaching term −k1 s − k2 sig^λ(s) (eqs 29, 36, 39)."""
     return -(k1 * s + k2 * sig(s, lam, eps))
 
 
-@jit
+@jit_inline
 def adaptive_gain_rates(s: float, gamma1: float, gamma2: float, lam: float, leak: float,
                         k1: float, k2: float, k1_ref: float, k2_ref: float):
     """Adaptive laws of eq 40: dk̂1/dt = γ1 |s|², dk̂2/dt = γ2 |s|^(λ+1).
@@ -54,7 +54,7 @@ def adaptive_gain_rates(s: float, gamma1: float, gamma2: float, lam: float, leak
     return dk1, dk2
 
 
-@jit
+@jit_inline
 def saturation(x: float, width: float) -> float:
     """Boundary-layer switching sat(x / width) ∈ [−1, 1] (sign(x) when ``width`` is 0)."""
     if width <= 0.0:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 __all__ = ["SumOfSines", "circle", "figure_eight", "hover", "sum_of_sines"]
 
@@ -64,7 +64,7 @@ class SumOfSines:
         return out
 
 
-@jit
+@jit_inline
 def sum_of_sines(base, terms, t, out):
     """Value, derivative and second derivative of a :class:`SumOfSines` at time ``t``.
 

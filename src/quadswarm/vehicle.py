@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 __all__ = [
     "QuadParams",
@@ -212,7 +212,7 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
     return r
 
 
-@jit
+@jit_inline
 def plant_derivative(x, u, omega_r, accel_dist, p, out):
     """Right-hand side of eq 11 for one agent, written into ``out`` (12,).
 
@@ -256,7 +256,7 @@ def plant_derivative(x, u, omega_r, accel_dist, p, out):
     out[11] += accel_dist[5]
 
 
-@jit
+@jit_inline
 def apply_mixer(u_cmd, mixer, mixer_inv, omega_max, limited, u_out, omega_out):
     """Rotor speeds from commanded inputs (eq 10 inverted), optionally with speed limits.
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from .._jit import jit
+from .._jit import jit, jit_inline
 
 N_NOMINAL = 5
 NOM_MASS, NOM_JX, NOM_JY, NOM_JZ, NOM_G = 0, 1, 2, 3, 4
@@ -54,7 +54,7 @@ def nominal_vector(mass_kg: float, inertia_kgm2, gravity_mps2: float) -> np.ndar
     return np.array([mass_kg, *inertia_kgm2, gravity_mps2], dtype=float)
 
 
-@jit
+@jit_inline
 def formation_errors(i, x, leader, ptr, idx, w, pin, offsets, e1, de1, nu_ref):
     """Consensus formation error of eq 18 for agent ``i`` and the neighbour velocity sum.
 
@@ -124,7 +124,7 @@ def neighbour_accelerations(own, ptr, idx, w, deg, mode, f, max_sweeps, tol):
     return max_sweeps
 
 
-@jit
+@jit_inline
 def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att_out):
     """Total thrust and desired roll/pitch from the commanded acceleration f (eq 33).
 
@@ -168,7 +168,7 @@ def command_filter_matrices(omega_n: float, zeta: float, period_s: float) -> np.
     return e[:2, :]
 
 
-@jit
+@jit_inline
 def command_filter_step(phi_gamma, pos, vel, ref):
     """Advance one filter channel by one period; returns the new (x_f, ẋ_f)."""
     p = phi_gamma[0, 0] * pos + phi_gamma[0, 1] * vel + phi_gamma[0, 2] * ref

@@ -106,7 +106,8 @@ class PCFSMCOptions(BaseModel):
     attitude_filter_omega_rad_s: float = Field(100.0, gt=0)
     attitude_filter_zeta: float = Field(1.0, gt=0)
     neighbour_acceleration: NeighbourAcceleration = Field(
-        "delayed", description="ν̇_j: previous step's (capped) f_j, solved, or zero")
+        "solve", description="ν̇_j: neighbours' commanded f (solved, as ABRINFTSMC), "
+        "previous step's (capped) f_j, or zero")
     yaw_reference_rad: float = 0.0
     solve_max_sweeps: int = Field(200, ge=1)
     solve_tolerance: float = Field(1e-12, gt=0)

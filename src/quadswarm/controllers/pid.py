@@ -59,9 +59,9 @@ class PIDOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     kp_pos: NonNegGain3 = Field((1.425, 1.425, 1.5), description="position P gain [1/s], per axis")
-    kp_vel: NonNegGain3 = Field((7.2, 7.2, 16.0), description="velocity P gain [1/s]")
-    ki_vel: NonNegGain3 = Field((0.8, 0.8, 4.0), description="velocity I gain [1/s²]")
-    kd_vel: NonNegGain3 = Field((0.8, 0.8, 0.0), description="velocity D gain [–]")
+    kp_vel: NonNegGain3 = Field((5.4, 5.4, 12.0), description="velocity P gain [1/s]")
+    ki_vel: NonNegGain3 = Field((0.6, 0.6, 3.0), description="velocity I gain [1/s²]")
+    kd_vel: NonNegGain3 = Field((0.6, 0.6, 0.0), description="velocity D gain [–]")
     integral_limit_mps2: NonNegGain3 = Field(5.0, description="|K_i,v ∫e_v| limit [m/s²]")
     kp_att: NonNegGain3 = Field((8.0, 8.0, 3.0), description="attitude P gain [1/s]")
     kp_rate: NonNegGain3 = Field((30.0, 30.0, 10.0), description="rate P gain [1/s]")
@@ -78,7 +78,8 @@ class PIDOptions(BaseModel):
     attitude_filter_omega_rad_s: float = Field(100.0, gt=0)
     attitude_filter_zeta: float = Field(1.0, gt=0)
     neighbour_acceleration: NeighbourAcceleration = Field(
-        "delayed", description="feed-forward ν̇_j: previous step's f_j, solved, or zero")
+        "solve", description="ν̇_j: neighbours' commanded f (solved, as ABRINFTSMC), "
+        "previous step's (capped) f_j, or zero")
     yaw_reference_rad: float = 0.0
     solve_max_sweeps: int = Field(200, ge=1)
     solve_tolerance: float = Field(1e-12, gt=0)
