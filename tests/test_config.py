@@ -1,6 +1,7 @@
 """Scenario files: presets as the paper sets them, validation, building."""
 
 import numpy as np
+import yaml
 import pytest
 
 from quadswarm.config import ScenarioError, build_setup, list_presets, load_scenario
@@ -90,3 +91,28 @@ def test_per_agent_and_random_uncertainty_reproducible():
     np.testing.assert_array_equal(a.plant, b.plant)
     c = build_setup(sc.with_changes(seed=5))
     assert not np.array_equal(a.plant[:, 1], c.plant[:, 1])
+
+
+@pytest.mark.parametrize("change,msg", [
+    ({"vehicle": {"overrides": {"mass_kg": [1.0]}}}, "mass_kg needs a number"),
+    ({"vehicle": {"overrides": {"inertia_kgm2": 0.03}}}, "inertia_kgm2 needs a list of 3"),
+    ({"vehicle": {"overrides": {"assumed": []}}}, "unknown vehicle parameter"),
+    ({"formation": {"n_agents": 5}}, "n_agents is 5"),
+    ({"record_period_s": 0.0015}, "whole multiple"),
+])
+def test_bad_values_caught_when_building(change, msg):
+    sc = load_scenario("paper-s1").with_changes(**change)
+    with pytest.raises(ScenarioError, match=msg):
+        build_setup(sc)
+
+
+@pytest.mark.parametrize("options,msg", [
+    ({"k_xi": -1.0}, "k_xi must be > 0"),
+    ({"beta2": [1.0, -2.0, 1.0]}, "beta2 must be >= 0"),
+    ({"vertical_accel_floor_mps2": -1.0}, "must be > 0"),
+])
+def test_controller_option_ranges(tmp_path, options, msg):
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({"controller_options": {"abrinftsmc": options}}))
+    with pytest.raises(ScenarioError, match=msg):
+        load_scenario(str(f))

@@ -1,8 +1,11 @@
-"""Command-line interface: ``quadswarm scenarios``, ``quadswarm run``.
+"""Command-line interface: ``quadswarm scenarios``, ``controllers``, ``run``, ``compare``,
+``reproduce``.
 
 Bad input (unknown scenario or controller, malformed YAML, an invalid value, an existing
 output directory without ``--force``) gives one line on stderr and exit status 2. A run that
-diverges still writes its results, says so on stderr and exits with status 1.
+diverges still writes its results, says so on stderr and exits with status 1. In ``compare``
+and ``reproduce`` a diverged run is one of the results (its table rows say so): each is noted
+on stderr and the exit status stays 0.
 """
 
 from __future__ import annotations
@@ -91,6 +94,67 @@ def run_command(
     if not result.ok:
         typer.echo(f"quadswarm: run diverged: {result.message}", err=True)
         raise typer.Exit(1)
+
+
+@app.command("compare")
+def compare_command(
+    scenario: Annotated[str, typer.Argument(help="preset name or path to a scenario YAML")],
+    controllers: Annotated[str | None, typer.Option(
+        help="comma-separated controller names; default the study controllers that are "
+             "registered (abrinftsmc, pcfsmc, drfc, pid)")] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="output directory; default comparisons/<scenario>")] = None,
+    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
+    plots: Annotated[bool, typer.Option(help="write PNG figures")] = True,
+) -> None:
+    """Fly SCENARIO with every controller (the same seed, plant and disturbances) and write
+    the runs, the settling-time and RMSE tables (CSV, Markdown, LaTeX) and the comparison
+    figures."""
+    from .config import load_scenario
+    from .study import compare, resolve_controllers
+
+    try:
+        sc = load_scenario(scenario)
+        names = resolve_controllers(controllers)
+        out_dir = out or Path("comparisons") / sc.name
+        _prepare_out(out_dir, force)
+        result = compare(sc, names, out_dir, plots=plots, progress=True)
+    except (ScenarioError, UsageError, ValueError) as exc:
+        _fail(str(exc))
+    for name, r in result.runs.items():
+        typer.echo(f"{sc.name} / {name}: {r.status} ({r.message}); simulation wall time "
+                   f"{r.wall_time_s:.3f} s; results in {out_dir / name}")
+    typer.echo(f"tables: {', '.join(f'{k}.{{csv,md,tex}}' for k in result.tables)} in {out_dir}")
+    if result.figures:
+        typer.echo(f"comparison figures: {', '.join(p.name for p in result.figures.values())}"
+                   f" in {out_dir}")
+    _note_diverged(result)
+
+
+@app.command("reproduce")
+def reproduce_command(
+    out: Annotated[Path, typer.Option(help="output directory")] = Path("reproduction"),
+    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
+) -> None:
+    """Reproduce the paper's section VI: paper-s1, paper-s1-limited and paper-s2 with every
+    study controller; all figures, tables, an animation and a self-contained report.html."""
+    from .study import DEFAULT_SCENARIOS, reproduce
+
+    try:
+        _prepare_out(out, force)
+        report = reproduce(out, scenarios=DEFAULT_SCENARIOS, progress=True,
+                           command_line="quadswarm " + " ".join(sys.argv[1:]))
+    except (ScenarioError, UsageError, ValueError) as exc:
+        _fail(str(exc))
+    for name in DEFAULT_SCENARIOS:
+        typer.echo(f"{name}: runs, tables and figures in {out / name}")
+    typer.echo(f"report: {report}")
+
+
+def _note_diverged(result) -> None:
+    for name, r in result.runs.items():
+        if not r.ok:
+            typer.echo(f"quadswarm: note: {result.scenario.name} / {name}: {r.message}", err=True)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -258,8 +258,10 @@ def build_setup(scenario: Scenario, controller: str | None = None) -> Simulation
     any under ``controller_options``, still apply).
     """
     try:
-        return _build(scenario, controller or scenario.controller)
-    except (ValueError, KeyError) as exc:  # graph, vehicle or option errors
+        setup = _build(scenario, controller or scenario.controller)
+        setup.steps()  # timing multiples
+        return setup
+    except (ValueError, KeyError) as exc:  # graph, vehicle, timing or option errors
         raise ScenarioError(f"{scenario.name}: {exc}") from None
 
 
@@ -300,11 +302,17 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
 
 def build_formation(fc: FormationConfig) -> graph_mod.Formation:
     """Formation (graph + offsets) from its configuration."""
-    if fc.shape == "paper-triangle" and fc.graph == "paper-chain" and fc.n_agents in (None, 3):
+    if fc.shape == "paper-triangle" and fc.n_agents not in (None, 3):
+        raise ValueError(f"formation.n_agents is {fc.n_agents} but the paper-triangle "
+                         "formation has 3 followers")
+    if fc.shape == "paper-triangle" and fc.graph == "paper-chain":
         base = graph_mod.paper_triangle()
         return graph_mod.Formation(base.adjacency, _pinning(fc, 3), base.offsets_m)
     offsets = _offsets(fc)
     n = offsets.shape[0]
+    if fc.n_agents is not None and fc.n_agents != n:
+        raise ValueError(f"formation.n_agents is {fc.n_agents} but the {fc.shape} formation "
+                         f"has {n} followers")
     if fc.graph == "custom":
         if fc.adjacency is None:
             raise ValueError("formation.graph 'custom' needs formation.adjacency")

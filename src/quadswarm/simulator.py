@@ -101,7 +101,7 @@ class SimulationSetup:
     control_period_s: float
     record_period_s: float
     tilt_limit_rad: float = math.pi / 2
-    ground_z_m: float = -0.5
+    ground_z_m: float = -0.05
     flyaway_m: float = 100.0
     seed: int = 0
     attrs: dict[str, Any] = field(default_factory=dict)

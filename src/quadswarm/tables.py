@@ -43,6 +43,7 @@ __all__ = [
     "Win",
     "baseline_wins_text",
     "divergence_time",
+    "format_value",
     "rmse_table",
     "settling_table",
     "status_text",
@@ -276,8 +277,15 @@ def wins(table: Table, reference: str = "abrinftsmc") -> list[Win]:
 # --- formatting -----------------------------------------------------------------------------
 
 
+def format_value(v: float | None, digits: int = 3) -> str:
+    """``digits`` significant digits, fixed notation from 1e-4 to 1e6, else an exponent.
+
+    ``None`` gives an empty string (callers print their own marker).
+    """
+    return _fmt(v, digits)
+
+
 def _fmt(v: float | None, digits: int) -> str:
-    """``digits`` significant digits, fixed notation (no exponent) down to 1e-4."""
     if v is None:
         return ""
     if v == 0:

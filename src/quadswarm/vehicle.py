@@ -131,12 +131,23 @@ class QuadParams:
     def with_overrides(self, **values: object) -> QuadParams:
         """Copy with some fields replaced (validated again); overridden fields are no longer
         marked as assumed."""
-        unknown = set(values) - {f.name for f in fields(self)}
+        known = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "assumed"}
+        unknown = set(values) - set(known)
         if unknown:
             raise ValueError(f"unknown vehicle parameter(s): {', '.join(sorted(unknown))}")
-        tuples = {k: tuple(float(x) for x in v) for k, v in values.items() if isinstance(v, list)}
+        clean: dict[str, object] = {}
+        for name, value in values.items():
+            if isinstance(known[name], tuple):
+                if not (isinstance(value, list | tuple) and len(value) == len(known[name])):
+                    raise ValueError(f"vehicle parameter {name} needs a list of "
+                                     f"{len(known[name])} numbers, got {value!r}")
+                clean[name] = tuple(float(v) for v in value)
+            elif isinstance(value, int | float) and not isinstance(value, bool):
+                clean[name] = float(value)
+            else:
+                raise ValueError(f"vehicle parameter {name} needs a number, got {value!r}")
         assumed = tuple(a for a in self.assumed if a not in values)
-        return replace(self, **{**values, **tuples, "assumed": assumed})
+        return replace(self, **clean, assumed=assumed)
 
     def scaled(self, mass_factor: float = 0.0, inertia_factor: float = 0.0) -> QuadParams:
         """Parametric uncertainty of Remark 2: m (1 + p_m), J (1 + p_J)."""

@@ -30,7 +30,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .._jit import jit
 from ..smc import adaptive_gain_rates, power_rate, reaching_law
@@ -105,6 +105,20 @@ class ABRINFTSMCOptions(BaseModel):
     solve_max_sweeps: int = Field(200, ge=1, description="Gauss-Seidel sweeps for ν̇_j")
     solve_tolerance: float = Field(1e-12, gt=0, description="relative tolerance of that solve")
 
+    @model_validator(mode="after")
+    def _gains_positive(self) -> ABRINFTSMCOptions:
+        for name, info in type(self).model_fields.items():
+            if info.annotation is Gain3:
+                values = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+                strict = name in ("k_xi", "k_eta")
+                if np.any(values <= 0) if strict else np.any(values < 0):
+                    sign = "> 0" if strict else ">= 0"
+                    raise ValueError(f"{name} must be {sign}, got {getattr(self, name)}")
+        floor = self.vertical_accel_floor_mps2
+        if floor is not None and floor <= 0:
+            raise ValueError("vertical_accel_floor_mps2 must be > 0 (or null for no guard)")
+        return self
+
 
 LITERAL_OPTIONS = {
     "sig_form": "sign",
@@ -114,7 +128,8 @@ LITERAL_OPTIONS = {
     "attitude_filter_init": "zero",
 }
 """The most literal reading of the paper: sign-based sig, ``atan`` in eq 33, no guard, a
-40 rad/s command filter started at zero (paper-notes §10: diverges at about 1.2 s)."""
+40 rad/s command filter started at zero. paper-notes §10 saw it diverge at about 1.2 s; here
+on paper-s1 it diverges at 1.6 s (docs/abrinftsmc.md)."""
 
 PARAMS = Layout(
     ("k_xi", 3), ("alpha1", 3), ("beta1", 3), ("alpha2", 3), ("beta2", 3), ("lam", 1),
