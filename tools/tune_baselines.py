@@ -58,6 +58,10 @@ def _values(table: dict[str, dict[str, float | None]]) -> list[float | None]:
     return [v for row in table.values() for v in row.values()]
 
 
+def _max_or_none(values: list[float | None]) -> float | None:
+    return None if None in values or not values else max(values)
+
+
 def summary(scenario: Scenario, controller: str, options: dict[str, Any] | None = None,
             transient_s: float | None = None) -> dict[str, Any]:
     """Run one case and reduce its metrics to the numbers the protocol uses."""
@@ -77,7 +81,10 @@ def summary(scenario: Scenario, controller: str, options: dict[str, Any] | None 
         "status": r.status,
         "settling_max_s": None if None in settle else max(settle),
         "settling_all_s": settle,
+        "settled": f"{sum(v is not None for v in settle)}/{len(settle)}",
         "rmse_max_m": None if None in rmse else max(rmse),
+        "rmse_xy_max_m": _max_or_none([v for row in m["rmse_after_transient_m"].values()
+                                       for k, v in row.items() if k != "z"]),
         "adjacent_max_m": m["adjacent_distance_m"]["max_abs_error_after_transient"],
         "leader_max_m": m["leader_distance_m"]["max_abs_error_after_transient"],
         "thrust_peak_N": m["peak"]["thrust_N"],
@@ -204,7 +211,8 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
             continue
         o, s = chosen
         print(f"  chosen: {o}")
-        print("  " + "  ".join(f"{k}={_fmt(v)}" for k, v in s.items() if k != "settling_all_s"))
+        print("  " + "  ".join(f"{k}={_fmt(v)}" for k, v in s.items()
+                               if k not in ("settling_all_s", "settled")))
         # transparency only, not used for the choice: how the equally good nominal candidates
         # differ under the +20 % mass error of paper-s1
         spread = [summary(mass_case(duration_s), name, t[0], transient)["z_error_end_m"]
@@ -237,8 +245,8 @@ def _same(a: Any, b: Any) -> bool:
 
 def compare(names: list[str]) -> None:
     """Full paper scenarios, every controller with its defaults."""
-    cols = ("status", "settling_max_s", "rmse_max_m", "adjacent_max_m", "leader_max_m",
-            "z_error_end_m", "thrust_peak_N", "tilt_peak_deg")
+    cols = ("status", "settling_max_s", "settled", "rmse_max_m", "rmse_xy_max_m",
+            "adjacent_max_m", "leader_max_m", "z_error_end_m", "thrust_peak_N", "tilt_peak_deg")
     for preset in ("paper-s1", "paper-s2"):
         sc = load_scenario(preset)
         print(f"\n{preset} ({sc.duration_s:g} s, transient {sc.metrics.transient_s:g} s)")

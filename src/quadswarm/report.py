@@ -503,7 +503,7 @@ def _scenario_section(c) -> str:
     if win_lines:
         out.append("<p><strong>Where another controller wins:</strong></p><ul>"
                    + "".join(f"<li>{_e(x)}</li>" for x in win_lines) + "</ul>")
-    elif PROPOSED in c.runs and len(c.runs) > 1:
+    elif PROPOSED in c.runs and any(wins(t, PROPOSED) for t in c.tables.values()):
         out.append(f"<p>{_e(PROPOSED)} has the lowest value in every column with a "
                    "comparable value.</p>")
 
@@ -590,8 +590,9 @@ def _preset_comments(name: str) -> list[str]:
         text = (resources.files("quadswarm.presets") / f"{name}.yaml").read_text()
     except (FileNotFoundError, OSError):
         return []
-    return [line.lstrip("# ").rstrip() for line in text.splitlines()
-            if line.lstrip().startswith("#")]
+    lines = [line.strip().lstrip("#").strip() for line in text.splitlines()
+             if line.lstrip().startswith("#")]
+    return [" ".join(x for x in lines if x)] if any(lines) else []
 
 
 def _defaults_section(comparisons) -> str:

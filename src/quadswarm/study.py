@@ -443,8 +443,7 @@ def fig_compare_formation(datasets: Mapping[str, xr.Dataset], snapshots: int = 4
             ax3.set_xlim(*lim[0])
             ax3.set_ylim(*lim[1])
             ax3.set_zlim(*lim[2])
-            ax2.set_xlim(*lim[0])
-            ax2.set_ylim(*lim[1])
+        ax2.autoscale_view()
         ax2.set_aspect("equal", adjustable="datalim")
         ax2.grid(True, linewidth=0.4, alpha=0.5)
         ax3.set_title(_label(name, ds), fontsize="medium")
@@ -578,9 +577,10 @@ def fig_compare_distances(datasets: Mapping[str, xr.Dataset], *, title_prefix: s
             ax_adj.set_ylabel("adjacent distance [m]")
             ax_lead.set_ylabel("distance to leader [m]")
     first = next(iter(datasets.values()))
-    handles = pair_handles + _Agents(first).handles() + [
-        Line2D([], [], color="k", ls="--", lw=1.0, label="target")]
-    fig.legend(handles=handles, loc="outside right upper", fontsize="small")
+    target = Line2D([], [], color="k", ls="--", lw=1.0, label="target")
+    for ax, handles in ((axes[0][-1], pair_handles), (axes[1][-1], _Agents(first).handles())):
+        ax.legend(handles=[*handles, target], loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  fontsize="small")
     return fig
 
 

@@ -436,7 +436,7 @@ def to_html(table: Table, *, caption: bool = True) -> str:
         if not r.ok:
             out.append(f'<tr class="diverged"><th>{esc(r.controller)}</th>'
                        f'<td class="marker">{status}</td>'
-                       f'<td class="marker" colspan="{n}">{esc(DIVERGED)}: {esc(r.message)}'
+                       f'<td class="marker" colspan="{n}">{esc(r.message or DIVERGED)}'
                        "</td></tr>")
             continue
         cells = []

@@ -1,0 +1,74 @@
+"""report.html: one self-contained file with the tables, figures and provenance."""
+
+import re
+
+import pytest
+
+from quadswarm.config import load_scenario
+from quadswarm.report import markdown_to_html, write_report
+from quadswarm.study import compare
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rep")
+    sc = load_scenario("paper-s1").with_changes(duration_s=2)
+    c = compare(sc, ["abrinftsmc", "abrinftsmc-literal"], root / "s1", plots=True,
+                animation=True)
+    doc = root / "baselines.md"
+    doc.write_text("# Baselines\n\nReconstructed <b>by hand</b>.\n\n- PCFSMC\n- DRFC\n")
+    path = write_report([c], root / "report.html", command_line="pytest report",
+                        baselines_doc=doc)
+    return path, path.read_text(encoding="utf-8"), c
+
+
+def test_single_file_with_embedded_images(report):
+    path, html, c = report
+    assert path.is_file() and path.name == "report.html"
+    srcs = re.findall(r"<img\b[^>]*\bsrc=\"([^\"]*)\"", html)
+    assert len(srcs) >= 4 + 2 * 8  # comparison figures, animation, every run's figures
+    assert all(s.startswith(("data:image/png;base64,", "data:image/gif;base64,")) for s in srcs)
+    assert any(s.startswith("data:image/gif;base64,") for s in srcs)  # the animation
+
+
+def test_no_external_references(report):
+    _, html, _ = report
+    for attr in re.findall(r"\b(?:src|href|action|poster)=\"([^\"]*)\"", html):
+        assert attr.startswith(("data:", "#")), attr
+    assert not re.search(r"(?:src|href)\s*=\s*['\"]?\s*(?:https?:)?//", html)
+    assert "<script" not in html and "<link" not in html and "@import" not in html
+    assert "url(" not in html
+
+
+def test_tables_markers_and_provenance(report):
+    _, html, c = report
+    assert html.count('<table class="results">') == 3
+    assert "diverged at t = 1." in html  # the literal reading's row and status
+    assert "did not settle" in html  # 2 s is shorter than the settling time
+    assert "n/a" in html  # no samples after the 20 s transient
+    for text in ("Provenance", "numpy", "numba", "pytest report", "quadswarm",
+                 "scenario_yaml", "duration_s: 2.0", "ABRINFTSMCOptions",
+                 "sig_epsilon_position", "attitude_filter_omega_rad_s"):
+        assert text in html, text
+    assert not re.search(r"\bnan\b", re.sub(r"data:[^\"]+", "", html), re.I)
+
+
+def test_baselines_doc_rendered_escaped(report):
+    _, html, _ = report
+    assert "<h3>Baselines</h3>" in html
+    assert "&lt;b&gt;by hand&lt;/b&gt;" in html and "<b>by hand</b>" not in html
+    assert "<li>PCFSMC</li>" in html
+
+
+def test_markdown_subset():
+    md = ("## Title `x<y`\n\nSome **bold** and *it* text\ncontinued.\n\n1. one\n2. two\n\n"
+          "```python\nif a < b:\n    pass\n```\n\n| a | b |\n|---|---|\n| `c\\|d` | <i> |\n\n"
+          "See [the docs](https://example.org/x).\n")
+    h = markdown_to_html(md)
+    assert "<h2>Title <code>x&lt;y</code></h2>" in h
+    assert "<p>Some <strong>bold</strong> and <em>it</em> text continued.</p>" in h
+    assert "<ol>\n<li>one</li>\n<li>two</li>\n</ol>" in h
+    assert '<pre><code class="language-python">if a &lt; b:\n    pass</code></pre>' in h
+    assert "<td><code>c|d</code></td><td>&lt;i&gt;</td>" in h
+    assert "href" not in h and "the docs (https://example.org/x)" in h
+    assert markdown_to_html("# A", heading_offset=2) == "<h3>A</h3>"

@@ -1,0 +1,125 @@
+"""compare(): the fair protocol, the files it writes, and the CLI's bad-input cases."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from quadswarm.config import load_scenario
+from quadswarm.study import compare, default_controllers, resolve_controllers
+
+CONTROLLERS = ["abrinftsmc", "abrinftsmc-literal"]  # the second diverges at t ≈ 1.6 s
+
+
+def cli(*args, cwd=None):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.run([sys.executable, "-m", "quadswarm.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def comparison(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "s1"
+    steps = []
+    sc = load_scenario("paper-s1").with_changes(duration_s=3)
+    return compare(sc, CONTROLLERS, out, plots=True, progress=steps.append), steps
+
+
+def test_compare_writes_runs_tables_and_figures(comparison):
+    c, steps = comparison
+    out = c.out_dir
+    assert c.controllers == CONTROLLERS
+    for name in CONTROLLERS:
+        for f in ("timeseries.nc", "metrics.json", "scenario.yaml", "positions.png",
+                  "formation_errors.png", "distances.png"):
+            assert (out / name / f).is_file(), f"{name}/{f}"
+    for stem in ("settling_time", "rmse", "rmse_after_transient"):
+        for ext in ("csv", "md", "tex"):
+            assert (out / f"{stem}.{ext}").stat().st_size > 0
+    for key in ("formation", "errors", "distances", "overlay"):
+        assert c.figures[key] == out / f"compare_{key}.png"
+        assert c.figures[key].stat().st_size > 10_000
+    summary = json.loads((out / "comparison.json").read_text())
+    assert summary["runs"]["abrinftsmc-literal"]["status"] == "diverged"
+    assert not [p for p in out.rglob(".*")]  # no temporary files left
+    assert len(steps) == 2 * len(CONTROLLERS) + 2  # runs, writes, tables, figures
+
+
+def test_diverged_run_is_an_explicit_row(comparison):
+    c, _ = comparison
+    lines = (c.out_dir / "settling_time.csv").read_text().splitlines()
+    literal = next(line for line in lines if line.startswith("abrinftsmc-literal,"))
+    assert literal.startswith("abrinftsmc-literal,diverged at t = 1.")
+    assert "diverged at t = " in (c.out_dir / "rmse.md").read_text()
+    for f in c.out_dir.glob("*.*"):
+        if f.suffix in (".csv", ".md", ".tex"):
+            assert "nan" not in f.read_text().lower(), f.name
+
+
+def test_fair_protocol_same_scenario(comparison):
+    c, _ = comparison
+    a, b = (c.runs[n].dataset for n in CONTROLLERS)
+    assert a.attrs["seed"] == b.attrs["seed"] and a.attrs["dt_s"] == b.attrs["dt_s"]
+    strip = [line for line in a.attrs["scenario_yaml"].splitlines()
+             if not line.startswith("controller:")]
+    assert strip == [line for line in b.attrs["scenario_yaml"].splitlines()
+                     if not line.startswith("controller:")]
+    np.testing.assert_array_equal(a.position.isel(time=0), b.position.isel(time=0))
+    n = min(a.sizes["time"], b.sizes["time"])
+    np.testing.assert_array_equal(a.leader_position.isel(time=slice(0, n)),
+                                  b.leader_position.isel(time=slice(0, n)))
+
+
+def test_resolve_controllers():
+    assert resolve_controllers("abrinftsmc, abrinftsmc,pid") == ("abrinftsmc", "pid")
+    assert set(default_controllers()) <= {"abrinftsmc", "pcfsmc", "drfc", "pid"}
+    assert default_controllers()[0] == "abrinftsmc"
+    with pytest.raises(ValueError, match="unknown controller 'nope'"):
+        resolve_controllers(["abrinftsmc", "nope"])
+    with pytest.raises(ValueError, match="no controllers"):
+        resolve_controllers("")
+
+
+def test_compare_rejects_a_bad_zoom(tmp_path):
+    with pytest.raises(ValueError, match="zoom"):
+        compare("paper-s1", ["abrinftsmc"], tmp_path, zoom=(5.0, 1.0))
+
+
+@pytest.mark.parametrize("args,msg", [
+    (("compare", "paper-s1", "--controllers", "abrinftsmc,nope"), "unknown controller 'nope'"),
+    (("compare", "no-such-scenario"), "unknown scenario"),
+    (("compare", "paper-s1", "--controllers", ","), "no controllers"),
+])
+def test_cli_compare_bad_input(args, msg, tmp_path):
+    r = cli(*args, "--out", str(tmp_path / "out"), cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert msg in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert r.stderr.startswith("quadswarm: error: ")
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_existing_out_needs_force(tmp_path):
+    out = tmp_path / "taken"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    for args in (("compare", "paper-s1", "--controllers", "abrinftsmc", "--out", str(out)),
+                 ("reproduce", "--out", str(out))):
+        r = cli(*args)
+        assert r.returncode == 2 and "--force" in r.stderr and "Traceback" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert (out / "keep.txt").read_text() == "precious"
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_cli_compare_runs_and_says_where(tmp_path):
+    out = tmp_path / "cmp"
+    r = cli("compare", "paper-s1", "--controllers", "abrinftsmc", "--out", str(out),
+            "--no-plots")
+    assert r.returncode == 0, r.stderr
+    assert str(out) in r.stdout and "settling_time" in r.stdout
+    assert (out / "abrinftsmc" / "metrics.json").is_file()
+    assert (out / "rmse.tex").is_file() and not list(out.glob("*.png"))
