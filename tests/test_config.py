@@ -1,8 +1,8 @@
 """Scenario files: presets as the paper sets them, validation, building."""
 
 import numpy as np
-import yaml
 import pytest
+import yaml
 
 from quadswarm.config import ScenarioError, build_setup, list_presets, load_scenario
 

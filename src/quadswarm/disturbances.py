@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ._jit import jit, jit_inline
+from ._jit import jit_inline
 from .trajectory import SumOfSines, sum_of_sines
 
 __all__ = ["no_gusts", "paper_gusts", "quadratic_drag", "wind_at"]

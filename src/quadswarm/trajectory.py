@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit, jit_inline
+from ._jit import jit_inline
 
 __all__ = ["SumOfSines", "circle", "figure_eight", "hover", "sum_of_sines"]
 
