@@ -10,6 +10,7 @@ on stderr and the exit status stays 0.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -149,6 +150,11 @@ def reproduce_command(
     for name in DEFAULT_SCENARIOS:
         typer.echo(f"{name}: runs, tables and figures in {out / name}")
     typer.echo(f"report: {report}")
+    for name in DEFAULT_SCENARIOS:
+        summary = json.loads((out / name / "comparison.json").read_text())
+        for ctrl, r in summary["runs"].items():
+            if r["status"] != "ok":
+                typer.echo(f"quadswarm: note: {name} / {ctrl}: {r['message']}", err=True)
 
 
 def _note_diverged(result) -> None:

@@ -299,43 +299,73 @@ def _mean(values: Sequence[float | None]) -> float | None:
     return sum(vals) / len(vals) if vals else None
 
 
+def _others_text(runs, exclude: str) -> str:
+    return ", ".join(f"{n} {status_text(r.metrics)}" for n, r in runs.items() if n != exclude)
+
+
+def _restricted(table: Table, keep: Sequence[str]) -> Table:
+    """``table`` with only the rows of ``keep``."""
+    from dataclasses import replace
+
+    return replace(table, rows=tuple(r for r in table.rows if r.controller in keep))
+
+
 def _claims(c) -> list[tuple[str, str, str, str]]:
-    """(claim, the paper says, our numbers (HTML), verdict (HTML)) for one comparison."""
+    """(claim, the paper says, our numbers (HTML), verdict (HTML)) for one comparison.
+
+    Verdicts are against the paper's baselines (PCFSMC, DRFC) where they are in the
+    comparison, else against every other controller; the numbers list every controller, so
+    that a column won by any other controller (PID included) is named.
+    """
     runs = c.runs
     name = c.scenario.name
-    rows: list[tuple[str, str, str, str]] = []
-    baselines = [b for b in runs if b != PROPOSED]
+    in_paper = name in _PAPER_TABLES
+    suffix = "" if in_paper else " (no counterpart in the paper)"
+    others = [b for b in runs if b != PROPOSED]
+    rivals = [b for b in others if b in BASELINES_PAPER] or others
+    rivals_text = ", ".join(rivals)
     if PROPOSED not in runs:
-        return [("all claims", "ABRINFTSMC outperforms PCFSMC and DRFC",
-                 "abrinftsmc is not part of this comparison", _verdict("untestable",
-                                                                      "not testable"))]
+        return [("all claims" + suffix, "ABRINFTSMC outperforms PCFSMC and DRFC",
+                 "abrinftsmc is not part of this comparison",
+                 _verdict("untestable", "not testable"))]
     prop = runs[PROPOSED]
     if not prop.ok:
-        return [("all claims", "ABRINFTSMC reaches and keeps the formation",
-                 f"abrinftsmc {_e(status_text(prop.metrics))}: {_e(prop.message)}",
+        more = _others_text(runs, PROPOSED)
+        return [("all claims" + suffix, "ABRINFTSMC reaches and keeps the formation, "
+                 "more accurately than the baselines",
+                 f"abrinftsmc {_e(status_text(prop.metrics))}: {_e(prop.message)}"
+                 + (f"; the others: {_e(more)}" if more else ""),
                  _verdict("no", "does not hold here (abrinftsmc diverged)"))]
-    if not baselines:
+    rows: list[tuple[str, str, str, str]] = []
+    if not others:
         rows.append(("comparison", "ABRINFTSMC beats the baselines",
-                     "no baseline in this comparison", _verdict("untestable", "not testable")))
+                     "no other controller in this comparison",
+                     _verdict("untestable", "not testable")))
 
     tables: Mapping[str, Table] = c.tables
+    tab = _PAPER_TABLES.get(name, {})
+    st_ref = f" (Table {tab['settling_time']})" if tab else ""
+    rm_ref = f" (Table {tab['rmse']}; window unstated)" if tab else ""
     claim_text = {
         "settling_time": ("faster convergence", "“lower convergence times for all errors "
-                          "than the PCFSMC and DRFC controllers” (Tables 2, 4)"),
+                          f"than the PCFSMC and DRFC controllers”{st_ref}"),
         "rmse": ("lower RMSE", "“lower RMSE values compared to the PCFSMC and DRFC "
-                 "controllers” (Tables 3, 5; window unstated)"),
+                 f"controllers”{rm_ref}"),
         "rmse_after_transient": ("lower RMSE after the transient",
                                  "(the same claim, over the window after the transient)"),
     }
-    if baselines:
+    if others:
         for key, (claim, says) in claim_text.items():
             t = tables[key]
+            verdict_ws = wins(_restricted(t, [PROPOSED, *rivals]), PROPOSED)
+            v_lost = [w for w in verdict_ws if not w.reference_wins]
             ws = wins(t, PROPOSED)
             lost = [w for w in ws if not w.reference_wins]
-            won = len(ws) - len(lost)
-            detail = f"abrinftsmc best in {won} of {len(t.columns)} columns"
-            if len(ws) < len(t.columns):
-                detail += f" ({len(t.columns) - len(ws)} columns without a comparable value)"
+            won = len(verdict_ws) - len(v_lost)
+            detail = f"abrinftsmc best against {rivals_text} in {won} of {len(t.columns)} columns"
+            if len(verdict_ws) < len(t.columns):
+                detail += (f" ({len(t.columns) - len(verdict_ws)} columns without a comparable "
+                           "value)")
             if lost:
                 parts = []
                 for w in lost:
@@ -345,23 +375,25 @@ def _claims(c) -> list[tuple[str, str, str, str]]:
                         ref = NOT_SETTLED if t.kind == "settling_time" else NOT_AVAILABLE
                     parts.append(f"{w.column}: {', '.join(w.best)} "
                                  f"{format_value(w.best_value, t.digits)} vs {ref}")
-                detail += "; a baseline wins in " + "; ".join(parts)
-            if not ws:
+                detail += "; another controller wins in " + "; ".join(parts)
+            elif ws:
+                detail += f"; best of all {len(runs)} controllers in every compared column"
+            if not verdict_ws:
                 verdict = _verdict("untestable", "not testable (no comparable values)")
-            elif not lost:
+            elif not v_lost:
                 verdict = _verdict("holds", "holds")
             elif won:
                 verdict = _verdict("partly", "holds partly")
             else:
                 verdict = _verdict("no", "does not hold")
-            rows.append((claim, says, _e(detail), verdict))
+            rows.append((claim + suffix, says, _e(detail), verdict))
 
-    # altitude error of the baselines never returns to zero (scenario 1)
-    ra = tables["rmse_after_transient"]
-    st = tables["settling_time"]
+    # the baselines' altitude error never returns to zero (scenario 1), ABRINFTSMC's does
+    ra, st = tables["rmse_after_transient"], tables["settling_time"]
     z_cols = [k for k, (_, ax) in enumerate(ra.agents_axes) if ax == "z"]
-    if baselines and z_cols:
-        parts, keeps = [], True
+    if others and z_cols:
+        parts: list[str] = []
+        stats: dict[str, tuple[float | None, int]] = {}
         for r_ra, r_st in zip(ra.rows, st.rows, strict=True):
             if not r_ra.ok:
                 status = status_text({"status": r_ra.status, "message": r_ra.message})
@@ -369,28 +401,25 @@ def _claims(c) -> list[tuple[str, str, str, str]]:
                 continue
             mean_z = _mean([r_ra.values[k] for k in z_cols])
             unsettled = sum(r_st.values[k] is None for k in z_cols)
+            stats[r_ra.controller] = (mean_z, unsettled)
             parts.append(f"{r_ra.controller}: mean RMSE of e_z after the transient "
-                         f"{format_value(mean_z, 3) if mean_z is not None else NOT_AVAILABLE} m, "
+                         f"{format_value(mean_z) if mean_z is not None else NOT_AVAILABLE} m, "
                          f"e_z did not settle for {unsettled} of {len(z_cols)} agents")
-        prop_row = next(r for r in ra.rows if r.controller == PROPOSED)
-        prop_z = _mean([prop_row.values[k] for k in z_cols])
-        for r_ra in ra.rows:
-            if r_ra.controller == PROPOSED or not r_ra.ok:
-                continue
-            bz = _mean([r_ra.values[k] for k in z_cols])
-            if prop_z is None or bz is None or bz <= prop_z:
-                keeps = False
-        prop_st = next(r for r in st.rows if r.controller == PROPOSED)
-        prop_settles = all(prop_st.values[k] is not None for k in z_cols)
-        if prop_z is None:
-            verdict = _verdict("untestable", "not testable (no samples after the transient)")
-        elif keeps and prop_settles:
+        prop_z, prop_unsettled = stats.get(PROPOSED, (None, 0))
+        rival_stats = [stats[b] for b in rivals if b in stats]
+        rivals_stay = bool(rival_stats) and all(u > 0 for _, u in rival_stats)
+        prop_lower = prop_z is not None and all(z is not None and z > prop_z
+                                                for z, _ in rival_stats)
+        if prop_z is None or not rival_stats:
+            verdict = _verdict("untestable", "not testable (no comparable values after the "
+                                             "transient)")
+        elif rivals_stay and prop_unsettled == 0 and prop_lower:
             verdict = _verdict("holds", "holds")
-        elif keeps or prop_settles:
-            verdict = _verdict("partly", "holds partly")
+        elif prop_unsettled == 0 and prop_lower:
+            verdict = _verdict("partly", f"holds partly (some of {rivals_text} settle in z)")
         else:
             verdict = _verdict("no", "does not hold")
-        rows.append(("altitude error",
+        rows.append(("altitude error" + suffix,
                      "“the altitude formation errors of the PCFSMC and DRFC control methods "
                      "never reach zero”; ABRINFTSMC “maintains these errors at the zero origin”",
                      _e("; ".join(parts)), verdict))
@@ -406,26 +435,22 @@ def _claims(c) -> list[tuple[str, str, str, str]]:
         a = (r.metrics.get("adjacent_distance_m") or {}).get("max_abs_error_after_transient")
         b = (r.metrics.get("leader_distance_m") or {}).get("max_abs_error_after_transient")
         parts.append(f"{ctrl}: max |d − d*| after the transient "
-                     f"{format_value(a, 3) if a is not None else NOT_AVAILABLE} m (adjacent), "
-                     f"{format_value(b, 3) if b is not None else NOT_AVAILABLE} m (leader)")
+                     f"{format_value(a) if a is not None else NOT_AVAILABLE} m (adjacent), "
+                     f"{format_value(b) if b is not None else NOT_AVAILABLE} m (leader)")
     worst = [v for v in (adj.get("max_abs_error_after_transient"),
                          lead.get("max_abs_error_after_transient")) if v is not None]
     if len(worst) < 2:
         verdict = _verdict("untestable", "not testable (no samples after the transient)")
     elif max(worst) <= CLAIM_DISTANCE_TOL_M:
-        verdict = _verdict("holds", f"holds (within {CLAIM_DISTANCE_TOL_M:g} m)")
+        verdict = _verdict("holds", f"holds for abrinftsmc (within {CLAIM_DISTANCE_TOL_M:g} m)")
     else:
         verdict = _verdict("no", f"does not hold (beyond {CLAIM_DISTANCE_TOL_M:g} m)")
-    target_adj = adj.get("target")
-    target_lead = lead.get("target")
+    target_adj, target_lead = adj.get("target"), lead.get("target")
     targets = (f"{target_adj:.3g} m and {target_lead:.3g} m"
                if target_adj is not None and target_lead is not None else "their targets")
-    rows.append(("formation kept", f"adjacent and leader distances “converge rapidly to their "
-                 f"desired values of 3 meters and 1.73 meters … and remain constant” (here "
-                 f"{targets})", _e("; ".join(parts)), verdict))
-    if name not in _PAPER_TABLES:
-        rows = [(f"{claim} (no counterpart in the paper)", says, ours, v)
-                for claim, says, ours, v in rows]
+    rows.append(("formation kept" + suffix, "adjacent and leader distances “converge rapidly "
+                 "to their desired values of 3 meters and 1.73 meters … and remain constant” "
+                 f"(here {targets})", _e("; ".join(parts)), verdict))
     return rows
 
 

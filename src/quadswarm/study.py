@@ -93,6 +93,10 @@ PAPER_ZOOM = {"paper-s1": (30.0, 70.0), "paper-s1-limited": (30.0, 70.0),
 figs 21-23: [20, 80] s)."""
 
 FIGURE_DPI = 110
+"""Resolution of the comparison figures."""
+
+RUN_FIGURE_DPI = 95
+"""Resolution of every run's figure set (there are many of them in the report)."""
 
 Progress = bool | Callable[[str], None] | None
 """``None``/``False``: silent; ``True``: a rich progress bar on stderr; a callable: called
@@ -275,7 +279,7 @@ def compare(
             if plots:
                 t0 = time.perf_counter()
                 figs = plot_run(result.dataset, out / name, zoom=_clip(zoom, result.dataset),
-                                dpi=FIGURE_DPI)
+                                dpi=RUN_FIGURE_DPI)
                 timings["plots"] += time.perf_counter() - t0
                 run_figures[name] = figs
                 files += figs
@@ -465,11 +469,16 @@ def _error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
                  agents: _Agents, max_points: int) -> None:
     t_full = np.asarray(ds["time"].values, dtype=float)
     t0, t1 = zoom
-    inset = ax.inset_axes((0.5, 0.45, 0.47, 0.5))
+    sel = np.flatnonzero((t_full >= t0) & (t_full <= t1))
+    # the inset goes where the windowed data is not: below it when it sits high in the panel
+    lo, hi = ax.get_ylim()
+    level = _finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
+    high = (level is not None and np.isfinite(level).any()
+            and np.nanmedian(level) > 0.5 * (lo + hi))
+    inset = ax.inset_axes((0.5, 0.07 if high else 0.45, 0.47, 0.47))
     inset.tick_params(labelsize="x-small")
     inset.grid(True, linewidth=0.3, alpha=0.5)
     inset.set_xlim(t0, t1)
-    sel = np.flatnonzero((t_full >= t0) & (t_full <= t1))
     if sel.size < 2:
         inset.text(0.5, 0.5, "no data in the zoom window", transform=inset.transAxes,
                    ha="center", va="center", fontsize="x-small", color="0.4")
@@ -640,7 +649,8 @@ def fig_compare_overlay(datasets: Mapping[str, xr.Dataset],
     if zoom is not None:
         axes[0, 1].set_xlim(*zoom)
     axes[0, 0].set_title("norm of the formation error (log scale)", fontsize="medium")
-    axes[0, 1].set_title("altitude formation error", fontsize="medium")
+    axes[0, 1].set_title("altitude formation error" + (" (the worst follower)" if many else ""),
+                         fontsize="medium")
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside right upper",
                fontsize="small")
     return fig
