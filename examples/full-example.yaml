@@ -131,6 +131,9 @@ controller_options:              # options per controller name; unnamed ones kee
     pitch_form: atan2
     vertical_accel_floor_mps2: 1.0
     tilt_max_deg: null
+    thrust_max_N: null           # actuator limits and anti-windup: not in the paper
+    torque_max_Nm: null
+    anti_windup: false
     yaw_reference_rad: 0.0
     solve_max_sweeps: 200
     solve_tolerance: 1.0e-12

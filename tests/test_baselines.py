@@ -11,7 +11,8 @@ from scipy.optimize import brentq
 
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import get_controller
-from quadswarm.controllers.pcfsmc import cap_thrust, fixed_time_surface, predicted_reaching_rate
+from quadswarm.controllers.common import cap_thrust
+from quadswarm.controllers.pcfsmc import fixed_time_surface, predicted_reaching_rate
 from quadswarm.metrics import compute_metrics
 from quadswarm.simulator import simulate
 

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import REGISTRY
+from quadswarm.controllers.common import COMMON_PARAMS, COMMON_STATE, COMMON_WORK, CommonOptions
 from quadswarm.simulator import simulate
 
 NAMES = sorted(REGISTRY)
@@ -91,3 +92,72 @@ def test_short_run_shapes_and_finiteness(name, runs):
         # a feedback controller that is dispatched commands thrust from the first instant
         assert r.ok, r.message
         assert np.all(ds["control"].sel(input="thrust").isel(time=0).values > 0)
+
+
+# --- the shared blocks (controllers.common) ----------------------------------------------------
+
+FORMATION = [name for name in NAMES if issubclass(REGISTRY[name].options_model, CommonOptions)]
+
+
+def test_formation_controllers_share_the_common_blocks():
+    """The compiled helpers of ``controllers.common`` read the common packed fields at fixed
+    offsets: every formation controller's layouts must start with them."""
+    assert {"abrinftsmc", "pcfsmc", "drfc", "pid"} <= set(FORMATION)
+    for name in FORMATION:
+        module = sys.modules[REGISTRY[name].build.__module__]
+        for layout, common in ((module.PARAMS, COMMON_PARAMS), (module.STATE, COMMON_STATE),
+                               (module.WORK, COMMON_WORK)):
+            assert list(layout.offset)[: len(common)] == [f for f, _ in common], name
+            assert all(layout.width[f] == k for f, k in common), name
+
+
+@pytest.mark.parametrize("name", FORMATION)
+def test_thrust_and_torque_caps_are_kept(name, scenario):
+    """thrust_max_N and torque_max_Nm bound the commanded inputs (ideal actuators: applied =
+    commanded); the caps are well below what paper-s1's start asks for (71 N, 159 N m)."""
+    caps = {"thrust_max_N": 30.0, "torque_max_Nm": [1.0, 1.5, 0.2]}
+    r = simulate(build_setup(scenario.with_changes(controller_options={name: caps}), name))
+    u = r.dataset["control"]
+    assert float(u.sel(input="thrust").max()) <= 30.0
+    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)  # the cap is reached
+    for axis, cap in zip(("tau_phi", "tau_theta", "tau_psi"), caps["torque_max_Nm"],
+                         strict=True):
+        assert float(abs(u.sel(input=axis)).max()) <= cap
+
+
+def _abrinftsmc(scenario, **options):
+    return simulate(build_setup(
+        scenario.with_changes(controller_options={"abrinftsmc": options}), "abrinftsmc"))
+
+
+def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
+    o = REGISTRY["abrinftsmc"].options()
+    assert not o.anti_windup and o.thrust_max_N is None and o.torque_max_Nm is None
+    default = _abrinftsmc(scenario).dataset
+    off = _abrinftsmc(scenario, anti_windup=False, thrust_max_N=None, torque_max_Nm=None).dataset
+    for var in ("position", "control", "controller_state"):
+        np.testing.assert_array_equal(default[var].values, off[var].values)
+    # with every guard and cap off nothing is ever limited, so anti-windup changes nothing
+    free = {"vertical_accel_floor_mps2": None, "tilt_max_deg": None}
+    a = _abrinftsmc(scenario, **free).dataset
+    b = _abrinftsmc(scenario, anti_windup=True, **free).dataset
+    for var in ("position", "control", "controller_state"):
+        np.testing.assert_array_equal(a[var].values, b[var].values)
+
+
+def test_anti_windup_holds_the_adaptive_gains_while_saturated(scenario):
+    """At paper-s1's start every agent's eq 33 command is tilt-limited and thrust-capped and
+    its roll and pitch torques are clipped (yaw is not): with anti-windup those gains of eq 40
+    stay at k̂(0) while the yaw ones advance; without it they all grow."""
+    limits = {"tilt_max_deg": 35.0, "thrust_max_N": 36.0, "torque_max_Nm": 2.8}
+    short = scenario.with_changes(duration_s=0.05, record_period_s=0.001)
+    first = {"time": slice(0, 10)}
+    held = _abrinftsmc(short, anti_windup=True, **limits).dataset["controller_state"].isel(first)
+    free = _abrinftsmc(short, **limits).dataset["controller_state"].isel(first)
+    saturated = [f"k{k}_{a}" for k in (1, 2) for a in ("x", "y", "z", "phi", "theta")]
+    yaw = ["k1_psi", "k2_psi"]
+    k0 = held.isel(time=0)
+    assert np.all(held.sel(controller_var=saturated) == k0.sel(controller_var=saturated))
+    assert np.all(held.isel(time=-1).sel(controller_var=yaw) > k0.sel(controller_var=yaw))
+    grown = ["k1_x", "k1_y", "k1_phi", "k1_theta"]
+    assert np.all(free.isel(time=-1).sel(controller_var=grown) > k0.sel(controller_var=grown))

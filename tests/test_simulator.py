@@ -131,3 +131,28 @@ def test_same_seed_same_run_and_provenance():
     attrs = a.dataset.attrs
     assert attrs["seed"] == 2 and attrs["scenario"] == "paper-s2"
     assert attrs["quadswarm_version"] and "figure-eight" in attrs["scenario_yaml"]
+
+
+# --- actuator limits: paper-s1-limited ----------------------------------------------------------
+
+
+def _limited(duration_s: float, **abrinftsmc) -> qs.RunResult:
+    sc = qs.load_scenario("paper-s1-limited")
+    options = {**sc.controller_options["abrinftsmc"], **abrinftsmc}
+    return qs.run(sc, duration_s=duration_s, controller_options={"abrinftsmc": options})
+
+
+def test_limited_preset_flies_with_anti_windup():
+    """paper-s1-limited's ABRINFTSMC options (caps + anti-windup) fly the rotor-limited F450:
+    thrust within the 36 N it has, the formation as tight as unsaturated paper-s1."""
+    result = _limited(30.0)
+    assert qs.load_scenario("paper-s1-limited").controller_options["abrinftsmc"]["anti_windup"]
+    _assert_paper_claims(result, settle_s=5.0)
+    assert result.metrics["peak"]["thrust_N"] <= 36.0 + 1e-9
+    assert result.metrics["peak"]["tilt_deg"] < 45.0
+
+
+def test_limited_preset_diverges_without_anti_windup():
+    result = _limited(5.0, anti_windup=False)
+    assert result.status == "diverged" and "tilt" in result.message
+    assert float(result.dataset.time[-1]) < 3.0

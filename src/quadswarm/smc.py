@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from ._jit import jit, jit_inline
+from ._jit import jit_inline
 
 __all__ = ["adaptive_gain_rates", "power_rate", "reaching_law", "saturation", "sig"]
 

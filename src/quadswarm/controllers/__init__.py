@@ -48,7 +48,8 @@ class ControllerSpec:
 
 REGISTRY: dict[str, ControllerSpec] = {
     "abrinftsmc": ControllerSpec(
-        "abrinftsmc", 0, "the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
+        "abrinftsmc", 0,
+        "the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
         abrinftsmc.ABRINFTSMCOptions, abrinftsmc.build, abrinftsmc.WORK.size,
         abrinftsmc.RECORDED,
     ),

@@ -33,7 +33,10 @@ disturbances:
     units: acceleration
 controller: abrinftsmc
 controller_options:
-  abrinftsmc:
+  abrinftsmc:                    # docs/abrinftsmc.md, "Actuator limits and anti-windup"
     tilt_max_deg: 35.0
+    thrust_max_N: 36.0           # 4 κ_t Ω_max²
+    torque_max_Nm: [2.8, 2.8, 0.3]   # roll/pitch 2 κ_t Ω_max² l/√2 ≈ 2.86 N m, yaw 2 κ_d Ω_max²
+    anti_windup: true            # without it the integrals and eq 40 gains wind up: diverges at t ≈ 1.6 s
 metrics:
   transient_s: 20.0
