@@ -366,43 +366,46 @@ def fig_formation_errors(
     fig = _series(d, base="Formation errors", title=title, panels=panels)
     if zoom is None:
         return fig
-    # Zoom on the full-resolution data inside the window, itself subsampled. The window is
-    # clipped to the recorded span (a truncated run may end inside or before it).
-    t_full = np.asarray(ds["time"].values, dtype=float)
-    if t_full.size and t0 < t_full[-1] and t1 > t_full[0]:
-        t0, t1 = max(t0, t_full[0]), min(t1, t_full[-1])
-        has_data = t1 > t0
-    else:
-        has_data = False
-    window = ds[["formation_error"]].isel(time=np.flatnonzero((t_full >= t0) & (t_full <= t1)))
-    window = _subsample(window, max_points)
-    tw = np.asarray(window["time"].values, dtype=float)
     agents = _Agents(ds)
     for ax, a in zip(fig.axes, "xyz", strict=True):
-        inset = ax.inset_axes((0.55, 0.4, 0.43, 0.47))
-        inset.tick_params(labelsize="x-small")
-        inset.grid(True, linewidth=0.3, alpha=0.5)
-        inset.set_xlim(t0, t1)
-        if not has_data:
-            inset.text(
-                0.5,
-                0.5,
-                "no data in the zoom window",
-                transform=inset.transAxes,
-                ha="center",
-                va="center",
-                fontsize="x-small",
-                color="0.4",
-            )
-            continue
-        y = _finite(window["formation_error"].sel(axis=a).values)
-        agents.lines(inset, tw, y)
-        if np.isfinite(y).any():
-            lo, hi = np.nanmin(y), np.nanmax(y)
-            pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
-            inset.set_ylim(lo - pad, hi + pad)
-        ax.indicate_inset_zoom(inset, edgecolor="0.4")
+        error_inset(ax, ds, a, (t0, t1), agents, max_points)
     return fig
+
+
+def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
+                agents: _Agents, max_points: int = MAX_POINTS) -> Axes:
+    """Inset of ``ax`` magnifying the formation error on ``axis`` over the window ``zoom``.
+
+    Uses the full-resolution data inside the window (itself subsampled to ``max_points``),
+    clipped to the recorded span (a truncated run may end inside or before it); placed below
+    the data when the windowed error sits high in the panel, above it otherwise.
+    """
+    t_full = np.asarray(ds["time"].values, dtype=float)
+    t0, t1 = zoom
+    if t_full.size and t0 < t_full[-1] and t1 > t_full[0]:
+        t0, t1 = max(t0, t_full[0]), min(t1, t_full[-1])
+    sel = np.flatnonzero((t_full >= t0) & (t_full <= t1)) if t1 > t0 else np.array([], int)
+    lo, hi = ax.get_ylim()
+    level = _finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
+    high = (level is not None and np.isfinite(level).any()
+            and np.nanmedian(level) > 0.5 * (lo + hi))
+    inset = ax.inset_axes((0.5, 0.07 if high else 0.45, 0.47, 0.47))
+    inset.tick_params(labelsize="x-small")
+    inset.grid(True, linewidth=0.3, alpha=0.5)
+    inset.set_xlim(t0, t1)
+    if sel.size < 2:
+        inset.text(0.5, 0.5, "no data in the zoom window", transform=inset.transAxes,
+                   ha="center", va="center", fontsize="x-small", color="0.4")
+        return inset
+    window = _subsample(ds[["formation_error"]].isel(time=sel), max_points)
+    y = _finite(window["formation_error"].sel(axis=axis).values)
+    agents.lines(inset, np.asarray(window["time"].values, dtype=float), y)
+    if np.isfinite(y).any():
+        lo, hi = np.nanmin(y), np.nanmax(y)
+        pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
+        inset.set_ylim(lo - pad, hi + pad)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
+    return inset
 
 
 def fig_distances(

@@ -57,6 +57,7 @@ from .plotting import (
     _limits,
     _new_figure,
     _subsample,
+    error_inset,
     plot_run,
 )
 from .results import atomic_path, package_version, write_json
@@ -465,35 +466,6 @@ def fig_compare_formation(datasets: Mapping[str, xr.Dataset], snapshots: int = 4
     return fig
 
 
-def _error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
-                 agents: _Agents, max_points: int) -> None:
-    t_full = np.asarray(ds["time"].values, dtype=float)
-    t0, t1 = zoom
-    sel = np.flatnonzero((t_full >= t0) & (t_full <= t1))
-    # the inset goes where the windowed data is not: below it when it sits high in the panel
-    lo, hi = ax.get_ylim()
-    level = _finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
-    high = (level is not None and np.isfinite(level).any()
-            and np.nanmedian(level) > 0.5 * (lo + hi))
-    inset = ax.inset_axes((0.5, 0.07 if high else 0.45, 0.47, 0.47))
-    inset.tick_params(labelsize="x-small")
-    inset.grid(True, linewidth=0.3, alpha=0.5)
-    inset.set_xlim(t0, t1)
-    if sel.size < 2:
-        inset.text(0.5, 0.5, "no data in the zoom window", transform=inset.transAxes,
-                   ha="center", va="center", fontsize="x-small", color="0.4")
-        return
-    window = _subsample(ds[["formation_error"]].isel(time=sel), max_points)
-    tw = np.asarray(window["time"].values, dtype=float)
-    y = _finite(window["formation_error"].sel(axis=axis).values)
-    agents.lines(inset, tw, y)
-    if np.isfinite(y).any():
-        lo, hi = np.nanmin(y), np.nanmax(y)
-        pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
-        inset.set_ylim(lo - pad, hi + pad)
-    ax.indicate_inset_zoom(inset, edgecolor="0.4")
-
-
 def fig_compare_errors(datasets: Mapping[str, xr.Dataset],
                        zoom: tuple[float, float] | None = None, *, title_prefix: str = "",
                        max_points: int = MAX_POINTS) -> Figure:
@@ -525,7 +497,7 @@ def fig_compare_errors(datasets: Mapping[str, xr.Dataset],
             if row == 2:
                 ax.set_xlabel("time [s]")
             if zoom is not None:
-                _error_inset(ax, ds, a, zoom, agents, max_points)
+                error_inset(ax, ds, a, zoom, agents, max_points)
     fig.legend(handles=_Agents(next(iter(datasets.values()))).handles(),
                loc="outside right upper", fontsize="small")
     return fig
