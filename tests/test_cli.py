@@ -30,7 +30,8 @@ def test_run_writes_dataset_metrics_and_figures(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "ok" and metrics["seed"] == 4 and metrics["duration_s"] == 20.0
     assert set(metrics["settling_time_s"]) == {"1", "2", "3"}
-    assert metrics["wall_time_s"] > 0
+    assert metrics["wall_time_s"] > 0 and metrics["quadswarm_version"]
+    assert (out / "scenario.yaml").read_text().count("seed: 4") == 1
     ds = xr.open_dataset(out / "timeseries.nc")
     assert ds.attrs["seed"] == 4 and ds.attrs["controller"] == "abrinftsmc"
     assert {"position", "velocity", "attitude", "desired_attitude", "control", "rotor_speed",

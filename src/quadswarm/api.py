@@ -105,6 +105,7 @@ def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
         band_fraction=mc.settling_band, abs_floor_m=mc.settling_floor_m,
         reference=mc.settling_reference,
     )
+    metrics["quadswarm_version"] = sim.dataset.attrs["quadswarm_version"]  # provenance
     return RunResult(sc, controller, sim.dataset, metrics, sim.status, sim.message,
                      sim.wall_time_s)
 
