@@ -34,6 +34,11 @@ def _fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def _factor(x: float) -> str:
+    """A real-time factor for people: 368x, 1.26x."""
+    return f"{x:,.0f}x" if x >= 100 else f"{x:.3g}x"
+
+
 def _prepare_out(out: Path, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise UsageError(f"output path {out} exists and is not a directory")
@@ -89,7 +94,7 @@ def run_command(
     write_run(result, out_dir, plots=plots)
     typer.echo(
         f"{sc.name} / {result.controller}: {result.status} ({result.message}); simulation "
-        f"wall time {result.wall_time_s:.3f} s, {result.real_time_factor:,.0f}x real time; "
+        f"wall time {result.wall_time_s:.3f} s, {_factor(result.real_time_factor)} real time; "
         f"results in {out_dir}"
     )
     if not result.ok:
