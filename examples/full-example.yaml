@@ -135,7 +135,7 @@ controller_options:              # options per controller name; unnamed ones kee
     torque_max_Nm: null
     anti_windup: false
     yaw_reference_rad: 0.0
-    solve_max_sweeps: 200
+    solve_max_sweeps: 1000
     solve_tolerance: 1.0e-12
   pid:                           # used only with `--controller pid`
     thrust_max_N: 36.0

@@ -116,3 +116,14 @@ def test_controller_option_ranges(tmp_path, options, msg):
     f.write_text(yaml.safe_dump({"controller_options": {"abrinftsmc": options}}))
     with pytest.raises(ScenarioError, match=msg):
         load_scenario(str(f))
+
+
+def test_unconverging_neighbour_solve_is_refused():
+    # 100 followers on a ring, one pinned: Gauss-Seidel needs far more than 1000 sweeps
+    sc = load_scenario("hexagon-6").with_changes(
+        formation={"shape": "polygon", "n_agents": 100, "radius_m": 20.0, "graph": "ring"},
+        initial={"altitude_m": 0.01})
+    with pytest.raises(ScenarioError, match="does not converge on this graph"):
+        build_setup(sc)
+    opts = {"abrinftsmc": {"neighbour_acceleration": "delayed"}}
+    build_setup(sc.with_changes(controller_options=opts))  # the one-pass source is fine

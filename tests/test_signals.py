@@ -33,10 +33,10 @@ def test_paper_trajectories():
 def test_gusts_eq62_switch_on():
     g = paper_gusts()
     out, scratch = np.zeros(6), np.zeros((3, 6))
-    gust_at(g.base, g.terms, 15.0, 14.999, scratch, out)
+    gust_at(g.base, g.terms, False, 14.999, scratch, out)
     assert np.all(out == 0)
     t = 20.0
-    gust_at(g.base, g.terms, 15.0, t, scratch, out)
+    gust_at(g.base, g.terms, True, t, scratch, out)
     expected = [
         -1.6 * math.sin(0.1 * t) + 0.8 * math.sin(0.44 * t) + 0.16 * math.sin(1.75 * t)
         + 0.112 * math.sin(0.28 * t),

@@ -111,8 +111,13 @@ def test_mixer_signs_are_physical():
     assert m[1] @ np.array([0, 1, 1, 0]) > 0
     # rear rotors (3, 4) faster -> nose up... torque about y (left) is positive
     assert m[2] @ np.array([0, 0, 1, 1]) > 0
-    # yaw row shares the pattern of the residual speed ω_r = Ω1 − Ω2 + Ω3 − Ω4
-    np.testing.assert_allclose(np.sign(m[3]), [1, -1, 1, -1])
+    # rotors counted positive in ω_r = Ω1 − Ω2 + Ω3 − Ω4 spin about +z; their drag reacts on
+    # the body about −z, so speeding them up yaws the body the other way (momentum balance)
+    np.testing.assert_allclose(np.sign(m[3]), [-1, 1, -1, 1])
+    u_out, omega = np.zeros(4), np.zeros(4)
+    wr = apply_mixer(np.array([F450.hover_thrust_N, 0, 0, 0.05]), m, np.linalg.inv(m),
+                     F450.rotor_speed_max_radps, False, u_out, omega)
+    assert wr < 0  # a positive yaw torque on the body: rotor momentum goes the other way
 
 
 def test_mixer_limits_clip_rotor_speed_and_thrust():

@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from . import graph as graph_mod
 from . import trajectory
 from .controllers import REGISTRY, get_controller
-from .controllers.common import nominal_vector
+from .controllers.common import check_solve_converges, nominal_vector
 from .disturbances import no_gusts, paper_gusts
 from .simulator import SimulationSetup
 from .vehicle import QuadParams, mixer_matrix
@@ -283,10 +283,11 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     gusts, gust_on, gust_gain = _gusts(sc.disturbances.gusts, true_params)
     wind, wind_dt, stream, kd = _wind(sc.disturbances.wind, sc.duration_s, n, rng)
     spec = get_controller(controller)
+    options = spec.options(sc.controller_options.get(controller))
+    check_solve_converges(formation.adjacency, formation.pinning, options)
     period = sc.control_period_s or sc.dt_s
     return SimulationSetup(
-        name=sc.name, controller=spec,
-        controller_options=spec.options(sc.controller_options.get(controller)),
+        name=sc.name, controller=spec, controller_options=options,
         formation=formation, plant=plant, nominal=nominal,
         mixer=mixer_matrix(nominal_params),
         rotor_speed_max_radps=nominal_params.rotor_speed_max_radps,

@@ -41,9 +41,10 @@ def no_gusts() -> SumOfSines:
 
 
 @jit_inline
-def gust_at(base, terms, t_on, t, scratch, out):
-    """Gust accelerations (6,) at time ``t``: zero before ``t_on`` (eq 62 switched on)."""
-    if t < t_on:
+def gust_at(base, terms, active, t, scratch, out):
+    """Gust accelerations (6,) at time ``t``, or zero when not ``active`` (eq 62 switched on:
+    the loop decides once per step, so all RK4 stages of a step agree)."""
+    if not active:
         for k in range(6):
             out[k] = 0.0
         return

@@ -210,6 +210,7 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
     scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
     g0, gh, g1 = np.zeros(6), np.zeros(6), np.zeros(6)
+    was_active = False
     wnd = np.zeros(3)
     ctrl_dt = ctrl_every * dt
     n_rec = 0
@@ -246,12 +247,16 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
                     return DIVERGED_NAN, step, i, n_rec
         # classical RK4 with the inputs held over the step; gusts depend on time only, so
         # they are evaluated once per distinct stage time (t, t + dt/2, t + dt)
-        if step == 0:
-            gust_at(gust_base, gust_terms, gust_on, t, tmp, g0)
-        else:
+        # they are switched on for whole steps (from the first step starting at or after
+        # gust_on), so that RK4 never straddles the switch
+        active = t >= gust_on
+        if active and was_active:
             g0[:] = g1
-        gust_at(gust_base, gust_terms, gust_on, t + 0.5 * dt, tmp, gh)
-        gust_at(gust_base, gust_terms, gust_on, t + dt, tmp, g1)
+        else:
+            gust_at(gust_base, gust_terms, active, t, tmp, g0)
+        gust_at(gust_base, gust_terms, active, t + 0.5 * dt, tmp, gh)
+        gust_at(gust_base, gust_terms, active, t + dt, tmp, g1)
+        was_active = active
         swarm_derivative(t, x, u, omega_r, plant, gust_gain, g0, wind, wind_dt, wind_stream,
                          kd, scratch, k1)
         axpy(xt, x, 0.5 * dt, k1)

@@ -2,7 +2,9 @@
 
 State of one agent, 12 floats (SI units, radians)::
 
-    [x, y, z, u, v, w, φ, θ, ψ, φ̇, θ̇, ψ̇]  =  [ξ (m), ν (m/s), η (rad), η̇ (rad/s)]
+    [x, y, z, ẋ, ẏ, ż, φ, θ, ψ, φ̇, θ̇, ψ̇]  =  [ξ (m), ν (m/s), η (rad), η̇ (rad/s)]
+
+(world-frame position and velocity, Euler angles and their rates)
 
 (the paper orders it ``[x, ẋ, y, ẏ, …]``, eq 13; the content is the same). Inputs, 4 floats:
 ``[u_z (N), u_φ, u_θ, u_ψ (N m)]``.
@@ -192,16 +194,18 @@ def mixer_matrix(params: QuadParams) -> np.ndarray:
 
     The paper's sign patterns of eq 10 and of ω_r are not mutually consistent (paper-notes
     §1); this one is. Body axes x forward, y left, z up. Rotors 1 front-right, 2 front-left,
-    3 rear-left, 4 rear-right at (±l/√2, ±l/√2); rotors 1 and 3 spin one way, 2 and 4 the
-    other, so the yaw row and the residual speed ω_r = Ω1 − Ω2 + Ω3 − Ω4 share one pattern.
-    Rows: thrust Σ κ_t Ω², roll κ_t Σ y_k Ω², pitch −κ_t Σ x_k Ω², yaw κ_d Σ s_k Ω².
+    3 rear-left, 4 rear-right at (±l/√2, ±l/√2). Rotors 1 and 3 spin about body +z, 2 and 4
+    about −z (s_k = +1, −1, +1, −1), so the residual speed of the gyroscopic terms is
+    ω_r = Σ s_k Ω_k = Ω1 − Ω2 + Ω3 − Ω4 (eq 11, rotor momentum J_r ω_r along +z), and each
+    rotor's drag reacts on the body against its spin: yaw torque −κ_d Σ s_k Ω_k².
+    Rows: thrust Σ κ_t Ω², roll κ_t Σ y_k Ω², pitch −κ_t Σ x_k Ω², yaw −κ_d Σ s_k Ω².
     """
     a = params.arm_length_m / math.sqrt(2.0)
     kt, kd = params.thrust_coeff, params.yaw_coeff
     x = np.array([a, a, -a, -a])
     y = np.array([-a, a, a, -a])
     spin = np.array([1.0, -1.0, 1.0, -1.0])
-    return np.vstack([kt * np.ones(4), kt * y, -kt * x, kd * spin])
+    return np.vstack([kt * np.ones(4), kt * y, -kt * x, -kd * spin])
 
 
 @jit

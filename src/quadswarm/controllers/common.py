@@ -19,6 +19,8 @@ from typing import Annotated, Literal
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 from pydantic import BaseModel, ConfigDict, Field
 
 from .._jit import jit, jit_inline
@@ -65,7 +67,9 @@ class CommonOptions(BaseModel):
     torque_max_Nm: PosGain3 | None = Field(
         None, description="torque cap [N m], one value or per angle φ, θ, ψ; null = none")
     yaw_reference_rad: float = Field(0.0, description="ψ_d (the paper: 0)")
-    solve_max_sweeps: int = Field(200, ge=1, description="Gauss-Seidel sweeps for ν̇_j")
+    solve_max_sweeps: int = Field(
+        1000, ge=1, description="most Gauss-Seidel sweeps for ν̇_j per control step; a graph "
+        "that needs more from a cold start is refused when the scenario is built")
     solve_tolerance: float = Field(1e-12, gt=0, description="relative tolerance of that solve")
 
 
@@ -211,6 +215,49 @@ def consensus_pass(x, leader, ptr, idx, w, pin, offsets, work):
                                           work[i, W_NU : W_NU + 3])
 
 
+def gauss_seidel_radius(adjacency: np.ndarray, pinning: np.ndarray) -> float:
+    """Spectral radius ρ of the Gauss-Seidel iteration for (L + B) f = r in agent order.
+
+    (L + B) = M − U with M = diag(d) − (strictly lower part of A), U = strictly upper part;
+    each sweep multiplies the error by G = M⁻¹ U. ρ < 1 whenever every follower is reachable
+    from the leader (L + B is then a nonsingular M-matrix).
+    """
+    a = scipy.sparse.csr_matrix(adjacency)
+    m = (scipy.sparse.diags(a.sum(axis=1).A1 + pinning) - scipy.sparse.tril(a, -1)).tocsr()
+    u = scipy.sparse.triu(a, 1).tocsr()
+    if u.nnz == 0:
+        return 0.0  # lower-triangular system (e.g. a chain in agent order): exact in one sweep
+    n = a.shape[0]
+    if n <= 400:
+        g = scipy.linalg.solve_triangular(m.toarray(), u.toarray(), lower=True)
+        return float(np.max(np.abs(np.linalg.eigvals(g))))
+    op = scipy.sparse.linalg.LinearOperator(
+        (n, n), matvec=lambda v: scipy.sparse.linalg.spsolve_triangular(m, u @ v, lower=True))
+    return float(np.abs(scipy.sparse.linalg.eigs(op, k=1, return_eigenvectors=False)[0]))
+
+
+def check_solve_converges(adjacency: np.ndarray, pinning: np.ndarray, options) -> None:
+    """Refuse ``neighbour_acceleration: solve`` where the sweeps cannot reach the tolerance.
+
+    From a cold start the error after k sweeps is about ρ^k; the stopping test looks at the
+    change of one sweep, which underestimates the error by 1/(1 − ρ). The solve is accepted
+    when ρ^k ≤ tol (1 − ρ) for k = ``solve_max_sweeps``; otherwise a clear error says how many
+    sweeps it would need.
+    """
+    if getattr(options, "neighbour_acceleration", None) != "solve":
+        return
+    rho = gauss_seidel_radius(adjacency, pinning)
+    if rho == 0.0:
+        return
+    need = math.log(options.solve_tolerance * (1.0 - rho)) / math.log(rho)
+    if need > options.solve_max_sweeps:
+        raise ValueError(
+            f"neighbour_acceleration 'solve' does not converge on this graph within "
+            f"solve_max_sweeps = {options.solve_max_sweeps}: Gauss-Seidel reduces the error by "
+            f"rho = {rho:.6f} per sweep and needs about {math.ceil(need)} sweeps; pin more "
+            "followers, raise solve_max_sweeps, or use neighbour_acceleration 'delayed'")
+
+
 @jit
 def neighbour_accelerations(own, ptr, idx, w, deg, mode, f, max_sweeps, tol):
     """Accelerations f_i = own_i + (Σ_j a_ij f_j) / d_i for all agents, in place in ``f``.
@@ -268,6 +315,10 @@ def solve_pass(ptr, idx, w, p, cs, work):
 # --- thrust and attitude (eq 33), caps ---------------------------------------------------------
 
 
+TILT_GUARD_MIN_VERTICAL = 0.1
+"""Smallest f_z + g [m/s²] under a tilt guard (the thrust must point up for a tilt bound)."""
+
+
 @jit_inline
 def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att_out):
     """Total thrust and desired roll/pitch from the commanded acceleration f (eq 33).
@@ -277,9 +328,11 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att
 
     Guards (paper-notes §3, NaN switches a guard off): ``vertical_floor`` is a lower bound on
     f_z + g [m/s²]; ``tilt_max`` [rad] scales the horizontal part of f down so that the thrust
-    direction stays within that tilt. ``use_atan2`` replaces the literal ``atan`` (whose
-    branch flips when f_z + g < 0) by ``atan2``. Returns (u_z [N], limited): ``limited`` is
-    true when a guard changed f; ``att_out`` gets (φ_d, θ_d, ψ_d).
+    direction stays within that tilt (with a tilt guard, f_z + g is kept ≥
+    ``TILT_GUARD_MIN_VERTICAL`` even without a floor). ``use_atan2`` replaces the literal
+    ``atan`` (whose branch flips when f_z + g < 0) by ``atan2``. Returns (u_z [N], limited):
+    ``limited`` is true when a guard changed f, and then ``f`` (in place) holds the guarded
+    command; ``att_out`` gets (φ_d, θ_d, ψ_d).
     """
     fx, fy, fzg = f[0], f[1], f[2] + g
     limited = False
@@ -287,12 +340,17 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att
         fzg = vertical_floor
         limited = True
     if not math.isnan(tilt_max):
+        if fzg < TILT_GUARD_MIN_VERTICAL:  # a tilt bound needs the thrust pointing up
+            fzg = TILT_GUARD_MIN_VERTICAL
+            limited = True
         h = math.sqrt(fx * fx + fy * fy)
-        hmax = abs(fzg) * math.tan(tilt_max)
+        hmax = fzg * math.tan(tilt_max)
         if h > hmax:
             fx *= hmax / h
             fy *= hmax / h
             limited = True
+    if limited:  # f holds what is commanded: the value neighbours read as ν̇_j
+        f[0], f[1], f[2] = fx, fy, fzg - g
     uz = m * math.sqrt(fx * fx + fy * fy + fzg * fzg)
     sp, cp = math.sin(psi_d), math.cos(psi_d)
     arg = m * (fx * sp - fy * cp) / uz if uz > 0.0 else 0.0
