@@ -134,7 +134,7 @@ LITERAL_OPTIONS = {
 }
 """The most literal reading of the paper: sign-based sig, ``atan`` in eq 33, no guard, a
 40 rad/s command filter started at zero. paper-notes §10 saw it diverge at about 1.2 s; here
-on paper-s1 it diverges at 1.6 s (docs/abrinftsmc.md)."""
+on paper-s1 it diverges at 1.4 s (docs/abrinftsmc.md)."""
 
 PARAMS = Layout(
     *COMMON_PARAMS,
