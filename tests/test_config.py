@@ -51,6 +51,7 @@ def test_file_path_and_preset_name_both_accepted(tmp_path):
     ("controller: nope\n", "unknown controller 'nope'"),
     ("controller_options: {abrinftsmc: {k_xii: 1}}\n", "k_xii"),
     ("uncertainty: {random_mass: [0.3, 0.1]}\n", "low <= high"),
+    ("leader: {type: sinusoids, axes: {x: {offset: 1}}}\n", "needs its z axis"),
 ])
 def test_invalid_files_give_one_clear_line(tmp_path, text, msg):
     f = tmp_path / "bad.yaml"

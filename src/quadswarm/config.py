@@ -114,6 +114,13 @@ class LeaderConfig(_Model):
     position_m: Vec3 = (0.0, 0.0, 3.0)
     axes: dict[Literal["x", "y", "z"], AxisSignal] = Field(default_factory=dict)
 
+    @model_validator(mode="after")
+    def _sinusoids_have_altitude(self) -> LeaderConfig:
+        if self.type == "sinusoids" and "z" not in self.axes:
+            raise ValueError("a 'sinusoids' leader needs its z axis (at least an offset: the "
+                             "altitude); a missing axis would be 0, on the ground")
+        return self
+
 
 class GustConfig(_Model):
     model: Literal["paper-eq62", "sinusoids"] = "paper-eq62"
