@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import graph as graph_mod
 from . import trajectory
-from .controllers import REGISTRY, get_controller
+from .controllers import get_controller
 from .controllers.common import check_solve_converges, nominal_vector
 from .disturbances import no_gusts, paper_gusts
 from .simulator import SimulationSetup
@@ -209,8 +209,8 @@ def list_presets() -> dict[str, str]:
     for entry in sorted(resources.files("quadswarm.presets").iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".yaml"):
             data = yaml.safe_load(entry.read_text()) or {}
-            out[entry.name[:-5]] = str(data.get("description", "")).strip().splitlines()[0:1]
-            out[entry.name[:-5]] = out[entry.name[:-5]][0] if out[entry.name[:-5]] else ""
+            lines = str(data.get("description", "")).strip().splitlines()
+            out[entry.name.removesuffix(".yaml")] = lines[0] if lines else ""
     return out
 
 
@@ -453,7 +453,3 @@ def _wind(wc: WindConfig | None, duration_s: float, n: int, rng: np.random.Gener
     kd = np.broadcast_to(np.asarray(wc.drag_per_m, dtype=float), (3,)).copy()
     return np.ascontiguousarray(series), wc.sample_period_s, stream, kd
 
-
-def known_controllers() -> list[str]:
-    """Names accepted wherever a controller is asked for."""
-    return sorted(REGISTRY)

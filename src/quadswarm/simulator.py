@@ -216,7 +216,8 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
     n_rec = 0
     for step in range(n_steps + 1):
         t = step * dt
-        sum_of_sines(leader_base, leader_terms, t, leader)
+        if step == 0:  # later steps reuse the end-of-step evaluation below
+            sum_of_sines(leader_base, leader_terms, t, leader)
         record = step % rec_every == 0 and n_rec < rec_x.shape[0]
         if record:  # controller states as they are at t, before this instant's update
             for i in range(n):
@@ -269,7 +270,7 @@ def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal
         swarm_derivative(t + dt, xt, u, omega_r, plant, gust_gain, g1, wind, wind_dt,
                          wind_stream, kd, scratch, k4)
         rk4_combine(x, dt, k1, k2, k3, k4)
-        sum_of_sines(leader_base, leader_terms, t + dt, leader)
+        sum_of_sines(leader_base, leader_terms, (step + 1) * dt, leader)
         status, agent = check_state(x, leader[0], cos_tilt_limit, ground_z, flyaway)
         if status != OK:
             return status, step + 1, agent, n_rec

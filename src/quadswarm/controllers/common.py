@@ -25,7 +25,6 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from .._jit import jit, jit_inline
 
-N_NOMINAL = 5
 NOM_MASS, NOM_JX, NOM_JY, NOM_JZ, NOM_G = 0, 1, 2, 3, 4
 
 ACCEL_SOLVE, ACCEL_DELAYED, ACCEL_ZERO = 0, 1, 2
@@ -98,9 +97,6 @@ class Layout:
             out[off : off + self.width[name]] = values[name]
         return out
 
-    def names(self, name: str, suffixes: tuple[str, ...]) -> list[str]:
-        """Labels ``name_suffix`` for the entries of one field."""
-        return [f"{name}_{s}" for s in suffixes[: self.width[name]]]
 
     def recorded(self, *fields: tuple[str, str, tuple[str, ...]]) -> list[tuple[str, int]]:
         """(``label_suffix``, offset) of every entry of the fields ``(name, label, suffixes)``:
@@ -267,7 +263,7 @@ def neighbour_accelerations(own, ptr, idx, w, deg, mode, f, max_sweeps, tol):
     (L + B) f = (D + B) own, solved per axis by Gauss-Seidel sweeps over the sparse neighbour
     lists (it converges because every follower is reachable from the leader, so L + B is a
     nonsingular M-matrix), warm-started from the previous ``f``. ``delayed`` uses the previous
-    step's f_j (one explicit pass); ``zero`` ignores them.
+    step's f_j (one explicit pass, using ``own`` as scratch); ``zero`` ignores them.
     """
     n = own.shape[0]
     if mode == ACCEL_ZERO:
@@ -275,14 +271,16 @@ def neighbour_accelerations(own, ptr, idx, w, deg, mode, f, max_sweeps, tol):
             for a in range(3):
                 f[i, a] = own[i, a]
         return 0
-    if mode == ACCEL_DELAYED:
-        prev = f.copy()
+    if mode == ACCEL_DELAYED:  # one pass over the previous f, accumulated into own (scratch)
         for i in range(n):
             for a in range(3):
                 acc = 0.0
                 for k in range(ptr[i], ptr[i + 1]):
-                    acc += w[k] * prev[idx[k], a]
-                f[i, a] = own[i, a] + acc / deg[i]
+                    acc += w[k] * f[idx[k], a]
+                own[i, a] = own[i, a] + acc / deg[i]
+        for i in range(n):
+            for a in range(3):
+                f[i, a] = own[i, a]
         return 1
     for sweep in range(max_sweeps):
         change = 0.0
