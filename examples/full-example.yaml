@@ -63,6 +63,7 @@ disturbances:
   gusts:
     model: sinusoids             # eq 62 term by term (same as model: paper-eq62)
     on_s: 15.0                   # zero before this instant [s]
+    off_s: null                  # zero again from this instant [s]; null = never
     units: acceleration          # values are m/s² and rad/s² (eq 62's printed units)
     axes:                        # p(t) = offset + rate t + Σ amplitude sin(omega t + phase)
       x:
@@ -85,6 +86,11 @@ disturbances:
         terms: [{amplitude: 0.02, omega_rad_s: 0.7, phase_rad: 1.5707963267948966}]
       psi:
         terms: [{amplitude: 0.02, omega_rad_s: 0.7, phase_rad: 1.5707963267948966}]
+  discrete_gusts:                # 1-cosine gusts (MIL-F-8785C), any number; they add
+    - on_s: 40.0                 # start [s]
+      length_s: 4.0              # whole duration [s], peak at the middle
+      wind_mps: [0.0, 0.0, 0.0]  # peak wind [m/s], acting through eq 64's drag (here none)
+      accel_mps2: [0.0, 0.0, 0.0]  # peak acceleration [m/s²] added directly (here none)
   wind:                          # acts through quadratic drag (eq 64)
     mean_mps: [3.0, 2.0, 0.0]    # mean wind W̄ [m/s]
     dryden:                      # MIL-F-8785C low-altitude turbulence on top of it

@@ -84,7 +84,7 @@ def test_thrust_cap_keeps_the_thrust_direction():
     after = np.array([f[0], f[1], f[2] + G])
     assert m * np.linalg.norm(after) == pytest.approx(30.0)
     assert np.cross(before, after) == pytest.approx(np.zeros(3), abs=1e-12)
-    same, hit = cap_thrust(10.0, f, G, math.nan, m)  # NaN: no cap
+    same, hit = cap_thrust(10.0, f, G, math.inf, m)  # +inf: no cap
     assert same == 10.0 and not hit
 
 
@@ -104,6 +104,16 @@ def test_nominal_case_is_stabilized(nominal_runs, name, tolerance_m):
     assert m["peak"]["thrust_N"] < 72.0  # no more than ABRINFTSMC's own peak on this case
 
 
+@pytest.mark.parametrize("name", BASELINES)
+def test_caps_are_reached_on_the_paper_s1_start(name):
+    """paper-s1's start asks for more than 30 N from every baseline: the cap is reached (the
+    contract test only checks that it is respected)."""
+    sc = load_scenario("paper-s1").with_changes(
+        duration_s=0.5, controller_options={name: {"thrust_max_N": 30.0}})
+    u = simulate(build_setup(sc, name)).dataset["control"]
+    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)
+
+
 def _steady_z(run) -> tuple[np.ndarray, float]:
     ez = run.dataset["formation_error"].sel(axis="z", time=slice(DURATION_S - 5.0, None))
     return ez.mean("time").values, float(ez.std("time").max())
@@ -118,7 +128,7 @@ def test_drfc_keeps_the_predicted_altitude_offset(heavy_runs):
     r = heavy_runs["drfc"]
     assert r.status == "ok", r.message
     mean, spread = _steady_z(r)
-    o = get_controller("drfc").options()
+    o = get_controller("drfc").validated_options()
     # inside the boundary layer f_z = −(k + K/Φ) s at rest, s = c e1 (all agents: the
     # neighbours' accelerations are fed forward, so each sits at the pinned agent's offset)
     gain = o.k + o.switching_gain / o.boundary_layer
@@ -132,7 +142,7 @@ def test_pcfsmc_keeps_the_predicted_altitude_offset(heavy_runs):
     r = heavy_runs["pcfsmc"]
     assert r.status == "ok", r.message
     mean, spread = _steady_z(r)
-    o = get_controller("pcfsmc").options()
+    o = get_controller("pcfsmc").validated_options()
     need = _needed_vertical_accel(0.2)
     s = brentq(lambda v: o.k1 * v**o.a + o.k2 * v**o.b - need, 0.0, 100.0)
     assert o.horizon_s * need < s  # the horizon bound is not what sets the offset here

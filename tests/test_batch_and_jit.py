@@ -42,13 +42,18 @@ def test_metrics_only_batch_keeps_no_dataset():
 
 SCRIPT = """
 import json, sys, numpy as np, quadswarm as qs
+from numba.core import types
 r = qs.run(sys.argv[1], duration_s=float(sys.argv[2]))
-from quadswarm.simulator import run_loop
-stats = run_loop.stats if hasattr(run_loop, "stats") else None
+from quadswarm.simulator import run_range
+stats = run_range.stats if hasattr(run_range, "stats") else None
+
+def count(table):  # the loop's compilations for a literal tag (the others are typing passes)
+    return sum(n for sig, n in table.items() if isinstance(sig[0], types.StringLiteral))
+
 print(json.dumps({"x": r.dataset.position.values.tolist(),
                   "att": r.dataset.attitude.values.tolist(),
-                  "misses": sum(stats.cache_misses.values()) if stats else -1,
-                  "hits": sum(stats.cache_hits.values()) if stats else -1}))
+                  "misses": count(stats.cache_misses) if stats else -1,
+                  "hits": count(stats.cache_hits) if stats else -1}))
 """
 
 

@@ -19,20 +19,21 @@ def test_paper_s1_as_the_paper_sets_it():
     assert sc.disturbances.gusts.on_s == 15.0 and sc.disturbances.wind is None
     setup = build_setup(sc)
     np.testing.assert_allclose(setup.x0[:, 0:3], [[-1, 3, 0.01], [-1, -1, 0.01], [1, -3, 0.01]])
-    np.testing.assert_allclose(setup.plant[:, 0], 1.963)  # m (1 + 20 %), eq 62 text
-    np.testing.assert_allclose(setup.plant[:, 1:4], [[0.027, 0.029, 0.041]] * 3)
-    np.testing.assert_allclose(setup.nominal[:, 0], 1.963 / 1.2)
+    plant = setup.inputs.plant.params
+    np.testing.assert_allclose(plant["mass_kg"], 1.963)  # m (1 + 20 %), eq 62 text
+    np.testing.assert_allclose(plant["inertia_kgm2"], [[0.027, 0.029, 0.041]] * 3)
+    np.testing.assert_allclose(setup.inputs.controller.nominal["mass_kg"], 1.963 / 1.2)
     np.testing.assert_allclose(setup.leader.evaluate(0.0)[0], [2.5, 0.0, 3.0])
 
 
 def test_paper_s2_as_the_paper_sets_it():
     sc = load_scenario("paper-s2")
     setup = build_setup(sc)
-    np.testing.assert_allclose(setup.plant[:, 0], 1.963 / 1.2 * 1.3)
+    np.testing.assert_allclose(setup.inputs.plant.params["mass_kg"], 1.963 / 1.2 * 1.3)
     np.testing.assert_allclose(setup.x0[:, 0:3], [[-1, 4, 0.01], [0.01, -2, 0.01], [1, 1, 0.01]])
     p = setup.leader.evaluate(np.pi / 0.4 / 2)[0]  # eq 65: y = 2.5 sin(0.4 t)
     assert p[1] == pytest.approx(2.5)
-    speed = np.linalg.norm(setup.wind[:, 0, :], axis=1)
+    speed = np.linalg.norm(setup.inputs.disturbances.wind.series[:, 0, :], axis=1)
     assert 5.0 < speed.max() < 12.0  # "wind speeds that can reach 8 m/s" (Fig. 13)
 
 
@@ -80,18 +81,21 @@ def test_force_units_divide_gusts_by_true_mass():
     sc = load_scenario("paper-s1")
     sc = sc.with_changes(disturbances={"gusts": {"units": "force"}})
     setup = build_setup(sc)
-    np.testing.assert_allclose(setup.gust_gain[:, 0], 1 / 1.963)
-    np.testing.assert_allclose(setup.gust_gain[:, 3], 1 / 0.027)
+    gain = setup.inputs.disturbances.gusts.gain
+    np.testing.assert_allclose(gain[:, 0], 1 / 1.963)
+    np.testing.assert_allclose(gain[:, 3], 1 / 0.027)
 
 
 def test_per_agent_and_random_uncertainty_reproducible():
     sc = load_scenario("paper-s1").with_changes(
         uncertainty={"per_agent_mass": [0.0, 0.1, 0.2], "random_inertia": [-0.3, 0.3]})
     a, b = build_setup(sc), build_setup(sc)
-    np.testing.assert_allclose(a.plant[:, 0], 1.963 / 1.2 * np.array([1.0, 1.1, 1.2]))
-    np.testing.assert_array_equal(a.plant, b.plant)
+    pa, pb = a.inputs.plant.params, b.inputs.plant.params
+    np.testing.assert_allclose(pa["mass_kg"], 1.963 / 1.2 * np.array([1.0, 1.1, 1.2]))
+    np.testing.assert_array_equal(pa, pb)
     c = build_setup(sc.with_changes(seed=5))
-    assert not np.array_equal(a.plant[:, 1], c.plant[:, 1])
+    pc = c.inputs.plant.params
+    assert not np.array_equal(pa["inertia_kgm2"][:, 0], pc["inertia_kgm2"][:, 0])
 
 
 @pytest.mark.parametrize("change,msg", [

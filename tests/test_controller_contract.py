@@ -1,18 +1,21 @@
-"""The contract every registered controller keeps (one short run of each, same scenario).
+"""The contract every registered controller keeps (docs/extending.md), checked for each one.
 
-A new controller gets these checks by being added to ``quadswarm.controllers.REGISTRY``.
+A controller gets these checks by being registered. They check the contract only — what a
+step receives and must write, the declared layouts, the options, the registry's tags —, not
+how well a controller flies: tuning properties belong to each controller's own tests.
 """
 
 from __future__ import annotations
 
-import sys
+import inspect
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
 from quadswarm.config import build_setup, load_scenario
-from quadswarm.controllers import REGISTRY
+from quadswarm.controllers import REGISTRY, STEP_PARAMETERS, Controller, ControllerError
+from quadswarm.controllers.base import pack_record, record_dtype
 from quadswarm.controllers.common import COMMON_PARAMS, COMMON_STATE, COMMON_WORK, CommonOptions
 from quadswarm.simulator import simulate
 
@@ -30,134 +33,132 @@ def runs(scenario):
     return {name: simulate(build_setup(scenario, controller=name)) for name in NAMES}
 
 
-def test_registry_is_consistent():
+def test_registry_assigns_tags_by_implementation():
     assert {"abrinftsmc", "pcfsmc", "drfc", "pid", "open-loop"} <= set(REGISTRY)
-    by_id: dict[int, object] = {}
+    by_tag: dict[str, object] = {}
     for name, spec in REGISTRY.items():
-        assert spec.name == name
-        assert spec.summary
-        # one integer id per implementation (variants share id and build, not options)
-        assert by_id.setdefault(spec.id, spec.build) is spec.build, name
-        names = [n for n, _ in spec.recorded]
-        assert len(set(names)) == len(names), name
+        assert spec.name == name and spec.summary
+        assert spec.tag.startswith("builtin:")
+        # one tag per step implementation; variants share it (and their layouts)
+        assert by_tag.setdefault(spec.tag, spec.step) is spec.step, name
+    assert REGISTRY["abrinftsmc-literal"].tag == REGISTRY["abrinftsmc"].tag
+    assert len({REGISTRY[n].tag for n in ("abrinftsmc", "pcfsmc", "drfc", "pid")}) == 4
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_declaration_keeps_the_contract(name):
+    spec = REGISTRY[name]
+    spec.check()  # raises ControllerError naming what is wrong
+    step = getattr(spec.step, "py_func", spec.step)
+    assert len(inspect.signature(step).parameters) == len(STEP_PARAMETERS) <= 12
+    for dtype in (spec.state_dtype, spec.work_dtype):  # floats only
+        assert all(dtype.fields[f][0].base == np.float64 for f in dtype.names)
+    labels = spec.recorded_names
+    assert len(set(labels)) == len(labels)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_options_reject_unknown_keys(name):
     spec = REGISTRY[name]
     assert spec.options_model.model_config.get("extra") == "forbid"
-    spec.options()  # the defaults validate
+    spec.validated_options()  # the defaults validate
     with pytest.raises(ValidationError):
-        spec.options({"no_such_option": 1.0})
+        spec.validated_options({"no_such_option": 1.0})
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_build_returns_declared_sizes(name, scenario):
+def test_build_fills_the_declared_records(name, scenario):
     spec = REGISTRY[name]
     setup = build_setup(scenario, controller=name)
-    params, state = spec.build(spec.options(), setup.x0, setup.control_period_s)
-    assert params.ndim == 1 and state.ndim == 2
-    assert state.shape[0] == N_AGENTS
-    assert np.all(np.isfinite(params[~np.isnan(params)]))  # NaN only as an "off" marker
-    assert np.all(np.isfinite(state))
-    module = sys.modules[spec.build.__module__]
-    if hasattr(module, "PARAMS"):
-        assert params.size == module.PARAMS.size
-    if hasattr(module, "STATE"):
-        assert state.shape[1] == module.STATE.size
-    if hasattr(module, "WORK"):
-        assert spec.n_work == module.WORK.size
-    assert all(0 <= k < state.shape[1] for _, k in spec.recorded)
+    params, state = spec.instantiate(spec.validated_options(), setup.x0,
+                                     setup.control_period_s)
+    assert params.shape == () and params.dtype == spec.params_dtype
+    assert state.shape == (N_AGENTS,) and state.dtype == spec.state_dtype
+    for field in params.dtype.names:
+        value = np.asarray(params[field], dtype=float)
+        assert not np.any(np.isnan(value)), f"{name}: params.{field} is NaN"
+    assert np.all(np.isfinite(state.view(np.float64)))
+    offsets = spec.recorded_offsets()
+    assert np.all((0 <= offsets) & (offsets < state.dtype.itemsize // 8))
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_short_run_shapes_and_finiteness(name, runs):
+def test_step_fills_the_command_and_the_records(name, runs):
     spec = REGISTRY[name]
-    r = runs[name]
-    ds = r.dataset
+    ds = runs[name].dataset
     assert ds.attrs["controller"] == name
     assert ds.sizes["agent"] == N_AGENTS and ds.sizes["time"] >= 2
-    for var in ("position", "velocity", "formation_error", "consensus_error"):
-        assert ds[var].dims == ("time", "agent", "axis")
-    assert ds["control"].dims == ("time", "agent", "input")
-    assert ds["desired_attitude"].dims == ("time", "agent", "angle")
     cs = ds["controller_state"]
-    assert cs.dims == ("time", "agent", "controller_var")
     assert cs.sizes["controller_var"] == len(spec.recorded)
-    assert [str(v) for v in ds["controller_var"].values] == [n for n, _ in spec.recorded]
+    assert [str(v) for v in ds["controller_var"].values] == spec.recorded_names
     for var, da in ds.data_vars.items():
         if np.issubdtype(da.dtype, np.floating):
             assert np.all(np.isfinite(da.values)), f"{name}: {var} not finite"
-    if name != "open-loop":
-        # a feedback controller that is dispatched commands thrust from the first instant
-        assert r.ok, r.message
-        assert np.all(ds["control"].sel(input="thrust").isel(time=0).values > 0)
 
-
-# --- the shared blocks (controllers.common) ----------------------------------------------------
 
 FORMATION = [name for name in NAMES if issubclass(REGISTRY[name].options_model, CommonOptions)]
 
 
-def test_formation_controllers_share_the_common_blocks():
-    """The compiled helpers of ``controllers.common`` read the common packed fields at fixed
-    offsets: every formation controller's layouts must start with them."""
+def test_formation_controllers_declare_the_common_fields():
+    """The shared helpers of ``controllers.common`` read these fields by name: a formation
+    controller declares them first, with their kinds."""
     assert {"abrinftsmc", "pcfsmc", "drfc", "pid"} <= set(FORMATION)
     for name in FORMATION:
-        module = sys.modules[REGISTRY[name].build.__module__]
-        for layout, common in ((module.PARAMS, COMMON_PARAMS), (module.STATE, COMMON_STATE),
-                               (module.WORK, COMMON_WORK)):
-            assert list(layout.offset)[: len(common)] == [f for f, _ in common], name
-            assert all(layout.width[f] == k for f, k in common), name
+        spec = REGISTRY[name]
+        for declared, common in ((spec.params, COMMON_PARAMS), (spec.state, COMMON_STATE),
+                                 (spec.work, COMMON_WORK)):
+            assert tuple(declared[: len(common)]) == tuple(common), name
 
 
 @pytest.mark.parametrize("name", FORMATION)
-def test_thrust_and_torque_caps_are_kept(name, scenario):
-    """thrust_max_N and torque_max_Nm bound the commanded inputs (ideal actuators: applied =
-    commanded); the caps are well below what paper-s1's start asks for (71 N, 159 N m)."""
+def test_thrust_and_torque_caps_bound_the_commands(name, scenario):
+    """thrust_max_N and torque_max_Nm of the common options bound the commanded inputs (ideal
+    actuators: applied = commanded), whatever the controller."""
     caps = {"thrust_max_N": 30.0, "torque_max_Nm": [1.0, 1.5, 0.2]}
     r = simulate(build_setup(scenario.with_changes(controller_options={name: caps}), name))
     u = r.dataset["control"]
     assert float(u.sel(input="thrust").max()) <= 30.0
-    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)  # the cap is reached
     for axis, cap in zip(("tau_phi", "tau_theta", "tau_psi"), caps["torque_max_Nm"],
                          strict=True):
         assert float(abs(u.sel(input=axis)).max()) <= cap
 
 
-def _abrinftsmc(scenario, **options):
-    return simulate(build_setup(
-        scenario.with_changes(controller_options={"abrinftsmc": options}), "abrinftsmc"))
+# --- the contract's own checks fail loudly ---------------------------------------------------
 
 
-def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
-    o = REGISTRY["abrinftsmc"].options()
-    assert not o.anti_windup and o.thrust_max_N is None and o.torque_max_Nm is None
-    default = _abrinftsmc(scenario).dataset
-    off = _abrinftsmc(scenario, anti_windup=False, thrust_max_N=None, torque_max_Nm=None).dataset
-    for var in ("position", "control", "controller_state"):
-        np.testing.assert_array_equal(default[var].values, off[var].values)
-    # with every guard and cap off nothing is ever limited, so anti-windup changes nothing
-    free = {"vertical_accel_floor_mps2": None, "tilt_max_deg": None}
-    a = _abrinftsmc(scenario, **free).dataset
-    b = _abrinftsmc(scenario, anti_windup=True, **free).dataset
-    for var in ("position", "control", "controller_state"):
-        np.testing.assert_array_equal(a[var].values, b[var].values)
+def _spec(**changes) -> Controller:
+    base = REGISTRY["open-loop"]
+    return Controller(**{**{f: getattr(base, f) for f in (
+        "name", "summary", "options", "params", "state", "work", "build", "step",
+        "recorded")}, "name": "probe", **changes})
 
 
-def test_anti_windup_holds_the_adaptive_gains_while_saturated(scenario):
-    """At paper-s1's start every agent's eq 33 command is tilt-limited and thrust-capped and
-    its roll and pitch torques are clipped (yaw is not): with anti-windup those gains of eq 40
-    stay at k̂(0) while the yaw ones advance; without it they all grow."""
-    limits = {"tilt_max_deg": 35.0, "thrust_max_N": 36.0, "torque_max_Nm": 2.8}
-    short = scenario.with_changes(duration_s=0.05, record_period_s=0.001)
-    first = {"time": slice(0, 10)}
-    held = _abrinftsmc(short, anti_windup=True, **limits).dataset["controller_state"].isel(first)
-    free = _abrinftsmc(short, **limits).dataset["controller_state"].isel(first)
-    saturated = [f"k{k}_{a}" for k in (1, 2) for a in ("x", "y", "z", "phi", "theta")]
-    yaw = ["k1_psi", "k2_psi"]
-    k0 = held.isel(time=0)
-    assert np.all(held.sel(controller_var=saturated) == k0.sel(controller_var=saturated))
-    assert np.all(held.isel(time=-1).sel(controller_var=yaw) > k0.sel(controller_var=yaw))
-    grown = ["k1_x", "k1_y", "k1_phi", "k1_theta"]
-    assert np.all(free.isel(time=-1).sel(controller_var=grown) > k0.sel(controller_var=grown))
+def test_a_wrong_step_signature_is_refused():
+    def step(t, x, p):
+        pass
+
+    with pytest.raises(ControllerError, match="step takes 3 parameters"):
+        _spec(step=step).check()
+
+
+def test_a_recorded_entry_without_its_field_is_refused():
+    with pytest.raises(ControllerError, match="names no state field"):
+        _spec(state=(("a", 3),), recorded=[("b_x", "b", 0)]).check()
+    with pytest.raises(ControllerError, match="outside field"):
+        _spec(state=(("a", 3),), recorded=[("a_w", "a", 3)]).check()
+
+
+def test_records_are_built_by_name():
+    dtype = record_dtype((("k", 3), ("lam", float), ("on", bool)), "probe params")
+    rec = pack_record(dtype, {"k": 2.0, "lam": 0.5, "on": True}, "probe params")
+    assert rec["k"].tolist() == [2.0, 2.0, 2.0] and rec["on"]
+    with pytest.raises(ControllerError, match="unknown field.*kk"):
+        pack_record(dtype, {"kk": 1.0, "k": 1.0, "lam": 0.5, "on": True}, "probe params")
+    with pytest.raises(ControllerError, match="no value for field.*lam"):
+        pack_record(dtype, {"k": 1.0, "on": True}, "probe params")
+    with pytest.raises(ControllerError, match="field 'k'"):
+        pack_record(dtype, {"k": [1.0, 2.0], "lam": 0.5, "on": True}, "probe params")
+    with pytest.raises(ControllerError, match="declared twice"):
+        record_dtype((("a", 3), ("a", float)), "probe")
+    with pytest.raises(ControllerError, match="kind"):
+        record_dtype((("a", "x"),), "probe")

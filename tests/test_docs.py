@@ -29,6 +29,7 @@ from pydantic import BaseModel
 from quadswarm.config import Scenario, build_setup, list_presets, load_scenario
 from quadswarm.controllers import REGISTRY
 from quadswarm.disturbances import paper_gusts
+from quadswarm.trajectory import SumOfSines
 from quadswarm.vehicle import QuadParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -342,7 +343,8 @@ def test_full_example_sets_every_field():
 
 def test_full_example_gusts_are_eq62():
     setup = build_setup(load_scenario(EXAMPLES / "full-example.yaml"))
-    ours, paper = setup.gusts, paper_gusts()
+    g, paper = setup.inputs.disturbances.gusts, paper_gusts()
+    ours = SumOfSines(g.base, g.terms)
     for t in np.linspace(0.0, 100.0, 41):
         np.testing.assert_allclose(ours.evaluate(t), paper.evaluate(t), atol=1e-12)
 

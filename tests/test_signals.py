@@ -1,11 +1,21 @@
-"""Trajectories (eqs 63, 65), gusts (eq 62), wind drag (eq 64), sliding-mode blocks."""
+"""Trajectories (eqs 63, 65), gusts (eq 62), discrete gusts, wind drag (eq 64), sliding-mode
+blocks."""
 
 import math
 
 import numpy as np
 import pytest
 
-from quadswarm.disturbances import gust_at, paper_gusts, quadratic_drag, wind_at
+import quadswarm as qs
+from quadswarm.config import build_setup, load_scenario
+from quadswarm.disturbances import (
+    SHARED_WIDTH,
+    gusts_active,
+    one_minus_cosine,
+    quadratic_drag,
+    shared_disturbances,
+    wind_at,
+)
 from quadswarm.smc import adaptive_gain_rates, reaching_law, saturation, sig
 from quadswarm.trajectory import SumOfSines, circle, figure_eight
 
@@ -30,20 +40,73 @@ def test_paper_trajectories():
         assert q == pytest.approx([2.5 * math.cos(0.2 * t), 2.5 * math.sin(0.4 * t), 3.0])
 
 
-def test_gusts_eq62_switch_on():
-    g = paper_gusts()
-    out, scratch = np.zeros(6), np.zeros((3, 6))
-    gust_at(g.base, g.terms, False, 14.999, scratch, out)
-    assert np.all(out == 0)
+def _shared(dist, t):
+    out = np.zeros(SHARED_WIDTH)
+    shared_disturbances(t, gusts_active(dist, t), dist, np.zeros((3, 6)), out)
+    return out[:6], out[12:]
+
+
+def test_gusts_eq62_switch_on_and_off():
+    dist = build_setup(load_scenario("paper-s1")).inputs.disturbances
+    assert not gusts_active(dist, 14.999) and gusts_active(dist, 15.0)
+    assert np.all(_shared(dist, 14.999)[0] == 0)
     t = 20.0
-    gust_at(g.base, g.terms, True, t, scratch, out)
     expected = [
         -1.6 * math.sin(0.1 * t) + 0.8 * math.sin(0.44 * t) + 0.16 * math.sin(1.75 * t)
         + 0.112 * math.sin(0.28 * t),
         math.sin(0.4 * t) + math.cos(0.7 * t), 0.8 * math.cos(0.7 * t),
         *[0.02 * math.cos(0.7 * t)] * 3,
     ]
-    np.testing.assert_allclose(out, expected, atol=1e-12)
+    np.testing.assert_allclose(_shared(dist, t)[0], expected, atol=1e-12)
+    off = build_setup(load_scenario("paper-s1").with_changes(
+        disturbances={"gusts": {"on_s": 15.0, "off_s": 25.0}})).inputs.disturbances
+    assert gusts_active(off, 24.999) and not gusts_active(off, 25.0)
+    assert np.all(_shared(off, 25.0)[0] == 0)
+
+
+def test_one_minus_cosine_profile():
+    on, length = 2.0, 4.0
+    assert one_minus_cosine(on, on, length) == 0.0
+    assert one_minus_cosine(on + length, on, length) == 0.0
+    assert one_minus_cosine(on + 0.5 * length, on, length) == pytest.approx(1.0)
+    assert one_minus_cosine(1.0, on, length) == 0.0 == one_minus_cosine(7.0, on, length)
+    t = np.linspace(on, on + length, 4001)
+    f = np.array([one_minus_cosine(x, on, length) for x in t])
+    assert np.trapezoid(f, t) == pytest.approx(0.5 * length, rel=1e-6)  # mean 1/2 over T
+    slope = np.gradient(f, t)
+    assert abs(slope[1]) < 1e-2 and abs(slope[-2]) < 1e-2  # it starts and ends smoothly
+
+
+def _hovering(gust: dict, **disturbances):
+    """paper-s1's agents holding a hover trim where they start, no drag terms but the
+    wind's, with one discrete gust."""
+    return load_scenario("paper-s1").with_changes(
+        duration_s=1.0, record_period_s=0.001, uncertainty={}, controller="open-loop",
+        controller_options={"open-loop": {"hover_trim": True}},
+        vehicle={"drag": False, "gyroscopic": False, "friction": False},
+        disturbances={"discrete_gusts": [gust], **disturbances})
+
+
+def test_discrete_gust_as_wind_has_its_peak_and_duration():
+    sc = _hovering({"on_s": 0.2, "length_s": 0.4, "wind_mps": [5.0, -2.0, 0.0]},
+                   wind={"mean_mps": [1.0, 0.0, 0.0], "drag_per_m": 0.04})
+    wind = qs.run(sc).dataset.wind.isel(agent=0)
+    np.testing.assert_allclose(wind.sel(time=0.4).values, [6.0, -2.0, 0.0], atol=1e-12)
+    before, after = wind.sel(time=slice(0.0, 0.2)), wind.sel(time=slice(0.6, None))
+    np.testing.assert_allclose(before.values, [[1.0, 0.0, 0.0]] * before.sizes["time"])
+    np.testing.assert_allclose(after.values, [[1.0, 0.0, 0.0]] * after.sizes["time"])
+    inside = wind.sel(time=slice(0.2001, 0.5999)).sel(axis="x")
+    assert np.all(inside.values > 1.0)
+
+
+def test_discrete_gust_as_acceleration_gives_its_velocity_change():
+    """A push a(t) = a_peak (1 − cos)/2 over T on a hovering vehicle without drag changes its
+    velocity by a_peak T / 2 and nothing else."""
+    sc = _hovering({"on_s": 0.1, "length_s": 0.5, "accel_mps2": [0.0, 2.0, 0.0]})
+    ds = qs.run(sc).dataset
+    v = ds.velocity.isel(agent=0)
+    np.testing.assert_allclose(v.isel(time=-1).values, [0.0, 2.0 * 0.5 / 2, 0.0], atol=1e-9)
+    np.testing.assert_allclose(v.sel(time=0.1).values, 0.0, atol=1e-12)
 
 
 def test_quadratic_drag_eq64():

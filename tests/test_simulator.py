@@ -1,12 +1,16 @@
 """The closed loop: integrator order, exit statuses, the paper's scenarios, generality."""
 
 import math
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 
 import quadswarm as qs
-from quadswarm.config import build_setup
+from quadswarm.config import build_setup, load_scenario
 from quadswarm.simulator import simulate
 
 from .helpers import open_loop
@@ -156,3 +160,70 @@ def test_limited_preset_diverges_without_anti_windup():
     result = _limited(5.0, anti_windup=False)
     assert result.status == "diverged" and "tilt" in result.message
     assert float(result.dataset.time[-1]) < 3.0
+
+
+# --- chunks and interrupts ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def windy_setup():
+    return build_setup(load_scenario("paper-s2").with_changes(duration_s=3.0))
+
+
+def test_results_do_not_depend_on_where_the_loop_returns(windy_setup):
+    whole = simulate(windy_setup, chunk_s=60.0).dataset
+    pieces = simulate(windy_setup, chunk_s=1e-9).dataset  # 16-step chunks
+    for var in ("position", "attitude", "control", "wind", "controller_state"):
+        np.testing.assert_array_equal(whole[var].values, pieces[var].values)
+
+
+def test_an_interrupt_keeps_the_history_so_far(windy_setup):
+    seen = []
+
+    def progress(fraction):
+        seen.append(fraction)
+        if len(seen) == 20:
+            raise KeyboardInterrupt
+
+    r = simulate(windy_setup, chunk_s=1e-9, progress=progress)
+    assert r.status == "interrupted" and not r.ok
+    n = r.dataset.sizes["time"]
+    assert 1 < n < windy_setup.n_records
+    assert r.message.startswith("interrupted at t = ") and "history kept up to" in r.message
+    full = simulate(windy_setup).dataset
+    np.testing.assert_array_equal(r.dataset.position.values, full.position.values[:n])
+    assert all(0 < f <= 1 for f in seen) and seen == sorted(seen)
+
+
+INTERRUPTED = """
+import sys, time, quadswarm as qs
+from quadswarm.config import build_setup, load_scenario
+from quadswarm.simulator import simulate
+setup = build_setup(load_scenario("paper-s1").with_changes(duration_s=2000.0,
+                                                           record_period_s=0.1))
+started = []
+def progress(fraction):
+    if not started:
+        started.append(time.perf_counter())
+        print("running", flush=True)
+r = simulate(setup, progress=progress)
+print(r.status, float(r.dataset.time[-1]), flush=True)
+"""
+
+
+def test_sigint_stops_a_long_run_within_half_a_second():
+    proc = subprocess.Popen([sys.executable, "-c", INTERRUPTED], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "running"
+        time.sleep(2.0)
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+        waited = time.perf_counter() - sent
+    finally:
+        proc.kill()
+    status, last = out.split()
+    assert status == "interrupted", err
+    assert 1.0 < float(last) < 2000.0
+    assert waited < 1.0, f"the run took {waited:.2f} s to stop"

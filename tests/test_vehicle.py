@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from quadswarm.vehicle import (
-    N_PLANT,
     QuadParams,
     apply_mixer,
     mixer_matrix,
@@ -32,7 +31,7 @@ def test_preset_matches_paper_mass_and_inertia():
 
 
 def test_hover_trim_gives_zero_acceleration():
-    p = F450.plant_vector()
+    p = F450.plant_record()
     x = np.zeros(12)
     x[0:3] = (1.0, -2.0, 3.0)
     x[8] = 0.7  # any yaw: thrust stays vertical at zero roll and pitch
@@ -41,7 +40,7 @@ def test_hover_trim_gives_zero_acceleration():
 
 
 def test_free_fall_gives_minus_g():
-    p = F450.plant_vector(drag=False)
+    p = F450.plant_record(drag=False)
     x = np.zeros(12)
     x[5] = -3.0  # falling; without drag only gravity acts
     d = deriv(x, [0, 0, 0, 0], p)
@@ -51,7 +50,7 @@ def test_free_fall_gives_minus_g():
 
 
 def test_drag_opposes_velocity_and_friction_forms():
-    p = F450.plant_vector()
+    p = F450.plant_record()
     x = np.zeros(12)
     x[3] = 2.0
     x[9] = -1.5
@@ -59,12 +58,12 @@ def test_drag_opposes_velocity_and_friction_forms():
     assert d[3] == pytest.approx(-0.01 * 2.0 / F450.mass_kg)
     # literal −k̄ φ̇² pushes the same way whatever the sign of φ̇; the odd form opposes φ̇
     assert d[9] < 0
-    d_odd = deriv(x, [F450.hover_thrust_N, 0, 0, 0], F450.plant_vector(friction_odd=True))
+    d_odd = deriv(x, [F450.hover_thrust_N, 0, 0, 0], F450.plant_record(friction_odd=True))
     assert d_odd[9] > 0
 
 
 def test_gyroscopic_term_couples_roll_and_pitch():
-    p = F450.plant_vector(drag=False, friction=False)
+    p = F450.plant_record(drag=False, friction=False)
     x = np.zeros(12)
     x[10] = 2.0  # pitch rate
     d = deriv(x, [F450.hover_thrust_N, 0, 0, 0], p, omega_r=100.0)
@@ -72,7 +71,7 @@ def test_gyroscopic_term_couples_roll_and_pitch():
 
 
 def test_acceleration_disturbances_add_directly():
-    p = F450.plant_vector(drag=False, friction=False)
+    p = F450.plant_record(drag=False, friction=False)
     d = deriv(np.zeros(12), [F450.hover_thrust_N, 0, 0, 0], p, dist=[1, 2, 3, 0.1, 0.2, 0.3])
     np.testing.assert_allclose(d[3:6], [1, 2, 3], atol=1e-12)
     np.testing.assert_allclose(d[9:12], [0.1, 0.2, 0.3], atol=1e-12)
@@ -130,10 +129,13 @@ def test_mixer_limits_clip_rotor_speed_and_thrust():
     assert u_out[0] == pytest.approx(4 * F450.thrust_coeff * F450.rotor_speed_max_radps**2)
 
 
-def test_plant_vector_switches_modeling_uncertainty_off():
-    p = F450.plant_vector(drag=False, gyroscopic=False, friction=False)
-    assert p.shape == (N_PLANT,)
-    assert p[4] == 0 and np.all(p[5:11] == 0)
+def test_plant_record_switches_modeling_uncertainty_off():
+    on = F450.plant_record()
+    assert on["rotor_inertia_kgm2"] > 0 and np.all(on["drag_Ns_per_m"] > 0)
+    p = F450.plant_record(drag=False, gyroscopic=False, friction=False)
+    assert p["rotor_inertia_kgm2"] == 0 and np.all(p["drag_Ns_per_m"] == 0)
+    assert np.all(p["friction_Nms2"] == 0)
+    assert p["mass_kg"] == F450.mass_kg and p["gravity_mps2"] == F450.gravity_mps2
 
 
 @pytest.mark.parametrize("field,value", [("mass_kg", 0.0), ("arm_length_m", -1.0),

@@ -114,7 +114,7 @@ def fixed_time_active(values: dict[str, Any]) -> bool:
     > 1; if that holds for every s the design is a linear reaching law, not fixed-time, and is
     not admitted. The minimum over |s| is at |s|* = [k1 (1 − a) / (k2 (b − 1))]^(1/(b − a)).
     """
-    o = get_controller("pcfsmc").options(values)
+    o = get_controller("pcfsmc").validated_options(values)
     k1, k2 = (float(v if isinstance(v, float | int) else min(v)) for v in (o.k1, o.k2))
     star = (k1 * (1 - o.a) / (k2 * (o.b - 1))) ** (1 / (o.b - o.a))
     return o.horizon_s * (k1 * star ** (o.a - 1) + k2 * star ** (o.b - 1)) < 1.0
@@ -229,7 +229,7 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
             z = summary(mass_case(duration_s), name, oo, transient)["z_error_end_m"]
             print(f"    {dict((k, oo[k]) for k in keys)}: D={profile_distance(ss, ref):.3f} s  "
                   f"T={ss['settling_max_s']:.2f} s  z error with +20 % mass {z:.4f} m")
-        defaults = get_controller(name).options().model_dump()
+        defaults = get_controller(name).validated_options().model_dump()
         diff = {k: (defaults[k], v) for k, v in o.items()
                 if not _same(defaults[k], v)}
         print("  defaults match the choice" if not diff else f"  defaults differ: {diff}")

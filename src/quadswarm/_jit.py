@@ -1,26 +1,64 @@
-"""One place that decides how the numerical core is compiled.
+"""One place that decides how the numerical core is compiled, and keeps its disk cache honest.
 
-Every hot function is a plain Python function on float arrays decorated with :func:`jit`.
-With ``NUMBA_DISABLE_JIT=1`` in the environment the very same functions run as pure Python
-(the debugging path); otherwise numba compiles them once and caches the machine code on disk,
-so a second process does not compile again.
+Every hot function is a plain Python function on arrays decorated with :func:`jit`. With
+``NUMBA_DISABLE_JIT=1`` in the environment the very same functions run as pure Python (the
+debugging path); otherwise numba compiles them once and caches the machine code on disk, so a
+second process does not compile again.
 
-numba's cache of a function is invalidated only when *its own* source file changes, not when a
-function it calls (in another module) does. The cache therefore lives in a directory keyed by a
-hash of every compiled module of the package: any change to the numerical core gets a fresh
-cache. The directory is ``$QUADSWARM_CACHE_DIR`` or ``$XDG_CACHE_HOME/quadswarm`` (default
-``~/.cache/quadswarm``), with one ``numba-<hash>`` folder per version of the core.
+The cache directory
+    numba's cache of a function is invalidated only when *its own* source file changes, not
+    when a function it calls (in another module) does. The cache therefore lives in a directory
+    keyed by a hash of every compiled module of the package: any change to the numerical core
+    gets a fresh cache. The directory is ``$QUADSWARM_CACHE_DIR`` or
+    ``$XDG_CACHE_HOME/quadswarm`` (default ``~/.cache/quadswarm``), with one ``numba-<hash>``
+    folder per version of the core. A controller from a user's file is compiled under a tag
+    that carries the hash of that file (:mod:`quadswarm.controllers`), so an edit recompiles.
+
+Trust
+    * If that directory cannot be used (not creatable, not writable, a file), the process says
+      so in one line and compiles into a private temporary cache of its own; numba is never
+      allowed to fall back to a cache inside the source tree (which would not see edits of
+      other modules and could give stale results).
+    * Every cache file is recorded with its SHA-256 in ``manifest.json`` after it is written
+      (:func:`seal_cache`); at start-up (:func:`verify_cache`) a file whose checksum does not
+      match, or an unrecorded one that does not even unpickle (truncated), is discarded with a
+      one-line notice and rebuilt by the next compile.
+    * A cache that cannot be written (full or read-only disk) is reported once; the compiled
+      code is then kept in memory for the rest of the process (:func:`call_compiled`).
+
+Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import hashlib
+import json
+import logging
 import os
+import pickle
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numba
+from numba.core import caching, event, types
 
 _PACKAGE = Path(__file__).resolve().parent
+log = logging.getLogger("quadswarm")
+
+__all__ = [
+    "cache_dir",
+    "call_compiled",
+    "compile_notices",
+    "jit",
+    "jit_inline",
+    "seal_cache",
+    "verify_cache",
+]
 
 
 def _core_hash() -> str:
@@ -32,14 +70,144 @@ def _core_hash() -> str:
     return digest.hexdigest()[:16]
 
 
-def cache_dir() -> Path:
-    """Directory of the on-disk compilation cache for the current core."""
+def configured_cache_dir() -> Path:
+    """The cache directory the environment asks for (it may turn out unusable)."""
     base = os.environ.get("QUADSWARM_CACHE_DIR") or Path(
         os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadswarm"
     return Path(base) / f"numba-{_core_hash()}"
 
 
-numba.config.CACHE_DIR = str(cache_dir())
+def _usable(path: Path) -> str | None:
+    """None if ``path`` can hold the cache, else the reason in a few words."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
+def _choose_cache_dir() -> Path:
+    wanted = configured_cache_dir()
+    reason = _usable(wanted)
+    if reason is None:
+        return wanted
+    private = Path(tempfile.mkdtemp(prefix="quadswarm-numba-"))
+    atexit.register(shutil.rmtree, private, ignore_errors=True)
+    log.warning("quadswarm: the compile cache %s cannot be used (%s); compiling into a private "
+                "temporary cache for this process only (set QUADSWARM_CACHE_DIR to a writable "
+                "folder to keep compiled code between runs)", wanted, reason)
+    return private
+
+
+_CACHE_DIR = _choose_cache_dir()
+numba.config.CACHE_DIR = str(_CACHE_DIR)
+# only the directory above, never a cache beside the sources (it would not see edits of the
+# modules a function calls, see the module docstring)
+caching.CacheImpl._locator_classes = [caching.UserProvidedCacheLocator]
+
+
+def cache_dir() -> Path:
+    """Directory of the on-disk compilation cache this process uses."""
+    return _CACHE_DIR
+
+
+# --- integrity of the cache files ---------------------------------------------------------
+
+_MANIFEST = "manifest.json"
+
+
+def _cache_files(root: Path) -> list[Path]:
+    return sorted(p for p in root.rglob("*") if p.suffix in (".nbi", ".nbc") and p.is_file())
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _unpickles(path: Path) -> bool:
+    """Whether a numba cache file is whole: an index is two pickles, a data file one."""
+    try:
+        with path.open("rb") as f:
+            pickle.load(f)
+            if path.suffix == ".nbi":
+                pickle.loads(f.read())
+    except Exception:  # noqa: BLE001 - any failure to read means the file is damaged
+        return False
+    return True
+
+
+def _read_manifest(root: Path) -> dict[str, str]:
+    try:
+        data = json.loads((root / _MANIFEST).read_text())
+        return {str(k): str(v) for k, v in data.items()}
+    except (OSError, ValueError, AttributeError):
+        return {}
+
+
+def _write_manifest(root: Path, entries: dict[str, str]) -> None:
+    tmp = root / f".{_MANIFEST}.{os.getpid()}.tmp"
+    try:
+        tmp.write_text(json.dumps(entries, indent=0, sort_keys=True))
+        os.replace(tmp, root / _MANIFEST)
+    except OSError:  # a cache that cannot be written is reported by call_compiled
+        tmp.unlink(missing_ok=True)
+
+
+def verify_cache(root: Path | None = None) -> list[str]:
+    """Discard damaged cache files (checksum mismatch, or unrecorded and unreadable).
+
+    Returns the relative paths discarded; says so in one log line if there were any.
+    """
+    root = root or _CACHE_DIR
+    manifest = _read_manifest(root)
+    kept, dropped = {}, []
+    for path in _cache_files(root):
+        rel = path.relative_to(root).as_posix()
+        recorded = manifest.get(rel)
+        try:
+            good = _digest(path) == recorded if recorded else _unpickles(path)
+        except OSError:
+            good = False
+        if good:
+            kept[rel] = recorded or _digest(path)
+        else:
+            dropped.append(rel)
+            with contextlib.suppress(OSError):
+                path.unlink()
+    if dropped:
+        log.warning("quadswarm: discarded %d damaged compile-cache file(s) in %s; the code "
+                    "is compiled again", len(dropped), root)
+    if dropped or kept != manifest:
+        _write_manifest(root, kept)
+    return dropped
+
+
+def seal_cache(root: Path | None = None) -> None:
+    """Record the checksums of the cache files written since the last seal."""
+    root = root or _CACHE_DIR
+    manifest = _read_manifest(root)
+    entries = {}
+    for path in _cache_files(root):
+        rel = path.relative_to(root).as_posix()
+        try:
+            entries[rel] = _digest(path)
+        except OSError:
+            continue
+    if entries != manifest:
+        _write_manifest(root, entries)
+
+
+if not numba.config.DISABLE_JIT:
+    verify_cache()
+
+
+# --- decorators -----------------------------------------------------------------------------
+
+_OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True}
+_DISPATCHERS: list[Any] = []
+"""Every dispatcher made by the decorators below (their caches can be switched off)."""
 
 
 def jit(fn):
@@ -48,14 +216,102 @@ def jit(fn):
     ``error_model="numpy"`` makes a division by zero give inf/NaN instead of raising, so a
     diverging simulation is detected by the loop's own checks and reported with its time.
     """
-    return numba.njit(cache=True, error_model="numpy", nogil=True)(fn)
+    return _made(numba.njit(**_OPTIONS)(fn))
 
 
 def jit_inline(fn):
     """Like :func:`jit`, inlined into its callers by numba (small hot helpers)."""
-    return numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")(fn)
+    return _made(numba.njit(**_OPTIONS, inline="always")(fn))
 
 
-def jit_parallel(fn):
-    """Like :func:`jit`, with ``numba.prange`` loops run on all cores."""
-    return numba.njit(cache=True, error_model="numpy", nogil=True, parallel=True)(fn)
+def _made(dispatcher):
+    if hasattr(dispatcher, "py_func"):
+        _DISPATCHERS.append(dispatcher)
+    return dispatcher
+
+
+# --- compiling entry points: notices and a cache that refuses to be written -------------------
+
+
+class _Notice(event.Listener):
+    """Logs one line when one of the watched dispatchers really compiles (not on a cache
+    load), for the signatures ``describe`` names."""
+
+    def __init__(self, watched: dict[Any, Callable[[tuple], str | None]]) -> None:
+        self.watched = watched
+        self.compiled = False
+
+    def on_start(self, ev: event.Event) -> None:
+        data = ev.data or {}
+        describe = self.watched.get(data.get("dispatcher"))
+        if describe is None:
+            return
+        what = describe(tuple(data.get("args", ())))
+        if what:
+            self.compiled = True
+            log.info("quadswarm: compiling %s (once: the machine code is cached in %s)", what,
+                     _CACHE_DIR)
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def compile_notices(watched: dict[Any, Callable[[tuple], str | None]]) -> Iterator[_Notice]:
+    """Within the block, announce real compilations of the watched dispatchers.
+
+    ``watched`` maps a dispatcher to a function of the numba argument types that returns a
+    description (or None: not worth a notice, e.g. a typing pass that asks for literals).
+    """
+    notice = _Notice(watched)
+    if numba.config.DISABLE_JIT:
+        yield notice
+        return
+    with event.install_listener("numba:compile", notice):
+        yield notice
+
+
+def specialization(dispatcher, *args) -> Callable[..., Any]:
+    """The compiled function of ``dispatcher`` for these arguments, whose first one is a
+    literal string (the controller tag), to call without numba's dispatch.
+
+    A dispatcher called from Python with a ``str`` types it as a plain string, which the
+    function then asks to see as a literal: numba runs the first compiler passes again on
+    every such call. Calling the specialization directly avoids that. Compile it first (call
+    the dispatcher once). Without compilation (``NUMBA_DISABLE_JIT=1``) it is the function
+    itself.
+    """
+    if numba.config.DISABLE_JIT:
+        return dispatcher
+    tag = args[0]
+    rest = tuple(dispatcher.typeof_pyval(a) for a in args[1:])
+    for sig, cres in dispatcher.overloads.items():
+        head = sig[0]
+        if (isinstance(head, types.StringLiteral) and head.literal_value == tag
+                and tuple(sig[1:]) == rest):
+            return cres.entry_point
+    raise LookupError(f"{dispatcher.py_func.__name__} is not compiled for tag {tag!r}")
+
+
+def literal_tag(args: tuple) -> str | None:
+    """The literal string of a first argument (the controller tag), None if not literal."""
+    return args[0].literal_value if args and isinstance(args[0], types.StringLiteral) else None
+
+
+def call_compiled(call: Callable[[], Any], extra: tuple = ()) -> Any:
+    """``call()``, which may compile; if saving machine code to the cache fails (full or
+    read-only disk), say so once and keep compiled code in memory for the rest of the
+    process (the caches of this package's dispatchers and of ``extra`` are switched off)."""
+    for attempt in range(3):
+        try:
+            return call()
+        except OSError as exc:
+            if numba.config.DISABLE_JIT or attempt == 2:
+                raise
+            if attempt == 0:
+                log.warning("quadswarm: cannot write the compile cache in %s (%s); compiled "
+                            "code is kept in memory for this process only", _CACHE_DIR,
+                            exc.strerror or exc)
+            for dispatcher in (*_DISPATCHERS, *extra):
+                dispatcher._cache = caching.NullCache()
+    raise AssertionError("unreachable")

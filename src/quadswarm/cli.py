@@ -11,6 +11,7 @@ on stderr and the exit status stays 0.
 from __future__ import annotations
 
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -23,6 +24,24 @@ app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
     help="Simulate and control quadcopter formations (Ccari et al. 2024 and beyond).",
 )
+
+
+@app.callback()
+def _main() -> None:
+    """Simulate and control quadcopter formations (Ccari et al. 2024 and beyond)."""
+    _notices_to_stderr()
+
+
+def _notices_to_stderr() -> None:
+    """The package's notices (a first compilation, an unusable cache) as lines on stderr."""
+    logger = logging.getLogger("quadswarm")
+    if not any(getattr(h, "quadswarm_cli", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        handler.quadswarm_cli = True
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        logger.propagate = False
 
 
 class UsageError(Exception):

@@ -20,10 +20,19 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import graph as graph_mod
 from . import trajectory
-from .controllers import get_controller
-from .controllers.common import check_solve_converges, nominal_vector
-from .disturbances import no_gusts, paper_gusts
-from .simulator import SimulationSetup
+from .controllers import Controller, get_controller, is_file_reference
+from .controllers.base import nominal_records
+from .controllers.common import check_solve_converges
+from .disturbances import (
+    DiscreteGusts,
+    Disturbances,
+    Gusts,
+    Wind,
+    no_discrete_gusts,
+    no_gusts,
+    paper_gusts,
+)
+from .simulator import ControllerData, Inputs, Leader, Plant, Safety, SimulationSetup, Timing
 from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
 
@@ -125,9 +134,23 @@ class LeaderConfig(_Model):
 class GustConfig(_Model):
     model: Literal["paper-eq62", "sinusoids"] = "paper-eq62"
     on_s: float = Field(15.0, ge=0)
+    off_s: float | None = None
     units: Literal["acceleration", "force"] = "acceleration"
     axes: dict[Literal["x", "y", "z", "phi", "theta", "psi"], AxisSignal] = Field(
         default_factory=dict)
+
+    @model_validator(mode="after")
+    def _off_after_on(self) -> GustConfig:
+        if self.off_s is not None and not self.off_s > self.on_s:
+            raise ValueError(f"off_s = {self.off_s} must be later than on_s = {self.on_s}")
+        return self
+
+
+class DiscreteGustConfig(_Model):
+    on_s: float = Field(ge=0)
+    length_s: Positive
+    wind_mps: Vec3 = (0.0, 0.0, 0.0)
+    accel_mps2: Vec3 = (0.0, 0.0, 0.0)
 
 
 class DrydenConfig(_Model):
@@ -147,6 +170,7 @@ class WindConfig(_Model):
 
 class DisturbanceConfig(_Model):
     gusts: GustConfig | None = None
+    discrete_gusts: list[DiscreteGustConfig] = Field(default_factory=list)
     wind: WindConfig | None = None
 
 
@@ -186,10 +210,17 @@ class Scenario(_Model):
 
     @model_validator(mode="after")
     def _check_controllers(self) -> Scenario:
-        for name in {self.controller, *self.controller_options}:
-            spec = get_controller(name)
-            spec.options(self.controller_options.get(name))
+        main = get_controller(self.controller)
+        for name, values in self.controller_options.items():
+            spec = main if name in (self.controller, main.name) else get_controller(name)
+            spec.validated_options(values)
         return self
+
+    def options_for(self, spec: Controller, name: str) -> dict[str, Any] | None:
+        """The ``controller_options`` given for a controller, under the name it was chosen by
+        (a file reference) or its own name."""
+        given = self.controller_options
+        return given.get(name, given.get(spec.name))
 
     def with_changes(self, **changes: Any) -> Scenario:
         """Validated copy with top-level fields replaced (e.g. ``duration_s``, ``seed``)."""
@@ -226,6 +257,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario must be a YAML mapping of fields")
     data.setdefault("name", Path(source).stem)
+    controller = data.get("controller")
+    if isinstance(controller, str) and is_file_reference(controller) and Path(source).is_file():
+        ref = Path(controller.split(".py")[0] + ".py").expanduser()
+        if not ref.is_absolute():  # relative to the scenario file
+            data["controller"] = str(Path(source).resolve().parent / controller)
     return _validate(data, source)
 
 
@@ -265,9 +301,7 @@ def build_setup(scenario: Scenario, controller: str | None = None) -> Simulation
     any under ``controller_options``, still apply).
     """
     try:
-        setup = _build(scenario, controller or scenario.controller)
-        setup.steps()  # timing multiples
-        return setup
+        return _build(scenario, controller or scenario.controller)
     except (ValueError, KeyError) as exc:  # graph, vehicle, timing or option errors
         raise ScenarioError(f"{scenario.name}: {exc}") from None
 
@@ -279,31 +313,34 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     nominal_params = QuadParams.dji_f450().with_overrides(**sc.vehicle.overrides)
     true_params = _true_params(sc.uncertainty, nominal_params, n, rng)
     v = sc.vehicle
-    plant = np.array([
-        p.plant_vector(v.drag, v.gyroscopic, v.friction, v.friction_form == "odd")
-        for p in true_params
-    ])
-    nominal = np.tile(nominal_vector(nominal_params.mass_kg, nominal_params.inertia_kgm2,
-                                     nominal_params.gravity_mps2), (n, 1))
+    mixer = mixer_matrix(nominal_params)
+    plant = Plant(
+        np.stack([p.plant_record(v.drag, v.gyroscopic, v.friction, v.friction_form == "odd")
+                  for p in true_params]),
+        mixer, np.linalg.inv(mixer), float(nominal_params.rotor_speed_max_radps),
+        bool(v.actuator_limits))
     leader = build_leader(sc.leader)
     x0 = _initial_state(sc.initial, formation, leader, rng)
-    gusts, gust_on, gust_gain = _gusts(sc.disturbances.gusts, true_params)
-    wind, wind_dt, stream, kd = _wind(sc.disturbances.wind, sc.duration_s, n, rng)
+    gusts = _gusts(sc.disturbances.gusts, true_params)
+    wind = _wind(sc.disturbances.wind, sc.duration_s, n, rng)
     spec = get_controller(controller)
-    options = spec.options(sc.controller_options.get(controller))
+    options = spec.validated_options(sc.options_for(spec, controller))
     check_solve_converges(formation.adjacency, formation.pinning, options)
     period = sc.control_period_s or sc.dt_s
+    timing = Timing.of(sc.duration_s, sc.dt_s, period, sc.record_period_s)
+    params, state = spec.instantiate(options, x0, period)
+    nominal = nominal_records(nominal_params.mass_kg, nominal_params.inertia_kgm2,
+                              nominal_params.gravity_mps2, n)
+    ctrl = ControllerData(params.reshape(1), state, np.zeros(n, spec.work_dtype), nominal)
+    s = sc.safety
+    safety = Safety(math.cos(math.radians(s.tilt_limit_deg)), float(s.ground_z_m),
+                    float(s.flyaway_m))
+    disturbances = Disturbances(gusts, _discrete_gusts(sc.disturbances.discrete_gusts), wind)
+    inputs = Inputs(timing, plant, ctrl, formation.network(), Leader(leader.base, leader.terms),
+                    disturbances, safety)
     return SimulationSetup(
-        name=sc.name, controller=spec, controller_options=options,
-        formation=formation, plant=plant, nominal=nominal,
-        mixer=mixer_matrix(nominal_params),
-        rotor_speed_max_radps=nominal_params.rotor_speed_max_radps,
-        actuator_limits=v.actuator_limits, x0=x0, leader=leader, gusts=gusts,
-        gust_on_s=gust_on, gust_gain=gust_gain, wind=wind, wind_dt_s=wind_dt,
-        wind_stream=stream, wind_drag_per_m=kd, duration_s=sc.duration_s, dt_s=sc.dt_s,
-        control_period_s=period, record_period_s=sc.record_period_s,
-        tilt_limit_rad=math.radians(sc.safety.tilt_limit_deg), ground_z_m=sc.safety.ground_z_m,
-        flyaway_m=sc.safety.flyaway_m, seed=sc.seed,
+        name=sc.name, controller=spec, controller_options=options, formation=formation,
+        inputs=inputs, x0=x0, leader=leader, seed=sc.seed,
         attrs={"scenario_yaml": sc.model_copy(update={"controller": controller}).to_yaml()},
     )
 
@@ -424,22 +461,34 @@ def _initial_state(ic: InitialConfig, formation: graph_mod.Formation,
     return x0
 
 
-def _gusts(gc: GustConfig | None, params: list[QuadParams]):
+def _gusts(gc: GustConfig | None, params: list[QuadParams]) -> Gusts:
     n = len(params)
     if gc is None:
-        return no_gusts(), 0.0, np.zeros((n, 6))
+        g = no_gusts()
+        return Gusts(g.base, g.terms, 0.0, math.inf, np.zeros((n, 6)))
     gusts = paper_gusts() if gc.model == "paper-eq62" else _sum_of_sines(
         gc.axes, ("x", "y", "z", "phi", "theta", "psi"))
     if gc.units == "acceleration":
         gain = np.ones((n, 6))
     else:  # eq 11 reading: forces [N] and torques [N m] inside the 1/m, 1/J brackets
         gain = np.array([[1 / p.mass_kg] * 3 + [1 / j for j in p.inertia_kgm2] for p in params])
-    return gusts, gc.on_s, gain
+    off = math.inf if gc.off_s is None else float(gc.off_s)
+    return Gusts(gusts.base, gusts.terms, float(gc.on_s), off, gain)
 
 
-def _wind(wc: WindConfig | None, duration_s: float, n: int, rng: np.random.Generator):
+def _discrete_gusts(configs: list[DiscreteGustConfig]) -> DiscreteGusts:
+    if not configs:
+        return no_discrete_gusts()
+    accel = np.zeros((len(configs), 6))
+    accel[:, 0:3] = [c.accel_mps2 for c in configs]
+    return DiscreteGusts(np.array([c.on_s for c in configs], dtype=float),
+                         np.array([c.length_s for c in configs], dtype=float),
+                         np.array([c.wind_mps for c in configs], dtype=float), accel)
+
+
+def _wind(wc: WindConfig | None, duration_s: float, n: int, rng: np.random.Generator) -> Wind:
     if wc is None:
-        return np.zeros((1, 1, 3)), 1.0, np.zeros(n, dtype=np.int64), np.zeros(3)
+        return Wind(np.zeros((1, 1, 3)), 1.0, np.zeros(n, dtype=np.int64), np.zeros(3))
     samples = int(math.ceil(duration_s / wc.sample_period_s)) + 2
     streams = 1 if wc.shared else n
     turbulence = None
@@ -451,5 +500,4 @@ def _wind(wc: WindConfig | None, duration_s: float, n: int, rng: np.random.Gener
     series = wind_series(samples, wc.sample_period_s, rng, wc.mean_mps, turbulence, streams)
     stream = np.zeros(n, dtype=np.int64) if wc.shared else np.arange(n, dtype=np.int64)
     kd = np.broadcast_to(np.asarray(wc.drag_per_m, dtype=float), (3,)).copy()
-    return np.ascontiguousarray(series), wc.sample_period_s, stream, kd
-
+    return Wind(np.ascontiguousarray(series), float(wc.sample_period_s), stream, kd)

@@ -1,21 +1,98 @@
-"""External disturbances acting in the simulation loop: gusts (eq 62) and wind drag (eq 64).
+"""External disturbances acting in the simulation loop: the one compiled seam.
 
-The turbulence itself (Dryden, MIL-F-8785C) is generated ahead of the run as a wind time series
-by :mod:`quadswarm.wind`; this module evaluates, inside the loop, what the wind and the gusts do
-to each agent. All disturbances are returned as accelerations [m/s², rad/s²], the units in
-which the paper prints them.
+Every external force and torque on an agent, as accelerations [m/s², rad/s²] (the units in
+which the paper prints them), is evaluated in one place per RK4 stage:
+
+1. :func:`shared_disturbances`, once per distinct stage time for all agents: the parts that
+   depend on time only — the sum-of-sines gusts of eq 62 (between their switch-on and
+   switch-off times, decided once per step so that the four RK4 stages agree) and the
+   1-cosine discrete gusts (MIL-F-8785C), as accelerations and as a wind velocity;
+2. :func:`agent_disturbance`, per agent and stage: the eq 62 gusts scaled by the agent's
+   gain, the direct accelerations, plus the wind drag of eq 64 with the wind at that agent
+   (its turbulence stream plus the discrete gusts' wind).
+
+A new disturbance is one compiled function called from one of these two, one field in the
+:class:`Disturbances` bundle, and its scenario fields (``docs/extending.md``). The turbulence
+itself (Dryden, MIL-F-8785C) is generated ahead of the run as a wind series by
+:mod:`quadswarm.wind` and interpolated here.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit_inline
+from ._jit import jit, jit_inline
 from .trajectory import SumOfSines, sum_of_sines
+from .vehicle import VEL
 
-__all__ = ["no_gusts", "paper_gusts", "quadratic_drag", "wind_at"]
+__all__ = [
+    "DiscreteGusts",
+    "Disturbances",
+    "Gusts",
+    "Wind",
+    "agent_disturbance",
+    "no_gusts",
+    "one_minus_cosine",
+    "paper_gusts",
+    "quadratic_drag",
+    "SHARED_WIDTH",
+    "shared_disturbances",
+    "wind_at",
+]
+
+
+class Gusts(NamedTuple):
+    """Sum-of-sines gust accelerations (eq 62), six axes x, y, z [m/s²], φ, θ, ψ [rad/s²]."""
+
+    base: np.ndarray
+    """(6, 2) offset and rate of each axis (:class:`~quadswarm.trajectory.SumOfSines`)."""
+    terms: np.ndarray
+    """(6, K, 3) sine terms (amplitude, ω [rad/s], phase [rad])."""
+    on_s: float
+    """Switch-on time [s]: acting from the first step that starts at or after it."""
+    off_s: float
+    """Switch-off time [s] (+inf: never): acting up to the last step that starts before it."""
+    gain: np.ndarray
+    """(N, 6) per-agent factor on each axis (ones: accelerations; 1/m, 1/J: the paper's values
+    read as forces and torques)."""
+
+
+class DiscreteGusts(NamedTuple):
+    """1-cosine discrete gusts (MIL-F-8785C): ``(1 − cos(2π (t − t_on)/T)) / 2`` times the
+    peak, between t_on and t_on + T, zero elsewhere (continuous with its slope)."""
+
+    on_s: np.ndarray
+    """(G,) start times t_on [s]."""
+    length_s: np.ndarray
+    """(G,) durations T [s] (the peak is at t_on + T/2)."""
+    wind_mps: np.ndarray
+    """(G, 3) peak wind velocity [m/s] (acts through the drag of eq 64, the standard's sense)."""
+    accel: np.ndarray
+    """(G, 6) peak acceleration [m/s², rad/s²] added directly to the agents' dynamics."""
+
+
+class Wind(NamedTuple):
+    """Wind series and its drag (eq 64)."""
+
+    series: np.ndarray
+    """(n_w, n_streams, 3) total wind [m/s] sampled every ``dt_s`` (mean + turbulence)."""
+    dt_s: float
+    """Sample period of the series [s]."""
+    stream: np.ndarray
+    """(N,) the series stream each agent flies in."""
+    drag_per_m: np.ndarray
+    """(3,) K_d of eq 64 per axis [1/m]."""
+
+
+class Disturbances(NamedTuple):
+    """Everything external that acts on the agents in one run."""
+
+    gusts: Gusts
+    discrete: DiscreteGusts
+    wind: Wind
 
 
 def paper_gusts() -> SumOfSines:
@@ -40,17 +117,69 @@ def no_gusts() -> SumOfSines:
     return SumOfSines(np.zeros((6, 2)), np.zeros((6, 1, 3)))
 
 
+def no_discrete_gusts() -> DiscreteGusts:
+    """An empty set of discrete gusts."""
+    return DiscreteGusts(np.zeros(0), np.ones(0), np.zeros((0, 3)), np.zeros((0, 6)))
+
+
 @jit_inline
-def gust_at(base, terms, active, t, scratch, out):
-    """Gust accelerations (6,) at time ``t``, or zero when not ``active`` (eq 62 switched on:
-    the loop decides once per step, so all RK4 stages of a step agree)."""
-    if not active:
+def one_minus_cosine(t, on, length):
+    """The 1-cosine gust profile (MIL-F-8785C discrete gust) in [0, 1] at time ``t`` [s]:
+    ``(1 − cos(2π (t − on) / length)) / 2`` for on ≤ t ≤ on + length, else 0."""
+    s = (t - on) / length
+    if s <= 0.0 or s >= 1.0:
+        return 0.0
+    return 0.5 * (1.0 - math.cos(2.0 * math.pi * s))
+
+
+SHARED_WIDTH = 15
+"""Width of the shared (time-only) disturbance vector: eq 62 gusts (6), direct accelerations
+(6), wind (3)."""
+
+
+@jit
+def shared_disturbances(t, gusts_active, dist, scratch, out):
+    """The time-only disturbances at ``t``, the same for every agent, into ``out``
+    (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (when ``gusts_active``;
+    scaled per agent by the gust gain), ``[6:12]`` the discrete gusts' accelerations,
+    ``[12:15]`` the discrete gusts' wind [m/s]. ``scratch`` is (3, 6)."""
+    for k in range(SHARED_WIDTH):
+        out[k] = 0.0
+    g = dist.gusts
+    if gusts_active:
+        sum_of_sines(g.base, g.terms, t, scratch)
         for k in range(6):
-            out[k] = 0.0
-        return
-    sum_of_sines(base, terms, t, scratch)
+            out[k] = scratch[0, k]
+    d = dist.discrete
+    for j in range(d.on_s.shape[0]):
+        f = one_minus_cosine(t, d.on_s[j], d.length_s[j])
+        if f != 0.0:
+            for k in range(6):
+                out[6 + k] += f * d.accel[j, k]
+            for a in range(3):
+                out[12 + a] += f * d.wind_mps[j, a]
+
+
+@jit_inline
+def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
+    """External accelerations (6,) on agent ``i`` with state ``xi`` at time ``t``: the eq 62
+    gusts scaled by the agent's gust gain, the direct accelerations, and the wind drag of
+    eq 64 with the total wind at the agent (written to ``wind_out`` (3,)); ``shared`` is the
+    time-only part (:func:`shared_disturbances`)."""
+    gain = dist.gusts.gain
     for k in range(6):
-        out[k] = scratch[0, k]
+        out[k] = shared[k] * gain[i, k] + shared[6 + k]
+    w = dist.wind
+    wind_at(w.series, w.dt_s, t, w.stream[i], wind_out)
+    for a in range(3):
+        wind_out[a] += shared[12 + a]
+    quadratic_drag(xi[VEL : VEL + 3], wind_out, w.drag_per_m, out)
+
+
+@jit_inline
+def gusts_active(dist, t_step):
+    """Whether the eq 62 gusts act over the step starting at ``t_step`` [s]."""
+    return dist.gusts.on_s <= t_step < dist.gusts.off_s
 
 
 @jit_inline

@@ -7,18 +7,26 @@ formation offsets ``δ_i0`` from the leader in metres. ``δ_ij = δ_i0 − δ_j0
 
 For the compiled simulation loop the graph is also stored as compressed sparse rows
 (``neighbour_ptr``, ``neighbour_idx``, ``neighbour_weight``), so that the cost of a control step
-is linear in the number of edges.
+is linear in the number of edges, and handed to the controllers as a :class:`Network` with what
+crossed each edge (:data:`PACKET`, :func:`broadcast`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
+from ._jit import jit
+from .vehicle import POS, VEL
+
 __all__ = [
+    "PACKET",
     "Formation",
     "GraphError",
+    "Network",
+    "broadcast",
     "adjacent_pairs",
     "chain_graph",
     "grid_graph",
@@ -28,6 +36,44 @@ __all__ = [
     "polygon_offsets",
     "ring_graph",
 ]
+
+
+PACKET = np.dtype([("pos", "f8", (3,)), ("vel", "f8", (3,)), ("accel", "f8", (3,)),
+                   ("age", "i8")], align=True)
+"""What an agent broadcasts every control period and a neighbour receives: its position ξ [m],
+velocity ν [m/s], last commanded acceleration f [m/s²]; ``age`` is how many control periods
+ago the packet was sent (0: this instant)."""
+
+class Network(NamedTuple):
+    """The communication graph as one agent sees it, and what crossed its edges.
+
+    Edges are stored by receiver: the in-neighbours of agent i are ``idx[ptr[i]:ptr[i + 1]]``
+    with weights ``weight[...]`` (a_ij); ``pinning[i]`` is b_i; ``offsets_m[i]`` is δ_i0 [m].
+    ``rx[k]`` is the last :data:`PACKET` agent i received over edge k (from ``idx[k]``).
+    """
+
+    ptr: np.ndarray
+    idx: np.ndarray
+    weight: np.ndarray
+    pinning: np.ndarray
+    offsets_m: np.ndarray
+    rx: np.ndarray
+
+
+@jit
+def broadcast(network, sensed, accel):
+    """A perfect network: at this control instant every edge delivers the sender's current
+    position and velocity (from ``sensed`` (N, 12)) and the acceleration it last commanded
+    (``accel`` (N, 3)), age 0."""
+    for i in range(network.ptr.shape[0] - 1):
+        for k in range(network.ptr[i], network.ptr[i + 1]):
+            j = network.idx[k]
+            packet = network.rx[k]
+            for a in range(3):
+                packet.pos[a] = sensed[j, POS + a]
+                packet.vel[a] = sensed[j, VEL + a]
+                packet.accel[a] = accel[j, a]
+            packet.age = 0
 
 
 class GraphError(ValueError):
@@ -69,6 +115,12 @@ class Formation:
         object.__setattr__(self, "neighbour_ptr", np.cumsum(ptr))
         object.__setattr__(self, "neighbour_idx", cols.astype(np.int64))
         object.__setattr__(self, "neighbour_weight", a[rows, cols].copy())
+
+    def network(self) -> Network:
+        """The graph as the compiled loop hands it to the controllers (empty packets)."""
+        return Network(self.neighbour_ptr, self.neighbour_idx, self.neighbour_weight,
+                       np.array(self.pinning), np.array(self.offsets_m),
+                       np.zeros(self.n_edges, PACKET))
 
     @property
     def n_agents(self) -> int:

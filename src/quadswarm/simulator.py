@@ -1,13 +1,22 @@
 """The closed-loop simulation: fixed-step RK4 plant, sampled-and-held controller, exit status.
 
-The whole time loop (:func:`run_loop`) is one compiled function on float arrays: plant
-(eq 11), mixer (eq 10), disturbances (eqs 62, 64), controller and recording, with the state
-stacked over agents. :func:`simulate` prepares the arrays from a :class:`SimulationSetup`,
-runs the loop, and assembles the dataset of ``docs/timeseries.md``.
+The whole time loop (:func:`run_loop`) is one compiled function: plant (eq 11), mixer
+(eq 10), disturbances (:mod:`quadswarm.disturbances`), the network, the controller and the
+records, with the state stacked over agents. Its inputs are a few named, immutable bundles
+(:class:`Inputs`) built once from a scenario (:mod:`quadswarm.config`); every bundle holds
+arrays with a leading *run* axis, so one loop serves a single run (one run) and a batch (B
+runs of one structure, :func:`simulate_batch`, slices of runs on threads of all cores: the
+compiled loop releases the GIL). :func:`simulate` prepares the
+bundles of a :class:`SimulationSetup`, drives the loop, and assembles the dataset of
+``docs/timeseries.md``.
 
 Timing: the plant advances with classical RK4 at ``dt_s``; the controller is evaluated every
 ``control_period_s`` (a multiple of ``dt_s``) and its output held in between (zero-order
 hold); the record is taken every ``record_period_s`` (a multiple of ``dt_s``).
+
+The loop returns to Python every ``chunk_s`` (about 0.1 s of wall time): an interrupt
+(Ctrl-C, or SIGTERM turned into one) stops the run there, and the history computed so far is
+kept as an ``interrupted`` result. The results do not depend on where the chunks end.
 
 Exit status: the run stops at the first step after which some agent has a non-finite state
 (``nan``), a tilt beyond ``tilt_limit`` (``tilt``), an altitude below ``ground_z_m``
@@ -17,25 +26,55 @@ to that instant is kept and the message says when and which agent.
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 import xarray as xr
-from numba import prange
+from numba.core import types
+from numba.extending import overload
 from pydantic import BaseModel
 
-from ._jit import jit, jit_inline, jit_parallel
-from .controllers import ControllerSpec, controller_step
-from .disturbances import gust_at, quadratic_drag, wind_at
-from .graph import Formation
+from . import _jit
+from ._jit import jit, jit_inline
+from .controllers import Command, Controller, ControllerError, Network, controller_step
+from .disturbances import (
+    SHARED_WIDTH,
+    Disturbances,
+    agent_disturbance,
+    gusts_active,
+    shared_disturbances,
+    wind_at,
+)
+from .graph import Formation, broadcast
 from .results import build_dataset, package_version
 from .trajectory import SumOfSines, sum_of_sines
-from .vehicle import apply_mixer, plant_derivative
+from .vehicle import ATT, POS, apply_mixer, plant_derivative
 
-__all__ = ["STATUS_NAMES", "SimulationResult", "SimulationSetup", "simulate", "simulate_batch"]
+__all__ = [
+    "STATUS_NAMES",
+    "ControllerData",
+    "Inputs",
+    "Leader",
+    "LiveState",
+    "Plant",
+    "Records",
+    "Safety",
+    "SimulationResult",
+    "SimulationSetup",
+    "Timing",
+    "simulate",
+    "simulate_batch",
+]
+
+log = logging.getLogger("quadswarm")
 
 OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY = 0, 1, 2, 3, 4
 STATUS_NAMES = {
@@ -45,73 +84,411 @@ STATUS_NAMES = {
     DIVERGED_CRASH: "crash below the ground",
     DIVERGED_FLYAWAY: "fly-away from the leader",
 }
+STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
+"""Entries of :attr:`LiveState.progress`: next step, records written, exit status, agent."""
+
+
+# --- the bundles (per run; stacked along a leading run axis for the loop) ----------------------
+
+
+class Timing(NamedTuple):
+    """Time grid, the same for every run of a batch."""
+
+    dt_s: float
+    """Plant (RK4) step [s]."""
+    n_steps: int
+    """Plant steps of the run."""
+    control_every: int
+    """Plant steps per control period."""
+    record_every: int
+    """Plant steps per record."""
+
+    @classmethod
+    def of(cls, duration_s: float, dt_s: float, control_period_s: float,
+           record_period_s: float) -> Timing:
+        """The grid of a run; each period must be a whole multiple of ``dt_s``."""
+        n = _ratio(duration_s, dt_s, "duration_s", "dt_s")
+        c = _ratio(control_period_s, dt_s, "control_period_s", "dt_s")
+        r = _ratio(record_period_s, dt_s, "record_period_s", "dt_s")
+        return cls(float(dt_s), n, c, r)
+
+
+class Plant(NamedTuple):
+    """The vehicles as they really are (true, uncertain parameters) and their rotors."""
+
+    params: np.ndarray
+    """(N,) :data:`~quadswarm.vehicle.PLANT` records."""
+    mixer: np.ndarray
+    """(4, 4) rotor mixer M of eq 10 (u = M Ω²)."""
+    mixer_inv: np.ndarray
+    """(4, 4) its inverse."""
+    rotor_speed_max_radps: float
+    """Ω_max [rad/s], applied when ``limited``."""
+    limited: bool
+    """Rotor-speed limits on (``apply_mixer``)."""
+
+
+class ControllerData(NamedTuple):
+    """The controller's parameters, state and scratch for one run."""
+
+    params: np.ndarray
+    """(1,) params record of the controller (``Controller.params`` fields)."""
+    state: np.ndarray
+    """(N,) state records, advanced by the step."""
+    work: np.ndarray
+    """(N,) scratch records."""
+    nominal: np.ndarray
+    """(N,) :data:`~quadswarm.controllers.base.NOMINAL` records: the model it designs with."""
+
+
+class Leader(NamedTuple):
+    """The virtual leader's path, a :class:`~quadswarm.trajectory.SumOfSines` over x, y, z."""
+
+    base: np.ndarray
+    terms: np.ndarray
+
+
+class Safety(NamedTuple):
+    """When a run counts as diverged (see the module docstring)."""
+
+    cos_tilt_limit: float
+    ground_z_m: float
+    flyaway_m: float
+
+
+class Inputs(NamedTuple):
+    """Everything the loop reads, built once from a scenario."""
+
+    timing: Timing
+    plant: Plant
+    controller: ControllerData
+    network: Network
+    leader: Leader
+    disturbances: Disturbances
+    safety: Safety
+
+
+class LiveState(NamedTuple):
+    """What the loop carries from one step (and one chunk) to the next."""
+
+    x: np.ndarray
+    """(N, 12) plant states."""
+    u: np.ndarray
+    """(N, 4) applied inputs (held)."""
+    u_cmd: np.ndarray
+    """(N, 4) commanded inputs."""
+    att: np.ndarray
+    """(N, 3) desired attitude η_d (held)."""
+    accel: np.ndarray
+    """(N, 3) commanded accelerations the agents broadcast."""
+    omega: np.ndarray
+    """(N, 4) rotor speeds [rad/s] (held)."""
+    omega_r: np.ndarray
+    """(N,) residual rotor speed of the gyroscopic term [rad/s]."""
+    progress: np.ndarray
+    """(4,) int: :data:`STEP`, :data:`WRITTEN`, :data:`STATUS`, :data:`AGENT`."""
+
+
+class Records(NamedTuple):
+    """Preallocated records (n_rec, ...), filled in place every ``record_every`` steps."""
+
+    state: np.ndarray
+    control: np.ndarray
+    desired_attitude: np.ndarray
+    rotor_speed: np.ndarray
+    wind: np.ndarray
+    leader: np.ndarray
+    controller: np.ndarray
+    controller_offsets: np.ndarray
+    """(K,) flat float offsets of the recorded entries in one agent's state record."""
+
+
+def select(bundle, b):
+    """Run ``b`` of a stacked bundle (every array field indexed by ``b``, recursively)."""
+    return type(bundle)(*(select(v, b) if isinstance(v, tuple) else v[b] for v in bundle))
+
+
+@overload(select)
+def _select_compiled(bundle, b):
+    if not isinstance(bundle, types.BaseNamedTuple):
+        return None
+    parts = [f"select(bundle[{k}], b)" if isinstance(ty, types.BaseNamedTuple)
+             else f"bundle[{k}][b]" for k, ty in enumerate(bundle.types)]
+    namespace = {"cls": bundle.instance_class, "select": select}
+    exec(f"def impl(bundle, b):\n    return cls({', '.join(parts)})\n", namespace)  # noqa: S102
+    return namespace["impl"]
+
+
+def stack(runs: Sequence[Any], path: str = "") -> Any:
+    """One bundle of B runs: every array gets a leading run axis (the inverse of
+    :func:`select`). The ``timing`` of every run must be the same."""
+    first = runs[0]
+    parts = []
+    for name, value in zip(first._fields, first, strict=True):
+        where = f"{path}{name}"
+        values = [getattr(r, name) for r in runs]
+        if name == "timing" and any(v != value for v in values):
+            b = next(b for b, v in enumerate(values) if v != value)
+            raise ValueError(f"batch run {b} differs from run 0 in {where}: a batch needs one "
+                             "scenario structure (formation, controller, timing)")
+        if isinstance(value, tuple):
+            parts.append(stack(values, f"{where}."))
+        else:
+            arrays = [np.asarray(v) for v in values]
+            for b, a in enumerate(arrays):
+                if a.shape != arrays[0].shape or a.dtype != arrays[0].dtype:
+                    raise ValueError(
+                        f"batch run {b} differs from run 0 in {where} ({a.shape} {a.dtype} vs "
+                        f"{arrays[0].shape} {arrays[0].dtype}): a batch needs one scenario "
+                        "structure (formation, controller, timing)")
+            parts.append(_attribute_access(np.stack(arrays)))
+    return type(first)(*parts)
+
+
+def _attribute_access(array: np.ndarray) -> np.ndarray:
+    """Record arrays as recarrays on the pure-Python path (``NUMBA_DISABLE_JIT=1``), so that
+    the compiled functions' ``rec.field`` reads work there too."""
+    if array.dtype.names and numba.config.DISABLE_JIT:
+        return array.view(np.recarray)
+    return array
+
+
+# --- the compiled loop --------------------------------------------------------------------------
+
+
+@jit_inline
+def swarm_derivative(t, x, u, omega_r, plant, dist, shared, scratch, dx):
+    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent) and
+    the disturbances of :mod:`quadswarm.disturbances` (``shared``: their time-only part)."""
+    accel, wnd = scratch[1, :6], scratch[2, :3]
+    for i in range(x.shape[0]):
+        agent_disturbance(t, i, x[i], dist, shared, wnd, accel)
+        plant_derivative(x[i], u[i], omega_r[i], accel, plant.params[i], dx[i])
+
+
+@jit_inline
+def stage_time(step, dt, row):
+    """RK4 stage times of step k for ``row`` 0, 1, 2: t_k = k dt, t_k + dt/2, t_k+1 = (k + 1) dt
+    (each a function of the step index alone, so that results do not depend on where the loop
+    returns to Python)."""
+    if row == 0:
+        return step * dt
+    if row == 1:
+        return step * dt + 0.5 * dt
+    return (step + 1) * dt
+
+
+@jit
+def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
+    """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
+    RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch."""
+    for stage in range(4):
+        row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
+        ts = stage_time(step, dt, row)
+        src = x if stage == 0 else xt
+        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, k[stage])
+        if stage < 3:
+            c = dt if stage == 2 else 0.5 * dt
+            for i in range(x.shape[0]):
+                for j in range(x.shape[1]):
+                    xt[i, j] = x[i, j] + c * k[stage, i, j]
+    h = dt / 6.0
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            x[i, j] += h * (k[0, i, j] + 2.0 * k[1, i, j] + 2.0 * k[2, i, j] + k[3, i, j])
+
+
+@jit_inline
+def check_state(x, leader_pos, safety):
+    """Exit status of the stacked state: (status code, agent index)."""
+    for i in range(x.shape[0]):
+        for k in range(12):
+            if not math.isfinite(x[i, k]):
+                return DIVERGED_NAN, i
+        if math.cos(x[i, ATT]) * math.cos(x[i, ATT + 1]) < safety.cos_tilt_limit:
+            return DIVERGED_TILT, i
+        if x[i, POS + 2] < safety.ground_z_m:
+            return DIVERGED_CRASH, i
+        dx = x[i, POS] - leader_pos[0]
+        dy = x[i, POS + 1] - leader_pos[1]
+        dz = x[i, POS + 2] - leader_pos[2]
+        if dx * dx + dy * dy + dz * dz > safety.flyaway_m * safety.flyaway_m:
+            return DIVERGED_FLYAWAY, i
+    return OK, -1
+
+
+@jit
+def record(rec, k, s, leader, dist, t, shared):
+    """Write record ``k``: states, inputs, η_d, rotor speeds, leader, the wind at each agent
+    (controller states are written before the control update, see :func:`run_loop`)."""
+    w = dist.wind
+    for i in range(s.x.shape[0]):
+        copy_into(rec.state[k, i], s.x[i])
+        copy_into(rec.control[k, i], s.u[i])
+        copy_into(rec.desired_attitude[k, i], s.att[i])
+        copy_into(rec.rotor_speed[k, i], s.omega[i])
+        wind_at(w.series, w.dt_s, t, w.stream[i], rec.wind[k, i])
+        for a in range(3):
+            rec.wind[k, i, a] += shared[12 + a]
+    for a in range(3):
+        rec.leader[k, a] = leader[0, a]
+        rec.leader[k, 3 + a] = leader[1, a]
+
+
+@jit_inline
+def copy_into(out, values):
+    """out[:] = values for 1-D arrays (a plain loop: nothing to compile for shape errors)."""
+    for j in range(values.shape[0]):
+        out[j] = values[j]
+
+
+@jit
+def record_controller(rec, k, state):
+    """The recorded entries of every agent's controller state into record ``k``."""
+    flat = state.view(np.float64)
+    width = flat.shape[0] // state.shape[0]
+    for i in range(state.shape[0]):
+        for c in range(rec.controller_offsets.shape[0]):
+            rec.controller[k, i, c] = flat[i * width + rec.controller_offsets[c]]
+
+
+@jit
+def run_loop(tag, inputs, live, records, b, stop):
+    """Advance run ``b`` of the stacked bundles up to (not including) step ``stop``.
+
+    Step k records (every ``record_every`` steps), evaluates the controller (every
+    ``control_every`` steps; its output is held), and integrates from t_k to t_k+1 with RK4.
+    The run resumes from ``live.progress`` and leaves its progress and exit status there.
+    ``tag`` (a literal string) selects the controller compiled into this loop.
+    """
+    numba.literally(tag)
+    tm = select(inputs.timing, b)
+    plant = select(inputs.plant, b)
+    ctrl = select(inputs.controller, b)
+    network = select(inputs.network, b)
+    path = select(inputs.leader, b)
+    dist = select(inputs.disturbances, b)
+    safety = select(inputs.safety, b)
+    s = select(live, b)
+    rec = select(records, b)
+    prog = s.progress
+    if prog[STATUS] != OK:
+        return
+    x, dt = s.x, tm.dt_s
+    n = x.shape[0]
+    xt = np.empty_like(x)
+    k = np.empty((4, n, 12))
+    leader = np.zeros((3, 3))
+    scratch = np.zeros((3, 6))
+    tmp = np.zeros((3, 6))
+    shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
+    cmd = Command(s.u_cmd, s.att, s.accel)
+    p = ctrl.params[0]
+    period = tm.control_every * dt
+    step = prog[STEP]
+    sum_of_sines(path.base, path.terms, step * dt, leader)
+    was_active = gusts_active(dist, step * dt)
+    shared_disturbances(step * dt, was_active, dist, tmp, shared[0])
+    while step < stop:
+        t = step * dt
+        active = gusts_active(dist, t)
+        if active != was_active:  # gusts switched on or off for this step: re-evaluate at t
+            shared_disturbances(t, active, dist, tmp, shared[0])
+        r = prog[WRITTEN]
+        due = step % tm.record_every == 0 and r < rec.state.shape[0]
+        if due:  # controller states as they are at t, before this instant's update
+            record_controller(rec, r, ctrl.state)
+        if step % tm.control_every == 0 and step < tm.n_steps:
+            broadcast(network, x, s.accel)
+            controller_step(tag, t, period, x, leader, network, ctrl.nominal, p, ctrl.state,
+                            ctrl.work, cmd)
+            for i in range(n):
+                s.omega_r[i] = apply_mixer(s.u_cmd[i], plant.mixer, plant.mixer_inv,
+                                           plant.rotor_speed_max_radps, plant.limited, s.u[i],
+                                           s.omega[i])
+        if due:
+            record(rec, r, s, leader, dist, t, shared[0])
+            prog[WRITTEN] = r + 1
+        if step == tm.n_steps:
+            prog[STEP] = step + 1
+            return
+        for i in range(n):
+            for c in range(4):
+                if not math.isfinite(s.u[i, c]):
+                    prog[STEP], prog[STATUS], prog[AGENT] = step, DIVERGED_NAN, i
+                    return
+        # classical RK4 with the inputs held over the step; the time-only disturbances are
+        # evaluated once per distinct stage time (t, t + dt/2, t + dt) for all agents
+        for row in range(1, 3):
+            shared_disturbances(stage_time(step, dt, row), active, dist, tmp, shared[row])
+        rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch)
+        copy_into(shared[0], shared[2])
+        was_active = active
+        step += 1
+        sum_of_sines(path.base, path.terms, step * dt, leader)
+        status, agent = check_state(x, leader[0], safety)
+        if status != OK:
+            prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
+            return
+    prog[STEP] = step
+
+
+@jit
+def run_range(tag, inputs, live, records, first, last, stop):
+    """:func:`run_loop` for runs ``first`` … ``last − 1`` of the stacked bundles, one after
+    the other, up to step ``stop`` (releases the GIL: threads run slices side by side)."""
+    numba.literally(tag)
+    for b in range(first, last):
+        run_loop(tag, inputs, live, records, b, stop)
+
+
+# --- driving the loop from Python ---------------------------------------------------------------
 
 
 @dataclass
 class SimulationSetup:
-    """Everything one run needs, as arrays (built from a scenario by :mod:`quadswarm.config`).
+    """Everything one run needs, built from a scenario by :func:`quadswarm.config.build_setup`.
 
-    Attributes
-    ----------
-    name : str
-        Scenario name.
-    controller : ControllerSpec
-        The controller; ``controller_options`` its validated options.
-    formation : Formation
-        Graph and offsets.
-    plant : (N, N_PLANT) array
-        True plant parameters per agent (with parametric uncertainty).
-    nominal : (N, 5) array
-        Nominal parameters the controller uses: m, J_x, J_y, J_z, g.
-    mixer : (4, 4) array
-        Rotor mixer M of eq 10 (u = M Ω²); ``rotor_speed_max_radps`` and ``actuator_limits``.
-    x0 : (N, 12) array
-        Initial states.
-    leader : SumOfSines
-        Leader trajectory (3 axes).
-    gusts : SumOfSines
-        Six-axis gust accelerations, switched on at ``gust_on_s``; ``gust_gain`` (N, 6)
-        scales them per agent (ones: accelerations; 1/m, 1/J: the paper's values read as
-        forces and torques).
-    wind : (n_w, n_streams, 3) array
-        Total wind series [m/s] sampled every ``wind_dt_s``; agent i uses stream
-        ``wind_stream[i]``; ``wind_drag_per_m`` (3,) is K_d of eq 64 [1/m].
+    ``inputs`` are the loop's bundles for this one run (no run axis); ``x0`` (N, 12) the
+    initial states; ``leader`` the leader path for evaluation in Python.
     """
 
     name: str
-    controller: ControllerSpec
+    controller: Controller
     controller_options: BaseModel
     formation: Formation
-    plant: np.ndarray
-    nominal: np.ndarray
-    mixer: np.ndarray
-    rotor_speed_max_radps: float
-    actuator_limits: bool
+    inputs: Inputs
     x0: np.ndarray
     leader: SumOfSines
-    gusts: SumOfSines
-    gust_on_s: float
-    gust_gain: np.ndarray
-    wind: np.ndarray
-    wind_dt_s: float
-    wind_stream: np.ndarray
-    wind_drag_per_m: np.ndarray
-    duration_s: float
-    dt_s: float
-    control_period_s: float
-    record_period_s: float
-    tilt_limit_rad: float = math.pi / 2
-    ground_z_m: float = -0.05
-    flyaway_m: float = 100.0
     seed: int = 0
     attrs: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def duration_s(self) -> float:
+        """Simulated time [s]."""
+        return self.inputs.timing.n_steps * self.dt_s
+
+    @property
+    def dt_s(self) -> float:
+        """Plant step [s]."""
+        return self.inputs.timing.dt_s
+
+    @property
+    def control_period_s(self) -> float:
+        """Control period [s]."""
+        return self.inputs.timing.control_every * self.dt_s
+
     def steps(self) -> tuple[int, int, int]:
         """(plant steps, steps per control period, steps per record)."""
-        n = _ratio(self.duration_s, self.dt_s, "duration_s", "dt_s")
-        c = _ratio(self.control_period_s, self.dt_s, "control_period_s", "dt_s")
-        r = _ratio(self.record_period_s, self.dt_s, "record_period_s", "dt_s")
-        return n, c, r
+        t = self.inputs.timing
+        return t.n_steps, t.control_every, t.record_every
+
+    @property
+    def n_records(self) -> int:
+        """Records the run can write."""
+        t = self.inputs.timing
+        return t.n_steps // t.record_every + 1
 
 
 def _ratio(a: float, b: float, na: str, nb: str) -> int:
@@ -123,7 +500,7 @@ def _ratio(a: float, b: float, na: str, nb: str) -> int:
 
 @dataclass
 class SimulationResult:
-    """Outcome of :func:`simulate`."""
+    """Outcome of :func:`simulate`: ``status`` is ``ok``, ``diverged`` or ``interrupted``."""
 
     dataset: xr.Dataset
     status: str
@@ -137,200 +514,156 @@ class SimulationResult:
         return self.status == "ok"
 
 
-@jit_inline
-def swarm_derivative(t, x, u, omega_r, plant, gust_gain, gust, wind, wind_dt, wind_stream, kd,
-                     scratch, dx):
-    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent);
-    ``gust`` (6,) is the gust acceleration at t."""
-    dist, wnd = scratch[1, :6], scratch[2, :3]
-    for i in range(x.shape[0]):
-        for k in range(6):
-            dist[k] = gust[k] * gust_gain[i, k]
-        wind_at(wind, wind_dt, t, wind_stream[i], wnd)
-        quadratic_drag(x[i, 3:6], wnd, kd, dist)
-        plant_derivative(x[i], u[i], omega_r[i], dist, plant[i], dx[i])
-
-
-@jit_inline
-def axpy(out, x, a, k):
-    """out = x + a k (elementwise, no temporaries)."""
-    for i in range(x.shape[0]):
-        for j in range(x.shape[1]):
-            out[i, j] = x[i, j] + a * k[i, j]
-
-
-@jit_inline
-def rk4_combine(x, dt, k1, k2, k3, k4):
-    """x += dt/6 (k1 + 2 k2 + 2 k3 + k4), in place."""
-    h = dt / 6.0
-    for i in range(x.shape[0]):
-        for j in range(x.shape[1]):
-            x[i, j] += h * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
-
-
-@jit_inline
-def check_state(x, leader_pos, cos_tilt_limit, ground_z, flyaway):
-    """Exit status of the stacked state: (status code, agent index)."""
-    for i in range(x.shape[0]):
-        for k in range(12):
-            if not math.isfinite(x[i, k]):
-                return DIVERGED_NAN, i
-        if math.cos(x[i, 6]) * math.cos(x[i, 7]) < cos_tilt_limit:
-            return DIVERGED_TILT, i
-        if x[i, 2] < ground_z:
-            return DIVERGED_CRASH, i
-        dx, dy, dz = x[i, 0] - leader_pos[0], x[i, 1] - leader_pos[1], x[i, 2] - leader_pos[2]
-        if dx * dx + dy * dy + dz * dz > flyaway * flyaway:
-            return DIVERGED_FLYAWAY, i
-    return OK, -1
-
-
-@jit
-def run_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal,
-             cid, cparams, cstate, work, ptr, idx, w, pin, offsets,
-             leader_base, leader_terms, gust_base, gust_terms, gust_on,
-             wind, wind_dt, wind_stream, kd, dt, n_steps, ctrl_every, rec_every,
-             cos_tilt_limit, ground_z, flyaway,
-             rec_x, rec_u, rec_att, rec_omega, rec_wind, rec_leader, rec_cvar, cvar_idx):
-    """The compiled time loop of one run; returns (status, step, agent, records written).
-
-    ``rec_*`` are preallocated record arrays (n_rec, …) filled in place; ``cstate`` is the
-    controller state, advanced in place.
-    """
+def _live_state(x0: np.ndarray) -> LiveState:
     n = x0.shape[0]
-    x = x0.copy()
-    xt = np.empty_like(x)
-    k1, k2, k3, k4 = np.empty_like(x), np.empty_like(x), np.empty_like(x), np.empty_like(x)
-    u_cmd = np.zeros((n, 4))
-    u = np.zeros((n, 4))
-    att = np.zeros((n, 3))
-    omega = np.zeros((n, 4))
-    omega_r = np.zeros(n)
-    leader = np.zeros((3, 3))
-    scratch = np.zeros((3, 6))
-    tmp = np.zeros((3, 6))
-    g0, gh, g1 = np.zeros(6), np.zeros(6), np.zeros(6)
-    was_active = False
-    wnd = np.zeros(3)
-    ctrl_dt = ctrl_every * dt
-    n_rec = 0
-    for step in range(n_steps + 1):
-        t = step * dt
-        if step == 0:  # later steps reuse the end-of-step evaluation below
-            sum_of_sines(leader_base, leader_terms, t, leader)
-        record = step % rec_every == 0 and n_rec < rec_x.shape[0]
-        if record:  # controller states as they are at t, before this instant's update
-            for i in range(n):
-                for c in range(cvar_idx.shape[0]):
-                    rec_cvar[n_rec, i, c] = cstate[i, cvar_idx[c]]
-        if step % ctrl_every == 0 and step < n_steps:
-            controller_step(cid, t, x, leader, ptr, idx, w, pin, offsets, nominal, cparams,
-                            cstate, ctrl_dt, u_cmd, att, work)
-            for i in range(n):
-                omega_r[i] = apply_mixer(u_cmd[i], mixer, mixer_inv, omega_max, limited,
-                                         u[i], omega[i])
-        if record:
-            rec_x[n_rec] = x
-            rec_u[n_rec] = u
-            rec_att[n_rec] = att
-            rec_omega[n_rec] = omega
-            rec_leader[n_rec, 0:3] = leader[0]
-            rec_leader[n_rec, 3:6] = leader[1]
-            for i in range(n):
-                wind_at(wind, wind_dt, t, wind_stream[i], wnd)
-                rec_wind[n_rec, i] = wnd
-            n_rec += 1
-        if step == n_steps:
-            break
-        for i in range(n):
-            for c in range(4):
-                if not math.isfinite(u[i, c]):
-                    return DIVERGED_NAN, step, i, n_rec
-        # classical RK4 with the inputs held over the step; gusts depend on time only, so
-        # they are evaluated once per distinct stage time (t, t + dt/2, t + dt)
-        # they are switched on for whole steps (from the first step starting at or after
-        # gust_on), so that RK4 never straddles the switch
-        active = t >= gust_on
-        if active and was_active:
-            g0[:] = g1
-        else:
-            gust_at(gust_base, gust_terms, active, t, tmp, g0)
-        gust_at(gust_base, gust_terms, active, t + 0.5 * dt, tmp, gh)
-        gust_at(gust_base, gust_terms, active, t + dt, tmp, g1)
-        was_active = active
-        swarm_derivative(t, x, u, omega_r, plant, gust_gain, g0, wind, wind_dt, wind_stream,
-                         kd, scratch, k1)
-        axpy(xt, x, 0.5 * dt, k1)
-        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gh, wind, wind_dt,
-                         wind_stream, kd, scratch, k2)
-        axpy(xt, x, 0.5 * dt, k2)
-        swarm_derivative(t + 0.5 * dt, xt, u, omega_r, plant, gust_gain, gh, wind, wind_dt,
-                         wind_stream, kd, scratch, k3)
-        axpy(xt, x, dt, k3)
-        swarm_derivative(t + dt, xt, u, omega_r, plant, gust_gain, g1, wind, wind_dt,
-                         wind_stream, kd, scratch, k4)
-        rk4_combine(x, dt, k1, k2, k3, k4)
-        sum_of_sines(leader_base, leader_terms, (step + 1) * dt, leader)
-        status, agent = check_state(x, leader[0], cos_tilt_limit, ground_z, flyaway)
-        if status != OK:
-            return status, step + 1, agent, n_rec
-    return OK, n_steps, -1, n_rec
+    return LiveState(np.array(x0, dtype=float), np.zeros((n, 4)), np.zeros((n, 4)),
+                     np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n),
+                     np.zeros(4, dtype=np.int64))
 
 
-# argument positions of run_loop that are per-run arrays in a batch (the rest is shared)
-_PER_RUN = ("x0", "plant", "gust_gain", "nominal", "cparams", "cstate", "work", "wind",
-            "wind_stream", "kd")
-_RECORDS = ("rec_x", "rec_u", "rec_att", "rec_omega", "rec_wind", "rec_leader", "rec_cvar")
-
-
-def _loop_arguments(setup: SimulationSetup) -> dict[str, Any]:
-    """The inputs of :func:`run_loop` for one setup, by name, in call order."""
-    n_steps, ctrl_every, rec_every = setup.steps()
-    n = setup.formation.n_agents
+def _records(setup: SimulationSetup, batch: int) -> Records:
+    n, n_rec = setup.formation.n_agents, setup.n_records
     spec = setup.controller
-    params, cstate = spec.build(setup.controller_options, setup.x0, ctrl_every * setup.dt_s)
-    f = setup.formation
-    return {
-        "x0": np.ascontiguousarray(setup.x0, dtype=float), "plant": setup.plant,
-        "gust_gain": setup.gust_gain, "mixer": setup.mixer,
-        "mixer_inv": np.linalg.inv(setup.mixer),
-        "omega_max": float(setup.rotor_speed_max_radps), "limited": bool(setup.actuator_limits),
-        "nominal": setup.nominal, "cid": spec.id, "cparams": params, "cstate": cstate,
-        "work": np.zeros((n, spec.n_work)), "ptr": f.neighbour_ptr, "idx": f.neighbour_idx,
-        "w": f.neighbour_weight, "pin": f.pinning, "offsets": f.offsets_m,
-        "leader_base": setup.leader.base, "leader_terms": setup.leader.terms,
-        "gust_base": setup.gusts.base, "gust_terms": setup.gusts.terms,
-        "gust_on": float(setup.gust_on_s), "wind": setup.wind, "wind_dt": float(setup.wind_dt_s),
-        "wind_stream": setup.wind_stream.astype(np.int64), "kd": setup.wind_drag_per_m,
-        "dt": float(setup.dt_s), "n_steps": n_steps, "ctrl_every": ctrl_every,
-        "rec_every": rec_every, "cos_tilt_limit": math.cos(setup.tilt_limit_rad),
-        "ground_z": float(setup.ground_z_m), "flyaway": float(setup.flyaway_m),
-    }
+    shapes = {"state": (n, 12), "control": (n, 4), "desired_attitude": (n, 3),
+              "rotor_speed": (n, 4), "wind": (n, 3), "leader": (6,),
+              "controller": (n, len(spec.recorded))}
+    arrays = {k: np.zeros((batch, n_rec, *shape)) for k, shape in shapes.items()}
+    offsets = np.tile(spec.recorded_offsets(), (batch, 1))
+    return Records(**arrays, controller_offsets=offsets)
 
 
-def _record_arrays(setup: SimulationSetup, batch: tuple[int, ...] = ()) -> dict[str, np.ndarray]:
-    n_steps, _, rec_every = setup.steps()
-    n, n_rec = setup.formation.n_agents, n_steps // rec_every + 1
-    n_cvar = len(setup.controller.recorded)
-    shapes = {"rec_x": (n, 12), "rec_u": (n, 4), "rec_att": (n, 3), "rec_omega": (n, 4),
-              "rec_wind": (n, 3), "rec_leader": (6,), "rec_cvar": (n, n_cvar)}
-    out = {k: np.zeros((*batch, n_rec, *shape)) for k, shape in shapes.items()}
-    out["cvar_idx"] = np.array([k for _, k in setup.controller.recorded], dtype=np.int64)
-    return out
+def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
+           chunk_s: float, progress: Callable[[float], None] | None) -> tuple[float, bool]:
+    """Advance every run of the stacked bundles ``args`` = (inputs, live, records) chunk by
+    chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
+    threads. Returns (wall time of the loop [s], interrupted?).
+
+    The first call (``stop`` = 0: no step) compiles the loop or loads it from the cache, with
+    a one-line notice when it compiles.
+    """
+    def describe(types_: tuple) -> str | None:
+        return f"the simulation loop for controller {spec.name!r}" if _jit.literal_tag(
+            types_) else None
+
+    n_runs = live.x.shape[0]
+    with _jit.compile_notices({run_range: describe}) as notice:
+        try:
+            _jit.call_compiled(lambda: run_range(spec.tag, *args, 0, n_runs, 0))
+        except Exception as exc:  # noqa: BLE001 - numba raises many kinds for code it cannot type
+            if not spec.source or isinstance(exc, OSError):  # not the user's step
+                raise
+            raise ControllerError(f"{spec.source}: its step does not compile: "
+                                  f"{_compile_reason(exc)}") from None
+    if notice.compiled:
+        _jit.seal_cache()
+    compiled = _jit.specialization(run_range, spec.tag, *args, 0, n_runs, 0)
+    threads = max(1, min(threads, n_runs))
+    size = max(1, -(-n_runs // (4 * threads)))  # a few slices per thread balance the load
+    slices = [(a, min(a + size, n_runs)) for a in range(0, n_runs, size)]
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="quadswarm") if threads > 1 else None
+    wall, start, chunk = 0.0, 0, 64
+    pending: list[Future] = []
+    try:
+        while start < total and np.any(live.progress[:, STATUS] == OK):
+            stop = min(total, start + chunk)
+            t0 = time.perf_counter()
+            if pool is None:
+                compiled(spec.tag, *args, 0, n_runs, stop)
+            else:
+                pending = [pool.submit(compiled, spec.tag, *args, a, b, stop) for a, b in slices]
+                for future in pending:
+                    future.result()
+            elapsed = time.perf_counter() - t0
+            wall += elapsed
+            start = stop
+            chunk = max(16, min(4 * chunk, int(chunk * chunk_s / max(elapsed, 1e-6))))
+            if progress is not None:
+                progress(start / total)
+    except KeyboardInterrupt:
+        for future in pending:  # the slices running now end within one chunk
+            future.cancel()
+        wait(pending)
+        return wall, True
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return wall, False
 
 
-def _result(setup: SimulationSetup, rec: dict[str, np.ndarray], status: int, step: int,
-            agent: int, written: int, wall: float) -> SimulationResult:
+def _compile_reason(exc: Exception) -> str:
+    """The line of a numba compile error that says what is wrong, shortened."""
+    if isinstance(exc, KeyError):  # numba's typing of an undeclared record field
+        return f"it reads a record field {exc.args[0]!r} that is not declared"
+    for line in str(exc).splitlines():
+        line = line.strip()
+        if line and not line.startswith(("Failed in", "During:", "File ", "^", "Pseudo")):
+            return line if len(line) <= 200 else line[:197] + "..."
+    return type(exc).__name__
+
+
+def simulate(setup: SimulationSetup, *, chunk_s: float = 0.1,
+             progress: Callable[[float], None] | None = None) -> SimulationResult:
+    """Run one simulation; never raises for a diverging or interrupted run (see the module
+    docstring). ``progress`` is called with the fraction done after every chunk."""
+    return simulate_batch([setup], chunk_s=chunk_s, progress=progress, threads=1)[0]
+
+
+def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
+                   progress: Callable[[float], None] | None = None,
+                   threads: int | None = None) -> list[SimulationResult]:
+    """Run B setups of one structure together, on ``threads`` threads (default: the cores
+    this process may use).
+
+    The runs may differ in any value (seed, parametric uncertainty, initial state, wind,
+    gusts, graph weights, controller gains); they must share the shapes (number of agents and
+    edges, record and wind lengths), the controller implementation and the timing. Run for
+    run, the results equal those of :func:`simulate`, bit for bit, whatever the threads.
+    ``wall_time_s`` of each result is the batch's loop wall time divided by B. ``chunk_s`` is
+    about how often [s of wall time] the loop returns to Python (to see an interrupt, and to
+    call ``progress``).
+    """
+    if not setups:
+        return []
+    spec = setups[0].controller
+    if any(s.controller.tag != spec.tag for s in setups):
+        raise ValueError("batch runs use different controller implementations: a batch needs "
+                         "one scenario structure (formation, controller, timing)")
+    inputs = stack([s.inputs for s in setups])
+    live = stack([_live_state(s.x0) for s in setups])
+    records = _records(setups[0], len(setups))
+    threads = available_cores() if threads is None else threads
+    total = setups[0].steps()[0] + 1
+    wall, interrupted = _drive((inputs, live, records), spec, live, total, threads, chunk_s,
+                               progress)
+    return [_result(s, select(records, b), live.progress[b], wall / len(setups), interrupted)
+            for b, s in enumerate(setups)]
+
+
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _result(setup: SimulationSetup, rec: Records, progress: np.ndarray, wall: float,
+            interrupted: bool) -> SimulationResult:
     _, _, rec_every = setup.steps()
-    spec = setup.controller
-    if status == OK:
-        label, message = "ok", f"completed {setup.duration_s:g} s"
-    else:
+    step, written, status, agent = (int(v) for v in progress)
+    kept = (written - 1) * rec_every * setup.dt_s
+    if status != OK:
         label = "diverged"
         message = (f"diverged at t = {step * setup.dt_s:.4f} s: agent {agent + 1}: "
-                   f"{STATUS_NAMES[status]}; history kept up to "
-                   f"t = {(written - 1) * rec_every * setup.dt_s:.4f} s")
+                   f"{STATUS_NAMES[status]}; history kept up to t = {kept:.4f} s")
+    elif interrupted and step <= setup.steps()[0]:
+        label = "interrupted"
+        message = (f"interrupted at t = {step * setup.dt_s:.4f} s of {setup.duration_s:g} s; "
+                   f"history kept up to t = {kept:.4f} s")
+    else:
+        label, message = "ok", f"completed {setup.duration_s:g} s"
     k = slice(0, written)
+    spec = setup.controller
     attrs = {
         "quadswarm_version": package_version(), "scenario": setup.name,
         "controller": spec.name, "seed": int(setup.seed), "dt_s": float(setup.dt_s),
@@ -338,80 +671,11 @@ def _result(setup: SimulationSetup, rec: dict[str, np.ndarray], status: int, ste
         "message": message, **setup.attrs,
     }
     ds = build_dataset(
-        time_s=np.arange(written) * rec_every * setup.dt_s, state=rec["rec_x"][k],
-        control=rec["rec_u"][k], desired_attitude=rec["rec_att"][k],
-        rotor_speed=rec["rec_omega"][k], wind_mps=rec["rec_wind"][k],
-        leader_position_m=rec["rec_leader"][k, 0:3],
-        leader_velocity_mps=rec["rec_leader"][k, 3:6], controller_state=rec["rec_cvar"][k],
-        controller_var_names=[name for name, _ in spec.recorded], formation=setup.formation,
-        attrs=attrs,
+        time_s=np.arange(written) * rec_every * setup.dt_s, state=rec.state[k],
+        control=rec.control[k], desired_attitude=rec.desired_attitude[k],
+        rotor_speed=rec.rotor_speed[k], wind_mps=rec.wind[k],
+        leader_position_m=rec.leader[k, 0:3], leader_velocity_mps=rec.leader[k, 3:6],
+        controller_state=rec.controller[k], controller_var_names=spec.recorded_names,
+        formation=setup.formation, attrs=attrs,
     )
-    return SimulationResult(ds, label, message, wall, int(step))
-
-
-def simulate(setup: SimulationSetup) -> SimulationResult:
-    """Run one simulation; never raises for a diverging run (see the module docstring)."""
-    args = _loop_arguments(setup)
-    rec = _record_arrays(setup)
-    run_loop(*{**args, "n_steps": 0}.values(), *rec.values())  # compile (or load) first
-    t0 = time.perf_counter()
-    status, step, agent, written = run_loop(*args.values(), *rec.values())
-    wall = time.perf_counter() - t0
-    return _result(setup, rec, status, step, agent, written, wall)
-
-
-@jit_parallel
-def run_batch_loop(x0, plant, gust_gain, mixer, mixer_inv, omega_max, limited, nominal,
-                   cid, cparams, cstate, work, ptr, idx, w, pin, offsets,
-                   leader_base, leader_terms, gust_base, gust_terms, gust_on,
-                   wind, wind_dt, wind_stream, kd, dt, n_steps, ctrl_every, rec_every,
-                   cos_tilt_limit, ground_z, flyaway,
-                   rec_x, rec_u, rec_att, rec_omega, rec_wind, rec_leader, rec_cvar, cvar_idx,
-                   outcome):
-    """:func:`run_loop` for B independent runs on all cores; the per-run inputs and records
-    have a leading batch axis; ``outcome`` (B, 4) gets (status, step, agent, records)."""
-    for b in prange(x0.shape[0]):
-        st, k, a, nrec = run_loop(
-            x0[b], plant[b], gust_gain[b], mixer, mixer_inv, omega_max, limited, nominal[b],
-            cid, cparams[b], cstate[b], work[b], ptr, idx, w, pin, offsets,
-            leader_base, leader_terms, gust_base, gust_terms, gust_on,
-            wind[b], wind_dt, wind_stream[b], kd[b], dt, n_steps, ctrl_every, rec_every,
-            cos_tilt_limit, ground_z, flyaway,
-            rec_x[b], rec_u[b], rec_att[b], rec_omega[b], rec_wind[b], rec_leader[b],
-            rec_cvar[b], cvar_idx)
-        outcome[b, 0], outcome[b, 1], outcome[b, 2], outcome[b, 3] = st, k, a, nrec
-
-
-def simulate_batch(setups: list[SimulationSetup]) -> list[SimulationResult]:
-    """Run B setups of one structure as one compiled call over all cores.
-
-    The runs may differ in seed, parametric uncertainty, initial state, wind and controller
-    gains; they must share the formation, the controller, the leader and gust model and the
-    timing. Run for run, the results equal those of :func:`simulate`. ``wall_time_s`` of each
-    result is the batch's wall time divided by B.
-    """
-    if not setups:
-        return []
-    per_run = [_loop_arguments(s) for s in setups]
-    first = per_run[0]
-    for b, args in enumerate(per_run[1:], start=1):
-        for key, value in args.items():
-            ref = first[key]
-            same = (np.shape(value) == np.shape(ref) if key in _PER_RUN
-                    else np.array_equal(value, ref))
-            if not same:
-                raise ValueError(f"batch run {b} differs from run 0 in {key!r}: a batch needs "
-                                 "one scenario structure (formation, controller, timing)")
-    args = {k: (np.ascontiguousarray(np.stack([a[k] for a in per_run])) if k in _PER_RUN
-                else v) for k, v in first.items()}
-    rec = _record_arrays(setups[0], (len(setups),))
-    outcome = np.zeros((len(setups), 4), dtype=np.int64)
-    run_batch_loop(*{**args, "n_steps": 0}.values(), *rec.values(), outcome)  # compile first
-    t0 = time.perf_counter()
-    run_batch_loop(*args.values(), *rec.values(), outcome)
-    wall = (time.perf_counter() - t0) / len(setups)
-    results = []
-    for b, setup in enumerate(setups):
-        rec_b = {k: v[b] for k, v in rec.items() if k != "cvar_idx"}
-        results.append(_result(setup, rec_b, *outcome[b], wall))
-    return results
+    return SimulationResult(ds, label, message, wall, step)

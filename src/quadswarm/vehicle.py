@@ -4,14 +4,13 @@ State of one agent, 12 floats (SI units, radians)::
 
     [x, y, z, ẋ, ẏ, ż, φ, θ, ψ, φ̇, θ̇, ψ̇]  =  [ξ (m), ν (m/s), η (rad), η̇ (rad/s)]
 
-(world-frame position and velocity, Euler angles and their rates)
-
-(the paper orders it ``[x, ẋ, y, ẏ, …]``, eq 13; the content is the same). Inputs, 4 floats:
-``[u_z (N), u_φ, u_θ, u_ψ (N m)]``.
+(world-frame position and velocity, Euler angles and their rates; the slices start at
+:data:`POS`, :data:`VEL`, :data:`ATT`, :data:`RATE`; the paper orders it ``[x, ẋ, y, ẏ, …]``,
+eq 13, the content is the same). Inputs, 4 floats: ``[u_z (N), u_φ, u_θ, u_ψ (N m)]``.
 
 The plant integrates eq 11 as printed (Euler-angle rates in the rotational equations, the
-paper's small-angle form of eq 8). Its parameters are packed into one float vector per agent
-(layout ``P_*`` below) so that the compiled loop needs no Python objects.
+paper's small-angle form of eq 8). Its parameters are one :data:`PLANT` record per agent, so
+that the compiled loop reads them by name and needs no Python objects.
 """
 
 from __future__ import annotations
@@ -24,19 +23,29 @@ import numpy as np
 from ._jit import jit, jit_inline
 
 __all__ = [
+    "ATT",
+    "PLANT",
+    "POS",
     "QuadParams",
+    "RATE",
+    "VEL",
+    "apply_mixer",
     "mixer_matrix",
     "plant_derivative",
     "rotation_matrix",
 ]
 
-# --- packed plant-parameter vector -----------------------------------------------------------
-P_MASS, P_JX, P_JY, P_JZ, P_JR = 0, 1, 2, 3, 4
-P_KX, P_KY, P_KZ = 5, 6, 7  # translational drag k̄ [N s/m]
-P_KPHI, P_KTHETA, P_KPSI = 8, 9, 10  # aerodynamic friction k̄ [N m s²]
-P_FRICTION_ODD = 11  # 1.0: −k̄ φ̇|φ̇|; 0.0: literal −k̄ φ̇² (eq 11)
-P_GRAVITY = 12
-N_PLANT = 13
+POS, VEL, ATT, RATE = 0, 3, 6, 9
+"""First index of ξ [m], ν [m/s], η [rad], η̇ [rad/s] in an agent's 12-float state."""
+
+PLANT = np.dtype([
+    ("mass_kg", "f8"), ("inertia_kgm2", "f8", (3,)), ("rotor_inertia_kgm2", "f8"),
+    ("drag_Ns_per_m", "f8", (3,)),  # translational drag k̄ [N s/m]
+    ("friction_Nms2", "f8", (3,)),  # aerodynamic friction k̄ [N m s²]
+    ("friction_odd", "?"),  # True: −k̄ φ̇|φ̇|; False: literal −k̄ φ̇² (eq 11)
+    ("gravity_mps2", "f8"),
+], align=True)
+"""The plant parameters of one agent as the compiled loop reads them (eq 11)."""
 
 
 @dataclass(frozen=True)
@@ -166,26 +175,26 @@ class QuadParams:
         """Thrust that balances gravity, m g [N]."""
         return self.mass_kg * self.gravity_mps2
 
-    def plant_vector(
+    def plant_record(
         self,
         drag: bool = True,
         gyroscopic: bool = True,
         friction: bool = True,
         friction_odd: bool = False,
     ) -> np.ndarray:
-        """Packed parameter vector for :func:`plant_derivative`.
+        """The :data:`PLANT` record (0-d array) for :func:`plant_derivative`.
 
         The modeling-uncertainty terms of Assumption 1 / eq 12 (drag F_a, gyroscopic τ_g,
         friction τ_a) are switched off by zeroing their coefficients.
         """
-        p = np.zeros(N_PLANT)
-        p[P_MASS] = self.mass_kg
-        p[P_JX : P_JZ + 1] = self.inertia_kgm2
-        p[P_JR] = self.rotor_inertia_kgm2 if gyroscopic else 0.0
-        p[P_KX : P_KZ + 1] = self.drag_Ns_per_m if drag else 0.0
-        p[P_KPHI : P_KPSI + 1] = self.friction_Nms2 if friction else 0.0
-        p[P_FRICTION_ODD] = 1.0 if friction_odd else 0.0
-        p[P_GRAVITY] = self.gravity_mps2
+        p = np.zeros((), PLANT)
+        p["mass_kg"] = self.mass_kg
+        p["inertia_kgm2"] = self.inertia_kgm2
+        p["rotor_inertia_kgm2"] = self.rotor_inertia_kgm2 if gyroscopic else 0.0
+        p["drag_Ns_per_m"] = self.drag_Ns_per_m if drag else 0.0
+        p["friction_Nms2"] = self.friction_Nms2 if friction else 0.0
+        p["friction_odd"] = friction_odd
+        p["gravity_mps2"] = self.gravity_mps2
         return p
 
 
@@ -242,33 +251,34 @@ def plant_derivative(x, u, omega_r, accel_dist, p, out):
     accel_dist : (6,) array
         External disturbances as accelerations [m/s², rad/s²] added to (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
         (eqs 62 and 64 give them in these units; eq 11 writes them inside the 1/m bracket).
-    p : (N_PLANT,) array
-        Packed parameters (:meth:`QuadParams.plant_vector`).
+    p : PLANT record
+        The agent's true parameters (:meth:`QuadParams.plant_record`).
     """
-    phi, theta, psi = x[6], x[7], x[8]
-    dphi, dtheta, dpsi = x[9], x[10], x[11]
+    phi, theta, psi = x[ATT], x[ATT + 1], x[ATT + 2]
+    dphi, dtheta, dpsi = x[RATE], x[RATE + 1], x[RATE + 2]
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
-    m = p[P_MASS]
-    jx, jy, jz, jr = p[P_JX], p[P_JY], p[P_JZ], p[P_JR]
+    m = p.mass_kg
+    jx, jy, jz, jr = p.inertia_kgm2[0], p.inertia_kgm2[1], p.inertia_kgm2[2], p.rotor_inertia_kgm2
+    kv, ka = p.drag_Ns_per_m, p.friction_Nms2
     uz = u[0]
     for k in range(3):
-        out[k] = x[3 + k]
-        out[6 + k] = x[9 + k]
-    out[3] = ((cf * st * cp + sf * sp) * uz - p[P_KX] * x[3]) / m + accel_dist[0]
-    out[4] = ((cf * st * sp - sf * cp) * uz - p[P_KY] * x[4]) / m + accel_dist[1]
-    out[5] = (cf * ct * uz - p[P_KZ] * x[5]) / m - p[P_GRAVITY] + accel_dist[2]
-    if p[P_FRICTION_ODD] > 0.5:
+        out[POS + k] = x[VEL + k]
+        out[ATT + k] = x[RATE + k]
+    out[VEL] = ((cf * st * cp + sf * sp) * uz - kv[0] * x[VEL]) / m + accel_dist[0]
+    out[VEL + 1] = ((cf * st * sp - sf * cp) * uz - kv[1] * x[VEL + 1]) / m + accel_dist[1]
+    out[VEL + 2] = (cf * ct * uz - kv[2] * x[VEL + 2]) / m - p.gravity_mps2 + accel_dist[2]
+    if p.friction_odd:
         fphi, ftheta, fpsi = dphi * abs(dphi), dtheta * abs(dtheta), dpsi * abs(dpsi)
     else:
         fphi, ftheta, fpsi = dphi * dphi, dtheta * dtheta, dpsi * dpsi
-    out[9] = ((jy - jz) * dtheta * dpsi - jr * dtheta * omega_r - p[P_KPHI] * fphi + u[1]) / jx
-    out[10] = ((jz - jx) * dphi * dpsi + jr * dphi * omega_r - p[P_KTHETA] * ftheta + u[2]) / jy
-    out[11] = ((jx - jy) * dphi * dtheta - p[P_KPSI] * fpsi + u[3]) / jz
-    out[9] += accel_dist[3]
-    out[10] += accel_dist[4]
-    out[11] += accel_dist[5]
+    out[RATE] = ((jy - jz) * dtheta * dpsi - jr * dtheta * omega_r - ka[0] * fphi + u[1]) / jx
+    out[RATE + 1] = ((jz - jx) * dphi * dpsi + jr * dphi * omega_r - ka[1] * ftheta + u[2]) / jy
+    out[RATE + 2] = ((jx - jy) * dphi * dtheta - ka[2] * fpsi + u[3]) / jz
+    out[RATE] += accel_dist[3]
+    out[RATE + 1] += accel_dist[4]
+    out[RATE + 2] += accel_dist[5]
 
 
 @jit_inline

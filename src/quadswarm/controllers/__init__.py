@@ -1,108 +1,186 @@
-"""Formation controllers, chosen by name.
+"""Formation controllers, chosen by name: the built-in ones, or your own from your own file.
 
-Every controller provides, in its own module:
+Anywhere a controller name is accepted (a scenario's ``controller``, ``--controller``, the
+API), ``path/to/file.py:NAME`` names the :class:`~.base.Controller` value ``NAME`` defined in
+that file (``path/to/file.py`` alone works when the file defines exactly one). It is compiled
+into the simulation loop exactly like a built-in controller, under a tag that carries the hash
+of the file: a second process loads it from the disk cache, an edit of the file compiles it
+again. The contract is :mod:`quadswarm.controllers.base`, walked through in
+``docs/extending.md``.
 
-- an options model (pydantic) with its gains and open choices;
-- ``build(options, x0, period_s) -> (params, state0)``: packed parameters and per-agent state;
-- a compiled ``step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state, period,
-  u_out, att_out, work)`` that fills the commanded inputs ``u_out`` (N, 4) and desired attitude
-  ``att_out`` (N, 3) for all agents and advances ``state`` over one control period;
-- the width of its per-agent scratch ``work`` and the names of the states it records.
-
-:func:`controller_step` dispatches on an integer id inside compiled code (numba cannot cache
-a loop that takes functions as arguments); adding a controller means adding its module, a
-:data:`REGISTRY` entry and one branch there.
+Dispatch: the loop is compiled once per controller *tag* (the registry assigns it: the
+module and name of the step function for a built-in, the file and its hash for a user's
+controller); :func:`controller_step` resolves the tag at compile time, so there is no
+if-ladder of ids, and a run compiles only the controller it flies.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+import hashlib
+import importlib.util
+import sys
+from dataclasses import replace
+from pathlib import Path
 
-from pydantic import BaseModel
+from numba import types
+from numba.extending import overload
 
 from .._jit import jit
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
+from .base import (
+    STEP_PARAMETERS,
+    Command,
+    Controller,
+    ControllerError,
+    ControllerOptions,
+    Network,
+)
 
-__all__ = ["REGISTRY", "ControllerSpec", "controller_step", "get_controller"]
+__all__ = [
+    "REGISTRY",
+    "STEP_PARAMETERS",
+    "Command",
+    "Controller",
+    "ControllerError",
+    "ControllerOptions",
+    "Network",
+    "controller_step",
+    "get_controller",
+    "jit",
+    "register",
+]
 
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """A registered controller."""
-
-    name: str
-    id: int
-    summary: str
-    options_model: type[BaseModel]
-    build: Callable[..., Any]
-    n_work: int
-    recorded: list[tuple[str, int]]
-    option_defaults: dict[str, Any] = field(default_factory=dict)
-
-    def options(self, values: dict[str, Any] | None = None) -> BaseModel:
-        """Validated options: the variant's defaults overridden by ``values``."""
-        return self.options_model(**{**self.option_defaults, **(values or {})})
-
-
-REGISTRY: dict[str, ControllerSpec] = {
-    "abrinftsmc": ControllerSpec(
-        "abrinftsmc", 0,
-        "the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
-        abrinftsmc.ABRINFTSMCOptions, abrinftsmc.build, abrinftsmc.WORK.size,
-        abrinftsmc.RECORDED,
-    ),
-    "abrinftsmc-literal": ControllerSpec(
-        "abrinftsmc-literal", 0,
-        "ABRINFTSMC read literally (sign-based sig, atan, no guard, slow filter): diverges",
-        abrinftsmc.ABRINFTSMCOptions, abrinftsmc.build, abrinftsmc.WORK.size,
-        abrinftsmc.RECORDED, dict(abrinftsmc.LITERAL_OPTIONS),
-    ),
-    "open-loop": ControllerSpec(
-        "open-loop", 1, "constant inputs or hover trim, no feedback (tests and trim checks)",
-        openloop.OpenLoopOptions, openloop.build, 0, [],
-    ),
-    "pcfsmc": ControllerSpec(
-        "pcfsmc", 2, "baseline [35], reconstructed: predictor-based constrained fixed-time SMC",
-        pcfsmc.PCFSMCOptions, pcfsmc.build, pcfsmc.WORK.size, pcfsmc.RECORDED,
-    ),
-    "drfc": ControllerSpec(
-        "drfc", 3, "baseline [34], reconstructed: distributed first-order SMC, boundary layer",
-        drfc.DRFCOptions, drfc.build, drfc.WORK.size, drfc.RECORDED,
-    ),
-    "pid": ControllerSpec(
-        "pid", 4, "classical cascaded PID (PX4-style), on the consensus error",
-        pid.PIDOptions, pid.build, pid.WORK.size, pid.RECORDED,
-    ),
-}
+REGISTRY: dict[str, Controller] = {}
+"""Registered controllers by name (built-ins, and user controllers once loaded by file)."""
+_BY_TAG: dict[str, Controller] = {}
 
 
-def get_controller(name: str) -> ControllerSpec:
-    """The registered controller ``name``; a clear error listing the known names otherwise."""
-    try:
+def _builtin_tag(spec: Controller) -> str:
+    fn = getattr(spec.step, "py_func", spec.step)
+    return f"builtin:{fn.__module__}.{fn.__qualname__}"
+
+
+def register(spec: Controller, tag: str | None = None) -> Controller:
+    """Check ``spec`` against the contract, give it its tag and add it to :data:`REGISTRY`.
+
+    Returns the registered spec (with ``tag`` set). The name of a built-in controller cannot
+    be taken by another one; a controller loaded from a file replaces an earlier one of the
+    same name (the name is what its options go under).
+    """
+    spec.check()
+    if not hasattr(spec.step, "py_func"):  # a plain function: compile it like a built-in
+        spec = replace(spec, step=jit(spec.step))
+    tag = tag or _builtin_tag(spec)
+    known = REGISTRY.get(spec.name)
+    if known is not None and known.tag != tag and not known.source:
+        raise ControllerError(f"controller name {spec.name!r} is taken by a built-in "
+                              "controller; give yours another name")
+    spec = replace(spec, tag=tag)
+    REGISTRY[spec.name] = spec
+    _BY_TAG.setdefault(tag, spec)
+    return spec
+
+
+for _spec in (abrinftsmc.CONTROLLER, abrinftsmc.LITERAL, openloop.CONTROLLER, pcfsmc.CONTROLLER,
+              drfc.CONTROLLER, pid.CONTROLLER):
+    register(_spec)
+
+
+def is_file_reference(name: str) -> bool:
+    """Whether a controller name refers to a file (``path.py`` or ``path.py:NAME``)."""
+    return name.split(":")[0].endswith(".py") or ".py:" in name
+
+
+def get_controller(name: str) -> Controller:
+    """The controller ``name``: registered, or loaded from ``path.py[:NAME]``.
+
+    Raises :class:`ControllerError` (a ValueError) with one line: the known names for an
+    unknown one, the file and what is wrong for a bad file.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ControllerError(f"a controller name must be a non-empty string, got {name!r}")
+    if name in REGISTRY:
         return REGISTRY[name]
-    except KeyError:
-        known = ", ".join(sorted(REGISTRY))
-        raise ValueError(f"unknown controller {name!r} (known: {known})") from None
+    if is_file_reference(name):
+        return load_controller_file(name)
+    known = ", ".join(sorted(REGISTRY))
+    raise ControllerError(f"unknown controller {name!r} (known: {known}; or path/to/file.py:NAME "
+                          "for your own)")
 
 
-@jit
-def controller_step(cid, t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                    period, u_out, att_out, work):
-    """Compiled dispatch to the step function of controller ``cid``."""
-    if cid == 0:
-        abrinftsmc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                        period, u_out, att_out, work)
-    elif cid == 1:
-        openloop.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                      period, u_out, att_out, work)
-    elif cid == 2:
-        pcfsmc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                    period, u_out, att_out, work)
-    elif cid == 3:
-        drfc.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                  period, u_out, att_out, work)
-    elif cid == 4:
-        pid.step(t, x, leader, ptr, idx, w, pin, offsets, nominal, params, state,
-                 period, u_out, att_out, work)
+def load_controller_file(reference: str) -> Controller:
+    """Load and register the controller of ``path.py[:NAME]`` (see the module docstring)."""
+    path_text, _, attr = reference.partition(".py")
+    path = Path(path_text + ".py").expanduser().resolve()
+    attr = attr.removeprefix(":")
+    where = f"{path}"
+    try:
+        source = path.read_bytes()
+    except OSError as exc:
+        raise ControllerError(f"{where}: cannot read the controller file "
+                              f"({exc.strerror or exc})") from None
+    digest = hashlib.sha256(source).hexdigest()[:16]
+    module = _import_file(path, digest)
+    if attr:
+        spec = getattr(module, attr, None)
+        if spec is None:
+            raise ControllerError(f"{where}: defines no {attr!r}")
+    else:
+        found = [v for v in vars(module).values() if isinstance(v, Controller)]
+        if len(found) != 1:
+            raise ControllerError(f"{where}: defines {len(found)} Controller values; name one "
+                                  "as path.py:NAME")
+        spec = found[0]
+        attr = next(k for k, v in vars(module).items() if v is spec)
+    if not isinstance(spec, Controller):
+        raise ControllerError(f"{where}: {attr} is not a quadswarm.controllers.Controller (an "
+                              f"{type(spec).__name__})")
+    try:
+        return register(replace(spec, source=f"{path}:{attr}"),
+                        tag=f"file:{path}:{attr}:{digest}")
+    except ControllerError as exc:
+        raise ControllerError(f"{where}: {exc}") from None
+
+
+def _import_file(path: Path, digest: str):
+    name = f"quadswarm_user_{digest}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ControllerError(f"{path}: not an importable Python file")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # noqa: BLE001 - any error in the user's file is reported in one line
+        del sys.modules[name]
+        raise ControllerError(f"{path}: cannot load it: {type(exc).__name__}: {exc}") from None
+    return module
+
+
+def spec_for_tag(tag: str) -> Controller:
+    """The controller compiled under ``tag``."""
+    return _BY_TAG[tag]
+
+
+def controller_step(tag, *args):
+    """Call the step of the controller registered under ``tag`` with the step's arguments
+    (:data:`STEP_PARAMETERS`). In compiled code ``tag`` is a literal string and the call is
+    resolved when the loop is compiled."""
+    _BY_TAG[tag].step(*args)
+
+
+@overload(controller_step)
+def _controller_step_compiled(tag, *args):
+    if not isinstance(tag, types.StringLiteral):
+        return None  # numba retries with the literal tag
+    spec = _BY_TAG.get(tag.literal_value)
+    if spec is None:
+        raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
+    step = spec.step
+
+    def impl(tag, *args):
+        step(*args)
+
+    return impl

@@ -40,26 +40,23 @@ from pydantic import Field, model_validator
 
 from .._jit import jit, jit_inline
 from ..smc import adaptive_gain_rates, power_rate, reaching_law
+from ..vehicle import ATT, RATE, VEL
+from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
     COMMON_STATE,
     COMMON_WORK,
-    W_DE1,
-    W_DEG,
-    W_E1,
-    W_NU,
-    W_OWN,
     XYZ,
     CommonOptions,
-    Layout,
     advance_filter,
     agent_coupling,
     attitude_reference,
     common_values,
     consensus_pass,
-    pack_run,
-    solve_pass,
+    filter_at,
+    neighbour_accelerations,
+    record_entries,
     thrust_command,
     torque_command,
 )
@@ -136,121 +133,125 @@ LITERAL_OPTIONS = {
 40 rad/s command filter started at zero. paper-notes §10 saw it diverge at about 1.2 s; here
 on paper-s1 it diverges at 1.4 s (docs/abrinftsmc.md)."""
 
-PARAMS = Layout(
+PARAMS = (
     *COMMON_PARAMS,
-    ("k_xi", 3), ("alpha1", 3), ("beta1", 3), ("alpha2", 3), ("beta2", 3), ("lam", 1),
-    ("k1", 3), ("k2", 3), ("gamma1", 3), ("gamma2", 3), ("eps", 1),
+    ("k_xi", 3), ("alpha1", 3), ("beta1", 3), ("alpha2", 3), ("beta2", 3), ("lam", float),
+    ("k1", 3), ("k2", 3), ("gamma1", 3), ("gamma2", 3), ("eps", float),
     ("k_eta", 3), ("alpha1_eta", 3), ("beta1_eta", 3), ("alpha2_eta", 3), ("beta2_eta", 3),
-    ("lam_eta", 1), ("k1_eta", 3), ("k2_eta", 3), ("gamma1_eta", 3), ("gamma2_eta", 3),
-    ("eps_eta", 1), ("leak", 1), ("filtered", 1), ("atan2", 1), ("anti_windup", 1),
+    ("lam_eta", float), ("k1_eta", 3), ("k2_eta", 3), ("gamma1_eta", 3), ("gamma2_eta", 3),
+    ("eps_eta", float), ("leak", float), ("filtered", bool), ("atan2", bool),
+    ("anti_windup", bool),
 )
-STATE = Layout(
+"""Params record: the common fields, the gains of both loops (per axis/angle), λ, the ε of the
+smooth sig (0: literal), the leakage and the open choices as booleans."""
+STATE = (
     *COMMON_STATE,  # η_d filter; last commanded f
     ("i1", 3), ("i2", 3), ("k1", 3), ("k2", 3),  # outer integrals and adaptive gains
     ("j1", 3), ("j2", 3), ("q1", 3), ("q2", 3),  # inner integrals and adaptive gains
 )
-RECORDED = STATE.recorded(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANGLES),
+RECORDED = record_entries(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANGLES),
                           ("q2", "k2", ANGLES))
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
-
-_p, _s = PARAMS.offset, STATE.offset
-(K_XI, A1, B1, A2, B2, LAM, K1_0, K2_0, G1, G2, EPS, K_ETA, A1E, B1E, A2E, B2E, LAM_E, K1E_0,
- K2E_0, G1E, G2E, EPS_E, LEAK, FILTERED, ATAN2, AWU) = (
-    _p[k] for k in ("k_xi", "alpha1", "beta1", "alpha2", "beta2", "lam", "k1", "k2", "gamma1",
-                    "gamma2", "eps", "k_eta", "alpha1_eta", "beta1_eta", "alpha2_eta",
-                    "beta2_eta", "lam_eta", "k1_eta", "k2_eta", "gamma1_eta", "gamma2_eta",
-                    "eps_eta", "leak", "filtered", "atan2", "anti_windup"))
-S_I1, S_I2, S_K1, S_K2, S_J1, S_J2, S_Q1, S_Q2 = (
-    _s[k] for k in ("i1", "i2", "k1", "k2", "j1", "j2", "q1", "q2"))
-WORK = Layout(*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3))
+WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
 then the two outer surface integrands α e + β sig(e) (eq 26) and s."""
-W_R1, W_R2, W_S = (WORK.offset[k] for k in ("rate1", "rate2", "s"))
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
-    """Packed parameter vector and initial controller state (N, STATE.size) for a run."""
+    """Params values and initial state values of a run (k̂(0) = the reach gains)."""
     o = options
     smooth = o.sig_form == "smooth"
-    values = o.model_dump()
-    values.update(
+    fields = {name for name, _ in PARAMS}
+    params = {k: v for k, v in o.model_dump().items() if k in fields}
+    params.update(
         common_values(o, period_s),
-        lam=o.lam, eps=o.sig_epsilon_position if smooth else 0.0,
+        eps=o.sig_epsilon_position if smooth else 0.0,
         eps_eta=o.sig_epsilon_attitude if smooth else 0.0, leak=o.leakage,
-        filtered=1.0 if o.attitude_reference_derivatives == "filter" else 0.0,
-        atan2=1.0 if o.pitch_form == "atan2" else 0.0,
-        anti_windup=1.0 if o.anti_windup else 0.0,
+        filtered=o.attitude_reference_derivatives == "filter", atan2=o.pitch_form == "atan2",
     )
-    params, state = pack_run(PARAMS, STATE, values, x0,
-                             filter_at_x0=o.attitude_filter_init == "measured")
-    for s_gain, p_gain in ((S_K1, K1_0), (S_K2, K2_0), (S_Q1, K1E_0), (S_Q2, K2E_0)):
-        state[:, s_gain : s_gain + 3] = params[p_gain : p_gain + 3]  # k̂(0)
+    state = filter_at(x0) if o.attitude_filter_init == "measured" else {}
+    state.update(k1=o.k1, k2=o.k2, q1=o.k1_eta, q2=o.k2_eta)
     return params, state
 
 
 @jit_inline
-def advance_surface(cs, i, a, s_int1, s_int2, s_k1, s_k2, r1, r2, s, gamma1, gamma2, lam, leak,
-                    k1_ref, k2_ref, period):
-    """Advance the two surface integrals (eq 26/38) and the adaptive gains (eq 40) of agent
-    ``i``, axis ``a`` over one period (forward Euler); ``s_*`` are their state offsets."""
-    cs[i, s_int1 + a] += period * r1
-    cs[i, s_int2 + a] += period * r2
-    dk1, dk2 = adaptive_gain_rates(s, gamma1, gamma2, lam, leak, cs[i, s_k1 + a],
-                                   cs[i, s_k2 + a], k1_ref, k2_ref)
-    cs[i, s_k1 + a] += period * dk1
-    cs[i, s_k2 + a] += period * dk2
+def advance_surface(a, int1, int2, k1, k2, r1, r2, s, gamma1, gamma2, lam, leak, k1_ref,
+                    k2_ref, period):
+    """Advance the two surface integrals (eq 26/38) and the adaptive gains (eq 40) of one axis
+    ``a`` over one period (forward Euler); ``int1``, ``int2``, ``k1``, ``k2`` are the agent's
+    state fields (per axis)."""
+    int1[a] += period * r1
+    int2[a] += period * r2
+    dk1, dk2 = adaptive_gain_rates(s, gamma1, gamma2, lam, leak, k1[a], k2[a], k1_ref, k2_ref)
+    k1[a] += period * dk1
+    k2[a] += period * dk2
 
 
 @jit
-def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out, att_out, work):
-    """One control instant for all agents: fills ``u_out`` (N, 4), ``att_out`` (N, 3) (the
-    eq 33 η_d) and advances the controller state ``cs`` by ``period`` seconds."""
-    n = x.shape[0]
-    lam, eps, lam_e, eps_e = p[LAM], p[EPS], p[LAM_E], p[EPS_E]
-    anti_windup = p[AWU] > 0.5
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+    """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
+    and advances the controller state ``cs`` by ``period`` seconds."""
+    x = sensed
+    lam, eps, lam_e, eps_e = p.lam, p.eps, p.lam_eta, p.eps_eta
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
-    consensus_pass(x, leader, ptr, idx, w, pin, offsets, work)
-    for i in range(n):
-        d = work[i, W_DEG]
+    consensus_pass(x, leader, network, work)
+    for i in range(x.shape[0]):
+        c, wi = cs[i], work[i]
+        d = wi.deg
         for a in range(3):
-            kxi = p[K_XI + a]
-            e2 = x[i, 3 + a] - (work[i, W_NU + a] - kxi * work[i, W_E1 + a]) / d
-            sg = e2 + cs[i, S_I1 + a]
-            s = sg + cs[i, S_I2 + a]
-            r1 = power_rate(e2, p[A1 + a], p[B1 + a], lam, eps)
-            r2 = power_rate(sg, p[A2 + a], p[B2 + a], lam, eps)
-            work[i, W_R1 + a], work[i, W_R2 + a], work[i, W_S + a] = r1, r2, s
-            work[i, W_OWN + a] = ((pin[i] * leader[2, a] - kxi * work[i, W_DE1 + a]) / d
-                                  - r1 - r2
-                                  + reaching_law(s, cs[i, S_K1 + a], cs[i, S_K2 + a], lam, eps))
-    f = solve_pass(ptr, idx, w, p, cs, work)
-    for i in range(n):
-        limited = thrust_command(i, f, nominal, p, p[ATAN2] > 0.5, u_out, att_out)
+            kxi = p.k_xi[a]
+            e2 = x[i, VEL + a] - (wi.nu_ref[a] - kxi * wi.e1[a]) / d
+            sg = e2 + c.i1[a]
+            s = sg + c.i2[a]
+            r1 = power_rate(e2, p.alpha1[a], p.beta1[a], lam, eps)
+            r2 = power_rate(sg, p.alpha2[a], p.beta2[a], lam, eps)
+            wi.rate1[a], wi.rate2[a], wi.s[a] = r1, r2, s
+            wi.own[a] = ((network.pinning[i] * leader[2, a] - kxi * wi.de1[a]) / d
+                         - r1 - r2 + reaching_law(s, c.k1[a], c.k2[a], lam, eps))
+    neighbour_accelerations(network, p, cs, work)
+    for i in range(x.shape[0]):
+        c, wi = cs[i], work[i]
+        limited = thrust_command(i, nominal, p, p.atan2, cs, cmd)
         # inner loop (eqs 34-38) with the nominal coupling f_η of eq 16
         for a in range(3):
-            if p[FILTERED] > 0.5:
-                ref, dref, ddref = attitude_reference(i, a, p, cs, att_out)
+            if p.filtered:
+                ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
             else:
-                ref, dref, ddref = att_out[i, a], 0.0, 0.0
-            keta = p[K_ETA + a]
-            e1e = x[i, 6 + a] - ref
-            de1e = x[i, 9 + a] - dref
+                ref, dref, ddref = cmd.att[i, a], 0.0, 0.0
+            keta = p.k_eta[a]
+            e1e = x[i, ATT + a] - ref
+            de1e = x[i, RATE + a] - dref
             e2e = de1e + keta * e1e
-            sge = e2e + cs[i, S_J1 + a]
-            se = sge + cs[i, S_J2 + a]
-            r1 = power_rate(e2e, p[A1E + a], p[B1E + a], lam_e, eps_e)
-            r2 = power_rate(sge, p[A2E + a], p[B2E + a], lam_e, eps_e)
+            sge = e2e + c.j1[a]
+            se = sge + c.j2[a]
+            r1 = power_rate(e2e, p.alpha1_eta[a], p.beta1_eta[a], lam_e, eps_e)
+            r2 = power_rate(sge, p.alpha2_eta[a], p.beta2_eta[a], lam_e, eps_e)
             ctrl = (ddref - keta * de1e - r1 - r2 - agent_coupling(i, a, x, nominal)
-                    + reaching_law(se, cs[i, S_Q1 + a], cs[i, S_Q2 + a], lam_e, eps_e))
-            clipped = torque_command(i, a, ctrl, nominal, p, u_out)
+                    + reaching_law(se, c.q1[a], c.q2[a], lam_e, eps_e))
+            clipped = torque_command(i, a, ctrl, nominal, p, cmd)
             # advance the inner-loop states over the control period
-            if not (anti_windup and clipped):
-                advance_surface(cs, i, a, S_J1, S_J2, S_Q1, S_Q2, r1, r2, se, p[G1E + a],
-                                p[G2E + a], lam_e, p[LEAK], p[K1E_0 + a], p[K2E_0 + a], period)
-            advance_filter(i, a, p, cs, att_out)
+            if not (p.anti_windup and clipped):
+                advance_surface(a, c.j1, c.j2, c.q1, c.q2, r1, r2, se, p.gamma1_eta[a],
+                                p.gamma2_eta[a], lam_e, p.leak, p.k1_eta[a], p.k2_eta[a],
+                                period)
+            advance_filter(i, a, p, cs, cmd.att)
         # advance the outer-loop states
-        if not (anti_windup and limited):
+        if not (p.anti_windup and limited):
             for a in range(3):
-                advance_surface(cs, i, a, S_I1, S_I2, S_K1, S_K2, work[i, W_R1 + a],
-                                work[i, W_R2 + a], work[i, W_S + a], p[G1 + a], p[G2 + a], lam,
-                                p[LEAK], p[K1_0 + a], p[K2_0 + a], period)
+                advance_surface(a, c.i1, c.i2, c.k1, c.k2, wi.rate1[a], wi.rate2[a], wi.s[a],
+                                p.gamma1[a], p.gamma2[a], lam, p.leak, p.k1[a], p.k2[a],
+                                period)
+
+
+CONTROLLER = Controller(
+    name="abrinftsmc",
+    summary="the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
+    options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
+    recorded=RECORDED,
+)
+LITERAL = Controller(
+    name="abrinftsmc-literal",
+    summary="ABRINFTSMC read literally (sign-based sig, atan, no guard, slow filter): diverges",
+    options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
+    recorded=RECORDED, option_defaults=LITERAL_OPTIONS,
+)

@@ -1,15 +1,15 @@
 """Pieces shared by the formation controllers: the options they all have, consensus errors,
 neighbour accelerations, thrust/attitude extraction (eq 33) with its guards and caps, the
-attitude command filter, the nominal coupling, packed-vector layouts.
+attitude command filter, the nominal coupling, and the record fields they rely on.
 
-Every controller has the same compiled step signature (see :mod:`quadswarm.controllers`).
-The nominal-parameter vector a controller sees per agent is ``[m, J_x, J_y, J_z, g]``: the
-controller never sees the plant's true (uncertain) values.
+Every controller has the same compiled step signature (:data:`~.base.STEP_PARAMETERS`). The
+nominal model a controller sees per agent is a :data:`~.base.NOMINAL` record: the controller
+never sees the plant's true (uncertain) values.
 
-Shared blocks of the packed vectors: every controller's ``PARAMS`` layout starts with
-:data:`COMMON_PARAMS`, its ``STATE`` with :data:`COMMON_STATE` and its ``WORK`` with
-:data:`COMMON_WORK`, so the compiled helpers below read them at fixed offsets (``P_*``,
-``S_*``, ``W_*``).
+Shared record fields: a formation controller's ``params`` start with :data:`COMMON_PARAMS`,
+its ``state`` with :data:`COMMON_STATE` and its ``work`` with :data:`COMMON_WORK`; the
+compiled helpers below read them by name (``p.tilt_max``, ``cs[i].f``, ``work[i].e1``), so a
+controller that uses a helper and lacks its field fails to compile, naming the field.
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 import scipy.sparse.linalg
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .._jit import jit, jit_inline
-
-NOM_MASS, NOM_JX, NOM_JY, NOM_JZ, NOM_G = 0, 1, 2, 3, 4
+from ..vehicle import ATT, POS, RATE, VEL
+from .base import ControllerOptions
 
 ACCEL_SOLVE, ACCEL_DELAYED, ACCEL_ZERO = 0, 1, 2
 ACCEL_SOURCES = {"solve": ACCEL_SOLVE, "delayed": ACCEL_DELAYED, "zero": ACCEL_ZERO}
@@ -43,13 +43,12 @@ TiltDeg = Annotated[float, Field(gt=0, lt=90)]
 """A tilt limit in degrees, 0 < θ < 90."""
 
 
-class CommonOptions(BaseModel):
+class CommonOptions(ControllerOptions):
     """Options every formation controller has: the η_d command filter, the source of the
     neighbours' accelerations, the guards and caps of eq 33, the torque cap, ψ_d and the
     Gauss-Seidel solve. A controller's options model inherits them and overrides only the
     defaults that differ (e.g. the baselines' thrust and tilt caps)."""
 
-    model_config = ConfigDict(extra="forbid")
 
     attitude_filter_omega_rad_s: float = Field(
         100.0, gt=0, description="natural frequency of the η_d command filter [rad/s]")
@@ -72,143 +71,96 @@ class CommonOptions(BaseModel):
     solve_tolerance: float = Field(1e-12, gt=0, description="relative tolerance of that solve")
 
 
-# --- packed vectors ----------------------------------------------------------------------------
+# --- record fields ------------------------------------------------------------------------------
 
-
-class Layout:
-    """Named slices of a packed float vector: ``Layout(("k", 3), ("lam", 1))``."""
-
-    def __init__(self, *fields: tuple[str, int]) -> None:
-        self.offset: dict[str, int] = {}
-        self.width: dict[str, int] = {}
-        n = 0
-        for name, width in fields:
-            self.offset[name], self.width[name] = n, width
-            n += width
-        self.size = n
-
-    def pack(self, values: dict[str, object]) -> np.ndarray:
-        """Vector with every field filled from ``values`` (scalars broadcast to the width)."""
-        missing = set(self.offset) - set(values)
-        if missing:
-            raise KeyError(f"missing packed fields: {sorted(missing)}")
-        out = np.zeros(self.size)
-        for name, off in self.offset.items():
-            out[off : off + self.width[name]] = values[name]
-        return out
-
-
-    def recorded(self, *fields: tuple[str, str, tuple[str, ...]]) -> list[tuple[str, int]]:
-        """(``label_suffix``, offset) of every entry of the fields ``(name, label, suffixes)``:
-        a controller's list of recorded states."""
-        return [(f"{label}_{s}", self.offset[name] + k)
-                for name, label, suffixes in fields for k, s in enumerate(suffixes)]
-
+COMMON_PARAMS = (
+    ("filter", (2, 3)), ("omega_n", float), ("zeta", float), ("accel_mode", int),
+    ("vfloor", float), ("tilt_guard", bool), ("tilt_max", float), ("thrust_max", float),
+    ("torque_max", 3), ("psi_d", float), ("sweeps", int), ("tol", float),
+)
+"""First params fields of every formation controller (values from :func:`common_values`):
+command filter [Φ | Γ], ω_n [rad/s], ζ, ν̇_j source, eq 33 floor on f_z + g [m/s²] (−inf:
+none), tilt guard and its limit [rad], thrust cap [N] and torque caps [N m] (+inf: none),
+ψ_d [rad], Gauss-Seidel sweeps and tolerance."""
+COMMON_STATE = (("filter_pos", 3), ("filter_vel", 3), ("f", 3))
+"""First state fields: the η_d command filter (position, rate) and the last commanded f."""
+COMMON_WORK = (("own", 3), ("deg", float), ("e1", 3), ("de1", 3), ("nu_ref", 3))
+"""First work fields: the agent's own part of f, d_i, and e1, ė1, Σ_j a_ij ν_j + b_i ν_0 of
+:func:`consensus_pass`."""
 
 XYZ, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")
 """Suffixes of per-axis and per-angle entries."""
 
 
-COMMON_PARAMS = (
-    ("filter", 6), ("omega_n", 1), ("zeta", 1), ("accel_mode", 1), ("vfloor", 1),
-    ("tilt_max", 1), ("thrust_max", 1), ("torque_max", 3), ("psi_d", 1), ("sweeps", 1),
-    ("tol", 1),
-)
-"""First fields of every controller's packed parameters (filled by :func:`common_values`)."""
-COMMON_STATE = (("filter_pos", 3), ("filter_vel", 3), ("f", 3))
-"""First fields of every controller's state: the η_d command filter and the last commanded f."""
-COMMON_WORK = (("own", 3), ("deg", 1), ("e1", 3), ("de1", 3), ("nu_ref", 3))
-"""First fields of every controller's per-agent scratch: the agent's own part of f, d_i, and
-e1, ė1, Σ_j a_ij ν_j + b_i ν_0 of :func:`consensus_pass`."""
-
-_p, _s, _w = (Layout(*c).offset for c in (COMMON_PARAMS, COMMON_STATE, COMMON_WORK))
-(P_FILT, P_WN, P_ZETA, P_ACCEL, P_VFLOOR, P_TILT, P_TMAX, P_QMAX, P_PSI_D, P_SWEEPS,
- P_TOL) = _p.values()
-S_FP, S_FV, S_F = _s.values()
-W_OWN, W_DEG, W_E1, W_DE1, W_NU = _w.values()
-
-
-def optional(value: float | None, scale: float = 1.0) -> float:
-    """A packed optional limit: NaN for ``None`` (the compiled guards read NaN as off)."""
-    return math.nan if value is None else value * scale
+def record_entries(*fields: tuple[str, str, tuple[str, ...]]) -> list[tuple[str, str, int]]:
+    """``(f"{label}_{suffix}", field, k)`` for every entry of the ``(field, label, suffixes)``
+    given: a controller's ``recorded`` list."""
+    return [(f"{label}_{s}", name, k) for name, label, suffixes in fields
+            for k, s in enumerate(suffixes)]
 
 
 def common_values(options: CommonOptions, period_s: float) -> dict[str, object]:
-    """The packed values of :data:`COMMON_PARAMS` from a controller's options."""
+    """The values of :data:`COMMON_PARAMS` from a controller's options."""
     o = options
     return dict(
         filter=command_filter_matrices(o.attitude_filter_omega_rad_s, o.attitude_filter_zeta,
-                                       period_s).ravel(),
+                                       period_s),
         omega_n=o.attitude_filter_omega_rad_s, zeta=o.attitude_filter_zeta,
         accel_mode=ACCEL_SOURCES[o.neighbour_acceleration],
-        vfloor=optional(o.vertical_accel_floor_mps2),
-        tilt_max=optional(o.tilt_max_deg, math.pi / 180.0), thrust_max=optional(o.thrust_max_N),
-        torque_max=math.nan if o.torque_max_Nm is None else o.torque_max_Nm,
+        vfloor=-math.inf if o.vertical_accel_floor_mps2 is None else o.vertical_accel_floor_mps2,
+        tilt_guard=o.tilt_max_deg is not None,
+        tilt_max=0.0 if o.tilt_max_deg is None else math.radians(o.tilt_max_deg),
+        thrust_max=math.inf if o.thrust_max_N is None else o.thrust_max_N,
+        torque_max=math.inf if o.torque_max_Nm is None else o.torque_max_Nm,
         psi_d=o.yaw_reference_rad, sweeps=o.solve_max_sweeps, tol=o.solve_tolerance,
     )
 
 
-def init_filter_state(state: np.ndarray, x0: np.ndarray) -> None:
-    """Start the η_d command filter at the measured attitude and rates of ``x0`` (in place)."""
-    state[:, S_FP : S_FP + 3] = x0[:, 6:9]
-    state[:, S_FV : S_FV + 3] = x0[:, 9:12]
-
-
-def pack_run(params: Layout, state: Layout, values: dict[str, object], x0: np.ndarray,
-             filter_at_x0: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """The packed parameter vector and the initial state (N, state.size) of a run: zeros, the
-    η_d filter at the measured attitude (:func:`init_filter_state`) unless ``filter_at_x0`` is
-    false."""
-    packed = params.pack(values)
-    state0 = np.zeros((x0.shape[0], state.size))
-    if filter_at_x0:
-        init_filter_state(state0, x0)
-    return packed, state0
-
-
-def nominal_vector(mass_kg: float, inertia_kgm2, gravity_mps2: float) -> np.ndarray:
-    """Per-agent nominal parameters ``[m, J_x, J_y, J_z, g]`` the controller designs with."""
-    return np.array([mass_kg, *inertia_kgm2, gravity_mps2], dtype=float)
+def filter_at(x0: np.ndarray) -> dict[str, np.ndarray]:
+    """Initial state values that start the η_d command filter at the measured attitude and
+    rates of ``x0`` (N, 12)."""
+    return {"filter_pos": x0[:, ATT : ATT + 3], "filter_vel": x0[:, RATE : RATE + 3]}
 
 
 # --- outer loop: consensus errors and neighbour accelerations ----------------------------------
 
 
 @jit_inline
-def formation_errors(i, x, leader, ptr, idx, w, pin, offsets, e1, de1, nu_ref):
+def formation_errors(i, x, leader, network, e1, de1, nu_ref):
     """Consensus formation error of eq 18 for agent ``i`` and the neighbour velocity sum.
 
     Fills ``e1`` = Σ_j a_ij (ξ_i − ξ_j − δ_ij) + b_i (ξ_i − ξ_0 − δ_i0), ``de1`` its time
-    derivative, and ``nu_ref`` = Σ_j a_ij ν_j + b_i ν_0 (eq 22). Returns d_i = Σ_j a_ij + b_i.
-    ``leader`` rows are ξ_0, ν_0, ν̇_0.
+    derivative, and ``nu_ref`` = Σ_j a_ij ν_j + b_i ν_0 (eq 22), the neighbours' ξ_j, ν_j as
+    received over the edges (``network.rx``). Returns d_i = Σ_j a_ij + b_i. ``leader`` rows
+    are ξ_0, ν_0, ν̇_0.
     """
-    b = pin[i]
+    offsets, rx = network.offsets_m, network.rx
+    b = network.pinning[i]
     d = b
     for a in range(3):
-        ei = x[i, a] - leader[0, a] - offsets[i, a]
+        ei = x[i, POS + a] - leader[0, a] - offsets[i, a]
         e1[a] = b * ei
-        de1[a] = b * (x[i, 3 + a] - leader[1, a])
+        de1[a] = b * (x[i, VEL + a] - leader[1, a])
         nu_ref[a] = b * leader[1, a]
-    for k in range(ptr[i], ptr[i + 1]):
-        j, aij = idx[k], w[k]
+    for k in range(network.ptr[i], network.ptr[i + 1]):
+        j, aij = network.idx[k], network.weight[k]
         d += aij
         for a in range(3):
-            ei = x[i, a] - leader[0, a] - offsets[i, a]
-            ej = x[j, a] - leader[0, a] - offsets[j, a]
+            ei = x[i, POS + a] - leader[0, a] - offsets[i, a]
+            ej = rx[k].pos[a] - leader[0, a] - offsets[j, a]
             e1[a] += aij * (ei - ej)
-            de1[a] += aij * (x[i, 3 + a] - x[j, 3 + a])
-            nu_ref[a] += aij * x[j, 3 + a]
+            de1[a] += aij * (x[i, VEL + a] - rx[k].vel[a])
+            nu_ref[a] += aij * rx[k].vel[a]
     return d
 
 
 @jit
-def consensus_pass(x, leader, ptr, idx, w, pin, offsets, work):
-    """:func:`formation_errors` for all agents into their ``work`` rows (``W_E1``, ``W_DE1``,
-    ``W_NU``, and d_i at ``W_DEG``): the first pass of every controller's step."""
+def consensus_pass(x, leader, network, work):
+    """:func:`formation_errors` for all agents into their ``work`` records (``e1``, ``de1``,
+    ``nu_ref`` and d_i in ``deg``): the first pass of every formation controller's step."""
     for i in range(x.shape[0]):
-        work[i, W_DEG] = formation_errors(i, x, leader, ptr, idx, w, pin, offsets,
-                                          work[i, W_E1 : W_E1 + 3], work[i, W_DE1 : W_DE1 + 3],
-                                          work[i, W_NU : W_NU + 3])
+        wi = work[i]
+        wi.deg = formation_errors(i, x, leader, network, wi.e1, wi.de1, wi.nu_ref)
 
 
 def gauss_seidel_radius(adjacency: np.ndarray, pinning: np.ndarray) -> float:
@@ -255,59 +207,53 @@ def check_solve_converges(adjacency: np.ndarray, pinning: np.ndarray, options) -
 
 
 @jit
-def neighbour_accelerations(own, ptr, idx, w, deg, mode, f, max_sweeps, tol):
-    """Accelerations f_i = own_i + (Σ_j a_ij f_j) / d_i for all agents, in place in ``f``.
+def neighbour_accelerations(network, p, cs, work):
+    """Accelerations f_i = own_i + (Σ_j a_ij f_j) / d_i of all agents, into ``cs[i].f``.
 
-    The eq 32 equivalent control needs the neighbours' accelerations ν̇_j. With ``mode`` solve
-    they are the neighbours' own commanded f_j of the same step: the linear system
-    (L + B) f = (D + B) own, solved per axis by Gauss-Seidel sweeps over the sparse neighbour
-    lists (it converges because every follower is reachable from the leader, so L + B is a
-    nonsingular M-matrix), warm-started from the previous ``f``. ``delayed`` uses the previous
-    step's f_j (one explicit pass, using ``own`` as scratch); ``zero`` ignores them.
+    The eq 32 equivalent control needs the neighbours' accelerations ν̇_j. With
+    ``p.accel_mode`` solve they are the neighbours' own commanded f_j of the same step: the
+    linear system (L + B) f = (D + B) own, solved per axis by Gauss-Seidel sweeps over the
+    sparse neighbour lists (it converges because every follower is reachable from the leader,
+    so L + B is a nonsingular M-matrix), warm-started from the previous ``f``. This is an
+    idealized, centralized source: every agent uses the solution of a graph-wide system.
+    ``delayed`` uses the f_j the neighbours broadcast at the previous control instant (as
+    received, ``network.rx[k].accel``), accumulated into ``work.own``; ``zero`` ignores them.
+    Returns the number of passes made. ``own`` and ``deg`` come from ``work``.
     """
-    n = own.shape[0]
+    n = cs.shape[0]
+    ptr, idx, w = network.ptr, network.idx, network.weight
+    mode = p.accel_mode
     if mode == ACCEL_ZERO:
         for i in range(n):
             for a in range(3):
-                f[i, a] = own[i, a]
+                cs[i].f[a] = work[i].own[a]
         return 0
-    if mode == ACCEL_DELAYED:  # one pass over the previous f, accumulated into own (scratch)
+    if mode == ACCEL_DELAYED:  # one pass over what was received
         for i in range(n):
             for a in range(3):
                 acc = 0.0
                 for k in range(ptr[i], ptr[i + 1]):
-                    acc += w[k] * f[idx[k], a]
-                own[i, a] = own[i, a] + acc / deg[i]
+                    acc += w[k] * network.rx[k].accel[a]
+                work[i].own[a] = work[i].own[a] + acc / work[i].deg
         for i in range(n):
             for a in range(3):
-                f[i, a] = own[i, a]
+                cs[i].f[a] = work[i].own[a]
         return 1
-    for sweep in range(max_sweeps):
+    for sweep in range(p.sweeps):
         change = 0.0
         scale = 1.0
         for i in range(n):
             for a in range(3):
                 acc = 0.0
                 for k in range(ptr[i], ptr[i + 1]):
-                    acc += w[k] * f[idx[k], a]
-                new = own[i, a] + acc / deg[i]
-                change = max(change, abs(new - f[i, a]))
+                    acc += w[k] * cs[idx[k]].f[a]
+                new = work[i].own[a] + acc / work[i].deg
+                change = max(change, abs(new - cs[i].f[a]))
                 scale = max(scale, abs(new))
-                f[i, a] = new
-        if change <= tol * scale:
+                cs[i].f[a] = new
+        if change <= p.tol * scale:
             return sweep + 1
-    return max_sweeps
-
-
-@jit
-def solve_pass(ptr, idx, w, p, cs, work):
-    """The commanded accelerations f of all agents from their own parts (``work`` ``W_OWN``)
-    and the neighbours' (:func:`neighbour_accelerations` with the packed choice): fills and
-    returns the view ``cs[:, S_F : S_F + 3]``."""
-    f = cs[:, S_F : S_F + 3]
-    neighbour_accelerations(work[:, W_OWN : W_OWN + 3], ptr, idx, w, work[:, W_DEG],
-                            int(p[P_ACCEL]), f, int(p[P_SWEEPS]), p[P_TOL])
-    return f
+    return p.sweeps
 
 
 # --- thrust and attitude (eq 33), caps ---------------------------------------------------------
@@ -318,15 +264,16 @@ TILT_GUARD_MIN_VERTICAL = 0.1
 
 
 @jit_inline
-def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att_out):
+def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, tilt_max,
+                        att_out):
     """Total thrust and desired roll/pitch from the commanded acceleration f (eq 33).
 
     u_z = m √(f_x² + f_y² + (f_z + g)²), φ_d = asin[m (f_x sψ_d − f_y cψ_d) / u_z],
     θ_d = atan[(f_x cψ_d + f_y sψ_d) / (f_z + g)].
 
-    Guards (paper-notes §3, NaN switches a guard off): ``vertical_floor`` is a lower bound on
-    f_z + g [m/s²]; ``tilt_max`` [rad] scales the horizontal part of f down so that the thrust
-    direction stays within that tilt (with a tilt guard, f_z + g is kept ≥
+    Guards (paper-notes §3): ``vertical_floor`` is a lower bound on f_z + g [m/s²] (−inf:
+    none); with ``tilt_guard`` the horizontal part of f is scaled down so that the thrust
+    direction stays within ``tilt_max`` [rad] (f_z + g is then kept ≥
     ``TILT_GUARD_MIN_VERTICAL`` even without a floor). ``use_atan2`` replaces the literal
     ``atan`` (whose branch flips when f_z + g < 0) by ``atan2``. Returns (u_z [N], limited):
     ``limited`` is true when a guard changed f, and then ``f`` (in place) holds the guarded
@@ -334,10 +281,10 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att
     """
     fx, fy, fzg = f[0], f[1], f[2] + g
     limited = False
-    if not math.isnan(vertical_floor) and fzg < vertical_floor:
+    if fzg < vertical_floor:
         fzg = vertical_floor
         limited = True
-    if not math.isnan(tilt_max):
+    if tilt_guard:
         if fzg < TILT_GUARD_MIN_VERTICAL:  # a tilt bound needs the thrust pointing up
             fzg = TILT_GUARD_MIN_VERTICAL
             limited = True
@@ -363,12 +310,12 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_max, att
 
 @jit
 def cap_thrust(uz, f, g, thrust_max, m):
-    """Thrust cap u_z ≤ T_max (NaN: none) keeping the thrust direction.
+    """Thrust cap u_z ≤ T_max (+inf: none) keeping the thrust direction.
 
     Scales f + g e_z, so that ``f`` (in place) holds the capped acceleration command (the
     value neighbours read as ν̇_j). Returns (u_z, capped?).
     """
-    if math.isnan(thrust_max) or uz <= thrust_max:
+    if not uz > thrust_max:
         return uz, False
     r = thrust_max / uz
     f[0] *= r
@@ -378,32 +325,38 @@ def cap_thrust(uz, f, g, thrust_max, m):
 
 
 @jit_inline
-def thrust_command(i, f, nominal, p, use_atan2, u_out, att_out):
-    """Eq 33 for agent ``i`` with the packed guards and thrust cap: ``u_out[i, 0]`` = u_z,
-    ``att_out[i]`` = η_d, ``f[i]`` capped in place. Returns whether the command was limited
+def thrust_command(i, nominal, p, use_atan2, cs, cmd):
+    """Eq 33 for agent ``i`` from its commanded acceleration ``cs[i].f`` with the guards and
+    thrust cap of ``p``: ``cmd.u[i, 0]`` = u_z, ``cmd.att[i]`` = η_d, ``cs[i].f`` limited in
+    place and broadcast as ``cmd.accel[i]``. Returns whether the command was limited
     (vertical floor, tilt guard or thrust cap active)."""
-    m, g = nominal[i, NOM_MASS], nominal[i, NOM_G]
-    uz, limited = thrust_and_attitude(f[i], m, g, p[P_PSI_D], use_atan2, p[P_VFLOOR], p[P_TILT],
-                                      att_out[i])
-    u_out[i, 0], capped = cap_thrust(uz, f[i], g, p[P_TMAX], m)
+    f = cs[i].f
+    m, g = nominal[i].mass_kg, nominal[i].gravity_mps2
+    uz, limited = thrust_and_attitude(f, m, g, p.psi_d, use_atan2, p.vfloor, p.tilt_guard,
+                                      p.tilt_max, cmd.att[i])
+    cmd.u[i, 0], capped = cap_thrust(uz, f, g, p.thrust_max, m)
+    for a in range(3):
+        cmd.accel[i, a] = f[a]
     return limited or capped
 
 
 @jit
 def clip(x, limit):
-    """x clipped to [−limit, limit]; NaN limit: unchanged."""
-    if math.isnan(limit):
-        return x
-    return max(-limit, min(limit, x))
+    """x clipped to [−limit, limit] (+inf: unchanged)."""
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
 
 
 @jit_inline
-def torque_command(i, a, ctrl, nominal, p, u_out):
-    """u_out[i, 1 + a] = J_a ctrl (nominal inertia) clipped to the packed torque cap of that
-    angle. Returns whether it was clipped."""
-    raw = nominal[i, NOM_JX + a] * ctrl
-    u_out[i, 1 + a] = clip(raw, p[P_QMAX + a])
-    return u_out[i, 1 + a] != raw
+def torque_command(i, a, ctrl, nominal, p, cmd):
+    """cmd.u[i, 1 + a] = J_a ctrl (nominal inertia) clipped to the torque cap of that angle.
+    Returns whether it was clipped."""
+    raw = nominal[i].inertia_kgm2[a] * ctrl
+    cmd.u[i, 1 + a] = clip(raw, p.torque_max[a])
+    return cmd.u[i, 1 + a] != raw
 
 
 # --- inner loop: attitude reference and coupling -----------------------------------------------
@@ -435,25 +388,25 @@ def filtered_reference(wn, zeta, pos, vel, target):
 
 
 @jit_inline
-def attitude_reference(i, a, p, cs, att_out):
+def attitude_reference(i, a, p, cs, att):
     """(η_d, η̇_d, η̈_d) of agent ``i``, angle ``a``, from its command filter driven by the
-    eq 33 attitude ``att_out[i, a]``."""
-    return filtered_reference(p[P_WN], p[P_ZETA], cs[i, S_FP + a], cs[i, S_FV + a],
-                              att_out[i, a])
+    eq 33 attitude ``att[i, a]``."""
+    return filtered_reference(p.omega_n, p.zeta, cs[i].filter_pos[a], cs[i].filter_vel[a],
+                              att[i, a])
 
 
 @jit_inline
-def advance_filter(i, a, p, cs, att_out):
+def advance_filter(i, a, p, cs, att):
     """Advance the command filter of agent ``i``, angle ``a`` over one control period."""
-    filt = p[P_FILT : P_FILT + 6].reshape((2, 3))
-    fp, fv = command_filter_step(filt, cs[i, S_FP + a], cs[i, S_FV + a], att_out[i, a])
-    cs[i, S_FP + a], cs[i, S_FV + a] = fp, fv
+    c = cs[i]
+    c.filter_pos[a], c.filter_vel[a] = command_filter_step(p.filter, c.filter_pos[a],
+                                                           c.filter_vel[a], att[i, a])
 
 
 @jit
 def nominal_coupling(x, jx, jy, jz, axis):
     """Nominal gyroscopic coupling f_η of eq 16 on ``axis`` (0 φ, 1 θ, 2 ψ) [rad/s²]."""
-    dphi, dth, dpsi = x[9], x[10], x[11]
+    dphi, dth, dpsi = x[RATE], x[RATE + 1], x[RATE + 2]
     if axis == 0:
         return (jy - jz) * dth * dpsi / jx
     if axis == 1:
@@ -464,4 +417,5 @@ def nominal_coupling(x, jx, jy, jz, axis):
 @jit_inline
 def agent_coupling(i, a, x, nominal):
     """:func:`nominal_coupling` of agent ``i`` on angle ``a`` with its nominal inertia."""
-    return nominal_coupling(x[i], nominal[i, NOM_JX], nominal[i, NOM_JY], nominal[i, NOM_JZ], a)
+    j = nominal[i].inertia_kgm2
+    return nominal_coupling(x[i], j[0], j[1], j[2], a)

@@ -33,18 +33,15 @@ from pydantic import Field
 
 from .._jit import jit
 from ..smc import saturation
+from ..vehicle import ATT, RATE
+from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
     COMMON_STATE,
     COMMON_WORK,
-    W_DE1,
-    W_DEG,
-    W_E1,
-    W_OWN,
     XYZ,
     CommonOptions,
-    Layout,
     NonNegGain3,
     PosGain3,
     advance_filter,
@@ -52,8 +49,9 @@ from .common import (
     attitude_reference,
     common_values,
     consensus_pass,
-    pack_run,
-    solve_pass,
+    filter_at,
+    neighbour_accelerations,
+    record_entries,
     thrust_command,
     torque_command,
 )
@@ -73,56 +71,60 @@ class DRFCOptions(CommonOptions):
     boundary_layer_eta: NonNegGain3 = Field((0.5, 0.5, 0.5), description="[rad/s]")
 
 
-PARAMS = Layout(
+PARAMS = (
     *COMMON_PARAMS,
     ("c", 3), ("k", 3), ("K", 3), ("phi", 3), ("c_eta", 3), ("k_eta", 3), ("K_eta", 3),
     ("phi_eta", 3),
 )
-STATE = Layout(*COMMON_STATE, ("s", 3), ("s_eta", 3))
-RECORDED = STATE.recorded(("s", "s", XYZ), ("s_eta", "s", ANGLES))
+STATE = (*COMMON_STATE, ("s", 3), ("s_eta", 3))
+RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES))
 """Recorded controller states: the outer and inner sliding variables s (no integrators)."""
-WORK = Layout(*COMMON_WORK)
-
-_p, _s = PARAMS.offset, STATE.offset
-C, K, KS, PHI, CE, KE, KSE, PHIE = (_p[k] for k in ("c", "k", "K", "phi", "c_eta", "k_eta",
-                                                      "K_eta", "phi_eta"))
-S_S, S_SE = _s["s"], _s["s_eta"]
+WORK = COMMON_WORK
 
 
 def build(options: DRFCOptions, x0: np.ndarray, period_s: float):
-    """Packed parameter vector and initial controller state (N, STATE.size) for a run."""
+    """Params values and initial state values of a run (η_d filter at the measured attitude)."""
     o = options
-    values = dict(
+    params = dict(
         c=o.c, k=o.k, K=o.switching_gain, phi=o.boundary_layer, c_eta=o.c_eta, k_eta=o.k_eta,
         K_eta=o.switching_gain_eta, phi_eta=o.boundary_layer_eta, **common_values(o, period_s),
     )
-    return pack_run(PARAMS, STATE, values, x0)
+    return params, filter_at(x0)
 
 
 @jit
-def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out, att_out, work):
-    """One control instant for all agents: fills ``u_out`` (N, 4), ``att_out`` (N, 3) (the
-    eq 33 η_d) and advances the controller state ``cs`` by ``period`` seconds."""
-    n = x.shape[0]
-    consensus_pass(x, leader, ptr, idx, w, pin, offsets, work)
-    for i in range(n):
-        d = work[i, W_DEG]
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+    """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
+    and advances the controller state ``cs`` by ``period`` seconds."""
+    x = sensed
+    consensus_pass(x, leader, network, work)
+    for i in range(x.shape[0]):
+        wi = work[i]
+        d = wi.deg
         for a in range(3):
-            c, de1 = p[C + a], work[i, W_DE1 + a]
-            s = de1 + c * work[i, W_E1 + a]
-            cs[i, S_S + a] = s
-            work[i, W_OWN + a] = (pin[i] * leader[2, a] - c * de1 - p[K + a] * s
-                                  - p[KS + a] * saturation(s, p[PHI + a])) / d
-    f = solve_pass(ptr, idx, w, p, cs, work)
-    for i in range(n):
-        thrust_command(i, f, nominal, p, True, u_out, att_out)
+            c, de1 = p.c[a], wi.de1[a]
+            s = de1 + c * wi.e1[a]
+            cs[i].s[a] = s
+            wi.own[a] = (network.pinning[i] * leader[2, a] - c * de1 - p.k[a] * s
+                         - p.K[a] * saturation(s, p.phi[a])) / d
+    neighbour_accelerations(network, p, cs, work)
+    for i in range(x.shape[0]):
+        thrust_command(i, nominal, p, True, cs, cmd)
         for a in range(3):
-            ref, dref, ddref = attitude_reference(i, a, p, cs, att_out)
-            e1e, e2e = x[i, 6 + a] - ref, x[i, 9 + a] - dref
-            ce = p[CE + a]
+            ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
+            e1e, e2e = x[i, ATT + a] - ref, x[i, RATE + a] - dref
+            ce = p.c_eta[a]
             s = e2e + ce * e1e
-            cs[i, S_SE + a] = s
-            ctrl = (ddref - agent_coupling(i, a, x, nominal) - ce * e2e - p[KE + a] * s
-                    - p[KSE + a] * saturation(s, p[PHIE + a]))
-            torque_command(i, a, ctrl, nominal, p, u_out)
-            advance_filter(i, a, p, cs, att_out)
+            cs[i].s_eta[a] = s
+            ctrl = (ddref - agent_coupling(i, a, x, nominal) - ce * e2e - p.k_eta[a] * s
+                    - p.K_eta[a] * saturation(s, p.phi_eta[a]))
+            torque_command(i, a, ctrl, nominal, p, cmd)
+            advance_filter(i, a, p, cs, cmd.att)
+
+
+CONTROLLER = Controller(
+    name="drfc",
+    summary="baseline [34], reconstructed: distributed first-order SMC, boundary layer",
+    options=DRFCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
+    recorded=RECORDED,
+)

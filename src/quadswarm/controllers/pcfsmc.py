@@ -40,18 +40,15 @@ from pydantic import Field
 
 from .._jit import jit
 from ..smc import sig
+from ..vehicle import ATT, RATE
+from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
     COMMON_STATE,
     COMMON_WORK,
-    W_DE1,
-    W_DEG,
-    W_E1,
-    W_OWN,
     XYZ,
     CommonOptions,
-    Layout,
     NonNegGain3,
     Pos,
     TiltDeg,
@@ -60,8 +57,9 @@ from .common import (
     attitude_reference,
     common_values,
     consensus_pass,
-    pack_run,
-    solve_pass,
+    filter_at,
+    neighbour_accelerations,
+    record_entries,
     thrust_command,
     torque_command,
 )
@@ -99,34 +97,28 @@ class PCFSMCOptions(CommonOptions):
                                          "direction [deg]; null = none")
 
 
-PARAMS = Layout(
+PARAMS = (
     *COMMON_PARAMS,
-    ("alpha1", 3), ("alpha2", 3), ("p", 1), ("q", 1), ("patch", 1), ("k1", 3), ("k2", 3),
-    ("a", 1), ("b", 1), ("h", 1),
-    ("alpha1_eta", 3), ("alpha2_eta", 3), ("p_eta", 1), ("q_eta", 1), ("patch_eta", 1),
-    ("k1_eta", 3), ("k2_eta", 3), ("a_eta", 1), ("b_eta", 1), ("h_eta", 1),
+    ("alpha1", 3), ("alpha2", 3), ("p", float), ("q", float), ("patch", float), ("k1", 3),
+    ("k2", 3), ("a", float), ("b", float), ("h", float),
+    ("alpha1_eta", 3), ("alpha2_eta", 3), ("p_eta", float), ("q_eta", float),
+    ("patch_eta", float), ("k1_eta", 3), ("k2_eta", 3), ("a_eta", float), ("b_eta", float),
+    ("h_eta", float),
 )
-STATE = Layout(*COMMON_STATE, ("s", 3), ("s_eta", 3))
-RECORDED = STATE.recorded(("s", "s", XYZ), ("s_eta", "s", ANGLES))
+STATE = (*COMMON_STATE, ("s", 3), ("s_eta", 3))
+RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES))
 """Recorded controller states: the outer and inner sliding variables s (no integrators)."""
-WORK = Layout(*COMMON_WORK)
-
-_p, _s = PARAMS.offset, STATE.offset
-A1, A2, PP, QQ, PATCH, K1, K2, AA, BB, HH = (
-    _p[k] for k in ("alpha1", "alpha2", "p", "q", "patch", "k1", "k2", "a", "b", "h"))
-A1E, A2E, PE, QE, PATCHE, K1E, K2E, AE, BE, HE = (
-    _p[k] for k in ("alpha1_eta", "alpha2_eta", "p_eta", "q_eta", "patch_eta", "k1_eta",
-                    "k2_eta", "a_eta", "b_eta", "h_eta"))
-S_S, S_SE = _s["s"], _s["s_eta"]
+WORK = COMMON_WORK
 
 
 def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
-    """Packed parameter vector and initial controller state (N, STATE.size) for a run."""
+    """Params values and initial state values of a run (η_d filter at the measured attitude)."""
     o = options
-    values = o.model_dump()
-    values.update(common_values(o, period_s), patch=o.patch_m, h=o.horizon_s,
+    fields = {name for name, _ in PARAMS}
+    params = {k: v for k, v in o.model_dump().items() if k in fields}
+    params.update(common_values(o, period_s), patch=o.patch_m, h=o.horizon_s,
                   patch_eta=o.patch_eta_rad, h_eta=o.horizon_eta_s)
-    return pack_run(PARAMS, STATE, values, x0)  # η_d filter starts at the measured attitude
+    return params, filter_at(x0)
 
 
 # --- this controller's pieces ------------------------------------------------------------------
@@ -171,28 +163,39 @@ def predicted_reaching_rate(s, k1, k2, a, b, h):
 
 
 @jit
-def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out, att_out, work):
-    """One control instant for all agents: fills ``u_out`` (N, 4), ``att_out`` (N, 3) (the
-    eq 33 η_d) and advances the controller state ``cs`` by ``period`` seconds."""
-    n = x.shape[0]
-    consensus_pass(x, leader, ptr, idx, w, pin, offsets, work)
-    for i in range(n):
-        d = work[i, W_DEG]
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+    """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
+    and advances the controller state ``cs`` by ``period`` seconds."""
+    x = sensed
+    consensus_pass(x, leader, network, work)
+    for i in range(x.shape[0]):
+        wi = work[i]
+        d = wi.deg
         for a in range(3):
-            e1, de1 = work[i, W_E1 + a], work[i, W_DE1 + a]
-            s, ds = fixed_time_surface(e1, de1, p[A1 + a], p[A2 + a], p[PP], p[QQ], p[PATCH])
-            rate = predicted_reaching_rate(s, p[K1 + a], p[K2 + a], p[AA], p[BB], p[HH])
-            cs[i, S_S + a] = s
-            work[i, W_OWN + a] = (pin[i] * leader[2, a] - ds * de1 + rate) / d
-    f = solve_pass(ptr, idx, w, p, cs, work)
-    for i in range(n):
-        thrust_command(i, f, nominal, p, True, u_out, att_out)
+            e1, de1 = wi.e1[a], wi.de1[a]
+            s, ds = fixed_time_surface(e1, de1, p.alpha1[a], p.alpha2[a], p.p, p.q, p.patch)
+            rate = predicted_reaching_rate(s, p.k1[a], p.k2[a], p.a, p.b, p.h)
+            cs[i].s[a] = s
+            wi.own[a] = (network.pinning[i] * leader[2, a] - ds * de1 + rate) / d
+    neighbour_accelerations(network, p, cs, work)
+    for i in range(x.shape[0]):
+        thrust_command(i, nominal, p, True, cs, cmd)
         for a in range(3):
-            ref, dref, ddref = attitude_reference(i, a, p, cs, att_out)
-            s, ds = fixed_time_surface(x[i, 6 + a] - ref, x[i, 9 + a] - dref, p[A1E + a],
-                                       p[A2E + a], p[PE], p[QE], p[PATCHE])
-            rate = predicted_reaching_rate(s, p[K1E + a], p[K2E + a], p[AE], p[BE], p[HE])
-            cs[i, S_SE + a] = s
-            ctrl = ddref - agent_coupling(i, a, x, nominal) - ds * (x[i, 9 + a] - dref) + rate
-            torque_command(i, a, ctrl, nominal, p, u_out)
-            advance_filter(i, a, p, cs, att_out)
+            ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
+            s, ds = fixed_time_surface(x[i, ATT + a] - ref, x[i, RATE + a] - dref,
+                                       p.alpha1_eta[a], p.alpha2_eta[a], p.p_eta, p.q_eta,
+                                       p.patch_eta)
+            rate = predicted_reaching_rate(s, p.k1_eta[a], p.k2_eta[a], p.a_eta, p.b_eta,
+                                           p.h_eta)
+            cs[i].s_eta[a] = s
+            ctrl = ddref - agent_coupling(i, a, x, nominal) - ds * (x[i, RATE + a] - dref) + rate
+            torque_command(i, a, ctrl, nominal, p, cmd)
+            advance_filter(i, a, p, cs, cmd.att)
+
+
+CONTROLLER = Controller(
+    name="pcfsmc",
+    summary="baseline [35], reconstructed: predictor-based constrained fixed-time SMC",
+    options=PCFSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
+    recorded=RECORDED,
+)

@@ -27,18 +27,15 @@ import numpy as np
 from pydantic import Field
 
 from .._jit import jit
+from ..vehicle import ATT, RATE, VEL
+from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
     COMMON_STATE,
     COMMON_WORK,
-    W_DEG,
-    W_E1,
-    W_NU,
-    W_OWN,
     XYZ,
     CommonOptions,
-    Layout,
     NonNegGain3,
     Pos,
     TiltDeg,
@@ -46,8 +43,9 @@ from .common import (
     attitude_reference,
     common_values,
     consensus_pass,
-    pack_run,
-    solve_pass,
+    filter_at,
+    neighbour_accelerations,
+    record_entries,
     thrust_command,
     torque_command,
 )
@@ -73,39 +71,32 @@ class PIDOptions(CommonOptions):
     tilt_max_deg: TiltDeg | None = Field(45.0, description="tilt limit [deg]")
 
 
-PARAMS = Layout(
+PARAMS = (
     *COMMON_PARAMS,
     ("kp_pos", 3), ("kp_vel", 3), ("ki_vel", 3), ("kd_vel", 3), ("ilim", 3), ("kp_att", 3),
-    ("kp_rate", 3), ("ki_rate", 3), ("kd_rate", 3), ("ilim_rate", 3), ("dfilt", 1),
-    ("ff", 1),
+    ("kp_rate", 3), ("ki_rate", 3), ("kd_rate", 3), ("ilim_rate", 3), ("dfilt", float),
+    ("ff", bool),
 )
-STATE = Layout(
+STATE = (
     *COMMON_STATE,
     ("i_vel", 3), ("ev_prev", 3), ("dev", 3),  # velocity loop: integral, D-term filter
     ("i_rate", 3), ("rate_prev", 3), ("drate", 3),  # rate loop: integral, D-term filter
-    ("started", 1),
+    ("started", float),  # 1 after the first control instant (the D terms need a previous value)
 )
-RECORDED = STATE.recorded(("i_vel", "i_vel", XYZ), ("i_rate", "i_rate", ANGLES))
+RECORDED = record_entries(("i_vel", "i_vel", XYZ), ("i_rate", "i_rate", ANGLES))
 """Recorded controller states: the velocity and rate integrators ∫e_v [m], ∫e_r [rad]."""
-WORK = Layout(*COMMON_WORK, ("ev", 3))
-
-_p, _s = PARAMS.offset, STATE.offset
-KPP, KPV, KIV, KDV, ILIM, KPA, KPR, KIR, KDR, ILIMR, DFILT, FF = (
-    _p[k] for k in ("kp_pos", "kp_vel", "ki_vel", "kd_vel", "ilim", "kp_att", "kp_rate",
-                    "ki_rate", "kd_rate", "ilim_rate", "dfilt", "ff"))
-S_IV, S_EVP, S_DEV, S_IR, S_RP, S_DR, S_ON = (
-    _s[k] for k in ("i_vel", "ev_prev", "dev", "i_rate", "rate_prev", "drate", "started"))
-W_EV = WORK.offset["ev"]
+WORK = (*COMMON_WORK, ("ev", 3))
 
 
 def build(options: PIDOptions, x0: np.ndarray, period_s: float):
-    """Packed parameter vector and initial controller state (N, STATE.size) for a run."""
+    """Params values and initial state values of a run (η_d filter at the measured attitude)."""
     o = options
-    values = o.model_dump()
-    values.update(common_values(o, period_s), ilim=o.integral_limit_mps2,
+    fields = {name for name, _ in PARAMS}
+    params = {k: v for k, v in o.model_dump().items() if k in fields}
+    params.update(common_values(o, period_s), ilim=o.integral_limit_mps2,
                   ilim_rate=o.rate_integral_limit, dfilt=o.derivative_filter_s,
-                  ff=1.0 if o.rate_feedforward else 0.0)
-    return pack_run(PARAMS, STATE, values, x0)
+                  ff=o.rate_feedforward)
+    return params, filter_at(x0)
 
 
 @jit
@@ -118,41 +109,50 @@ def integrate_clamped(value, rate, period, gain, limit):
 
 
 @jit
-def step(t, x, leader, ptr, idx, w, pin, offsets, nominal, p, cs, period, u_out, att_out, work):
-    """One control instant for all agents: fills ``u_out`` (N, 4), ``att_out`` (N, 3) (the
-    eq 33 η_d) and advances the controller state ``cs`` by ``period`` seconds."""
-    n = x.shape[0]
-    lp = period / (p[DFILT] + period)  # D-term low-pass factor
-    consensus_pass(x, leader, ptr, idx, w, pin, offsets, work)
-    for i in range(n):
-        d = work[i, W_DEG]
-        started = cs[i, S_ON] > 0.5
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+    """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
+    and advances the controller state ``cs`` by ``period`` seconds."""
+    x = sensed
+    lp = period / (p.dfilt + period)  # D-term low-pass factor
+    consensus_pass(x, leader, network, work)
+    for i in range(x.shape[0]):
+        c, wi = cs[i], work[i]
+        d = wi.deg
+        started = c.started > 0.5
         for a in range(3):
-            ev = (work[i, W_NU + a] - p[KPP + a] * work[i, W_E1 + a]) / d - x[i, 3 + a]
-            work[i, W_EV + a] = ev
+            ev = (wi.nu_ref[a] - p.kp_pos[a] * wi.e1[a]) / d - x[i, VEL + a]
+            wi.ev[a] = ev
             if started:
-                cs[i, S_DEV + a] += lp * ((ev - cs[i, S_EVP + a]) / period - cs[i, S_DEV + a])
-            cs[i, S_EVP + a] = ev
-            work[i, W_OWN + a] = (pin[i] * leader[2, a] / d + p[KPV + a] * ev
-                                  + p[KIV + a] * cs[i, S_IV + a] + p[KDV + a] * cs[i, S_DEV + a])
-    f = solve_pass(ptr, idx, w, p, cs, work)
-    for i in range(n):
-        if not thrust_command(i, f, nominal, p, True, u_out, att_out):
+                c.dev[a] += lp * ((ev - c.ev_prev[a]) / period - c.dev[a])
+            c.ev_prev[a] = ev
+            wi.own[a] = (network.pinning[i] * leader[2, a] / d + p.kp_vel[a] * ev
+                         + p.ki_vel[a] * c.i_vel[a] + p.kd_vel[a] * c.dev[a])
+    neighbour_accelerations(network, p, cs, work)
+    for i in range(x.shape[0]):
+        c, wi = cs[i], work[i]
+        if not thrust_command(i, nominal, p, True, cs, cmd):
             for a in range(3):  # conditional integration (anti-windup)
-                cs[i, S_IV + a] = integrate_clamped(cs[i, S_IV + a], work[i, W_EV + a], period,
-                                                    p[KIV + a], p[ILIM + a])
-        started = cs[i, S_ON] > 0.5
+                c.i_vel[a] = integrate_clamped(c.i_vel[a], wi.ev[a], period, p.ki_vel[a],
+                                               p.ilim[a])
+        started = c.started > 0.5
         for a in range(3):
-            ref, dref, _ = attitude_reference(i, a, p, cs, att_out)
-            rate = x[i, 9 + a]
+            ref, dref, _ = attitude_reference(i, a, p, cs, cmd.att)
+            rate = x[i, RATE + a]
             if started:
-                cs[i, S_DR + a] += lp * ((rate - cs[i, S_RP + a]) / period - cs[i, S_DR + a])
-            cs[i, S_RP + a] = rate
-            er = p[KPA + a] * (ref - x[i, 6 + a]) + p[FF] * dref - rate
-            ctrl = (p[KPR + a] * er + p[KIR + a] * cs[i, S_IR + a]
-                    - p[KDR + a] * cs[i, S_DR + a])
-            if not torque_command(i, a, ctrl, nominal, p, u_out):
-                cs[i, S_IR + a] = integrate_clamped(cs[i, S_IR + a], er, period, p[KIR + a],
-                                                    p[ILIMR + a])
-            advance_filter(i, a, p, cs, att_out)
-        cs[i, S_ON] = 1.0
+                c.drate[a] += lp * ((rate - c.rate_prev[a]) / period - c.drate[a])
+            c.rate_prev[a] = rate
+            er = p.kp_att[a] * (ref - x[i, ATT + a]) + p.ff * dref - rate
+            ctrl = p.kp_rate[a] * er + p.ki_rate[a] * c.i_rate[a] - p.kd_rate[a] * c.drate[a]
+            if not torque_command(i, a, ctrl, nominal, p, cmd):
+                c.i_rate[a] = integrate_clamped(c.i_rate[a], er, period, p.ki_rate[a],
+                                                p.ilim_rate[a])
+            advance_filter(i, a, p, cs, cmd.att)
+        c.started = 1.0
+
+
+CONTROLLER = Controller(
+    name="pid",
+    summary="classical cascaded PID (PX4-style), on the consensus error",
+    options=PIDOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
+    recorded=RECORDED,
+)

@@ -1,0 +1,258 @@
+"""The controller contract: what a controller provides and what its compiled step receives.
+
+``docs/extending.md`` walks through it with a complete example. In short, a controller is a
+:class:`Controller` value with
+
+- ``options``: a pydantic model (subclass of :class:`ControllerOptions`) of its gains and
+  choices, validated from the scenario's ``controller_options``;
+- ``params``, ``state``, ``work``: the named fields of its packed parameters (one record per
+  run), of its per-agent state (advanced by the step, recorded on request) and of its
+  per-agent scratch, each a sequence of ``(name, kind)`` with kind ``float``, ``bool``,
+  ``int``, a width ``k`` (k floats) or a shape tuple; state and work hold floats only;
+- ``build(options, x0, period_s) -> (param_values, state_values)``: two dicts by field name
+  (a missing or unknown name fails here, at build time, with the field named); state values
+  broadcast to (N, width), unnamed state fields start at zero;
+- ``step``: a compiled function (``quadswarm.controllers.jit``) with the signature of
+  :data:`STEP_PARAMETERS`, called at every control instant for all agents at once;
+- ``recorded``: ``(label, field, index)`` of the state entries stored in the results.
+
+The compiled step reads everything by name: ``p.k_xi[a]`` (params record), ``cs[i].f[a]``
+(state of agent i), ``work[i].e1[a]``, ``nominal[i].mass_kg``, ``network.rx[k].vel[a]``.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from ..graph import PACKET, Network
+
+__all__ = [
+    "Command",
+    "Controller",
+    "ControllerError",
+    "ControllerOptions",
+    "Network",
+    "NOMINAL",
+    "PACKET",
+    "STEP_PARAMETERS",
+    "nominal_records",
+    "pack_record",
+    "record_dtype",
+]
+
+STEP_PARAMETERS = ("t", "period", "sensed", "leader", "network", "nominal", "p", "cs", "work",
+                   "cmd")
+"""The parameters of every compiled step, in order:
+
+- ``t`` [s] the control instant, ``period`` [s] the control period (the step advances its
+  state over it);
+- ``sensed`` (N, 12) each agent's own measured state ``[ξ, ν, η, η̇]`` (m, m/s, rad, rad/s;
+  slices ``POS, VEL, ATT, RATE`` of :mod:`quadswarm.vehicle`);
+- ``leader`` (3, 3) rows ξ_0 [m], ν_0 [m/s], ν̇_0 [m/s²] of the virtual leader, meant for the
+  pinned agents (b_i > 0);
+- ``network`` a :class:`Network`: the graph and what crossed its edges;
+- ``nominal`` (N,) records :data:`NOMINAL`: the model the controller designs with (never the
+  plant's true, uncertain values);
+- ``p`` the params record, ``cs`` (N,) state records, ``work`` (N,) scratch records;
+- ``cmd`` a :class:`Command` to fill for every agent.
+"""
+
+
+class ControllerError(ValueError):
+    """A controller that cannot be loaded, built or compiled; the message is one line."""
+
+
+class ControllerOptions(BaseModel):
+    """Base of every controller's options model: unknown keys are refused."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class Command(NamedTuple):
+    """What a step writes for every agent i."""
+
+    u: np.ndarray
+    """(N, 4) commanded thrust [N] and torques [N m] (u_z, u_φ, u_θ, u_ψ)."""
+    att: np.ndarray
+    """(N, 3) desired attitude η_d [rad] (recorded; zero if the law has none)."""
+    accel: np.ndarray
+    """(N, 3) commanded acceleration f_i [m/s²] the agent broadcasts to its neighbours
+    (eq 32's ν̇_j as they receive it; zero if the law has none)."""
+
+
+NOMINAL = np.dtype([("mass_kg", "f8"), ("inertia_kgm2", "f8", (3,)), ("gravity_mps2", "f8")],
+                   align=True)
+"""Per-agent nominal model a controller designs with: m [kg], (J_x, J_y, J_z) [kg m²], g."""
+
+
+def nominal_records(mass_kg: float, inertia_kgm2: Sequence[float], gravity_mps2: float,
+                    n: int) -> np.ndarray:
+    """(n,) :data:`NOMINAL` records, all agents alike."""
+    out = np.zeros(n, NOMINAL)
+    out["mass_kg"], out["inertia_kgm2"], out["gravity_mps2"] = mass_kg, inertia_kgm2, gravity_mps2
+    return out
+
+
+FieldKind = type | int | tuple[int, ...]
+Fields = Sequence[tuple[str, FieldKind]]
+
+
+def _field_format(name: str, kind: FieldKind, what: str, floats_only: bool) -> tuple:
+    if kind is float:
+        return (name, "f8")
+    if kind in (bool, int) and not floats_only:
+        return (name, "?" if kind is bool else "i8")
+    if isinstance(kind, int) and not isinstance(kind, bool) and kind >= 1:
+        return (name, "f8", (kind,))
+    if isinstance(kind, tuple) and kind and all(isinstance(k, int) and k >= 1 for k in kind):
+        return (name, "f8", kind)
+    allowed = "float, a width k >= 1 or a shape tuple" + ("" if floats_only else ", bool, int")
+    raise ControllerError(f"{what} field {name!r}: kind {kind!r} is not one of {allowed}")
+
+
+def record_dtype(fields: Fields, what: str, floats_only: bool = False) -> np.dtype:
+    """A structured dtype from ``(name, kind)`` pairs; duplicate names are refused. No fields
+    give one unused float ``_empty`` (the compiled loop needs a record of non-zero size)."""
+    if not fields:
+        return np.dtype([("_empty", "f8")], align=True)
+    names = [name for name, _ in fields]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ControllerError(f"{what}: fields declared twice: {', '.join(dupes)}")
+    return np.dtype([_field_format(n, k, what, floats_only) for n, k in fields], align=True)
+
+
+def pack_record(dtype: np.dtype, values: Mapping[str, Any], what: str,
+                shape: tuple[int, ...] = (), defaults_zero: bool = False) -> np.ndarray:
+    """An array of ``shape`` records of ``dtype`` filled from ``values`` by field name.
+
+    Every field must be given (unless ``defaults_zero``), no unknown name is accepted, and a
+    value must broadcast to the field's shape: each mistake fails here with the field named.
+    """
+    names = set(dtype.names or ())
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ControllerError(f"{what}: unknown field(s) {', '.join(unknown)} "
+                              f"(declared: {', '.join(dtype.names or ()) or 'none'})")
+    missing = sorted(n for n in names - set(values) if not n.startswith("_"))
+    if missing and not defaults_zero:
+        raise ControllerError(f"{what}: no value for field(s) {', '.join(missing)}")
+    out = np.zeros(shape, dtype)
+    for name, value in values.items():
+        try:
+            out[name] = value
+        except (ValueError, TypeError) as exc:
+            want = dtype.fields[name][0]
+            raise ControllerError(f"{what}: field {name!r} ({want.shape or 'scalar'} "
+                                  f"{want.base}) cannot take {value!r}: {exc}") from None
+    return out
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A formation controller: its options, record layouts, build and compiled step.
+
+    ``tag`` is assigned by the registry (:mod:`quadswarm.controllers`): the key under which
+    its step is compiled into the simulation loop. Variants of one implementation (the same
+    ``step``) share a tag and differ only in ``option_defaults``.
+    """
+
+    name: str
+    summary: str
+    options: type[BaseModel]
+    params: Fields
+    state: Fields
+    work: Fields
+    build: Callable[..., tuple[Mapping[str, Any], Mapping[str, Any]]]
+    step: Any
+    recorded: Sequence[tuple[str, str, int]] = ()
+    option_defaults: Mapping[str, Any] = field(default_factory=dict)
+    tag: str = ""
+    source: str = ""
+
+    @property
+    def options_model(self) -> type[BaseModel]:
+        """The pydantic model of the options (alias of ``options``)."""
+        return self.options
+
+    def validated_options(self, values: Mapping[str, Any] | None = None) -> BaseModel:
+        """Validated options: the variant's defaults overridden by ``values``."""
+        return self.options(**{**self.option_defaults, **(values or {})})
+
+    @property
+    def params_dtype(self) -> np.dtype:
+        """Record type of the parameters."""
+        return record_dtype(self.params, f"controller {self.name!r} params")
+
+    @property
+    def state_dtype(self) -> np.dtype:
+        """Record type of one agent's state (floats only)."""
+        return record_dtype(self.state, f"controller {self.name!r} state", floats_only=True)
+
+    @property
+    def work_dtype(self) -> np.dtype:
+        """Record type of one agent's scratch (floats only)."""
+        return record_dtype(self.work, f"controller {self.name!r} work", floats_only=True)
+
+    @property
+    def recorded_names(self) -> list[str]:
+        """Labels of the recorded state entries, in order."""
+        return [label for label, _, _ in self.recorded]
+
+    def recorded_offsets(self) -> np.ndarray:
+        """Flat float offsets of the recorded entries within one agent's state record."""
+        dt = self.state_dtype
+        return np.array([dt.fields[f][1] // 8 + k for _, f, k in self.recorded], dtype=np.int64)
+
+    def instantiate(self, options: BaseModel, x0: np.ndarray,
+                    period_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The params record and the (N,) initial state records of one run."""
+        what = f"controller {self.name!r}"
+        try:
+            param_values, state_values = self.build(options, x0, period_s)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, ControllerError):
+                raise
+            raise ControllerError(f"{what}: build failed: {exc}") from None
+        params = pack_record(self.params_dtype, param_values, f"{what} params")
+        state = pack_record(self.state_dtype, state_values, f"{what} state",
+                            shape=(x0.shape[0],), defaults_zero=True)
+        return params, state
+
+    def check(self) -> None:
+        """The declaration itself: layouts, recorded entries, options model, step signature.
+
+        Raises :class:`ControllerError` naming what is wrong.
+        """
+        what = f"controller {self.name!r}"
+        if not (isinstance(self.options, type) and issubclass(self.options, BaseModel)):
+            raise ControllerError(f"{what}: options must be a pydantic model class")
+        if self.options.model_config.get("extra") != "forbid":
+            raise ControllerError(f"{what}: the options model must refuse unknown keys "
+                                  "(derive it from ControllerOptions)")
+        state = self.state_dtype
+        self.params_dtype, self.work_dtype  # noqa: B018 - builds (and checks) the layouts
+        for label, name, k in self.recorded:
+            if name not in (state.names or ()):
+                raise ControllerError(f"{what}: recorded {label!r} names no state field "
+                                      f"{name!r}")
+            if not 0 <= k < max(1, int(np.prod(state.fields[name][0].shape))):
+                raise ControllerError(f"{what}: recorded {label!r}: index {k} outside "
+                                      f"field {name!r}")
+        labels = self.recorded_names
+        if len(set(labels)) != len(labels):
+            raise ControllerError(f"{what}: recorded labels repeat")
+        fn = getattr(self.step, "py_func", self.step)
+        if not callable(fn):
+            raise ControllerError(f"{what}: step is not a function")
+        params = tuple(inspect.signature(fn).parameters)
+        if len(params) != len(STEP_PARAMETERS):
+            raise ControllerError(
+                f"{what}: step takes {len(params)} parameters ({', '.join(params)}); the "
+                f"contract is {len(STEP_PARAMETERS)}: ({', '.join(STEP_PARAMETERS)})")

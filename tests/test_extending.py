@@ -1,0 +1,151 @@
+"""docs/extending.md, run: your own controller from your own file, and the disturbance seam.
+
+The controller file is copied into a temporary folder outside the package and flown by path,
+through the command line, in fresh processes with a private compile cache: compiled once,
+loaded from the cache by the next process, compiled again after an edit.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+
+import quadswarm as qs
+from quadswarm.config import ScenarioError, build_setup, load_scenario
+from quadswarm.controllers import ControllerError, get_controller
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = (ROOT / "docs" / "extending.md").read_text()
+EXAMPLE = ROOT / "examples" / "controllers" / "pd_position.py"
+PYTHON_BLOCKS = re.findall(r"^```python\n(.*?)^```", DOC, re.S | re.M)
+YAML_BLOCKS = re.findall(r"^```yaml\n(.*?)^```", DOC, re.S | re.M)
+
+
+def test_the_documented_example_is_the_shipped_file():
+    assert PYTHON_BLOCKS[0] == EXAMPLE.read_text()
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+def _cli(args, cache, cwd):
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": str(cache), "NUMBA_DISABLE_JIT": "0"}
+    return subprocess.run([sys.executable, "-m", "quadswarm.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=900)
+
+
+def _fly(controller_file, out, cache):
+    return _cli(["run", "paper-s1", "--controller", f"{controller_file}:PD", "--out", str(out),
+                 "--duration", "3", "--no-plots"], cache, controller_file.parent)
+
+
+def test_own_controller_from_a_file_compiles_once_and_again_after_an_edit(tmp_path, cache):
+    mine = tmp_path / "elsewhere" / "pd_position.py"
+    mine.parent.mkdir()
+    shutil.copy(EXAMPLE, mine)
+    first = _fly(mine, tmp_path / "a", cache)
+    assert first.returncode == 0, first.stderr
+    assert "compiling the simulation loop for controller 'pd-position'" in first.stderr
+    assert str(cache) in first.stderr  # the notice says where the cache lives
+    ds = xr.open_dataset(tmp_path / "a" / "timeseries.nc")
+    assert ds.attrs["status"] == "ok" and ds.attrs["controller"] == "pd-position"
+    assert [str(v) for v in ds.controller_var.values] == ["z_integral"]
+
+    again = _fly(mine, tmp_path / "b", cache)
+    assert again.returncode == 0, again.stderr
+    assert "compiling" not in again.stderr  # loaded from the cache
+    same = xr.open_dataset(tmp_path / "b" / "timeseries.nc")
+    np.testing.assert_array_equal(ds.position.values, same.position.values)
+
+    mine.write_text(mine.read_text().replace("Field(1.0, gt=0, description=\"position gain",
+                                             "Field(1.5, gt=0, description=\"position gain"))
+    edited = _fly(mine, tmp_path / "c", cache)
+    assert edited.returncode == 0, edited.stderr
+    assert "compiling the simulation loop for controller 'pd-position'" in edited.stderr
+    changed = xr.open_dataset(tmp_path / "c" / "timeseries.nc")
+    assert not np.array_equal(ds.position.values, changed.position.values)
+
+
+BAD_FILES = {
+    "untyped": (EXAMPLE.read_text().replace("neighbours = 0.0", "neighbours = 'none'"),
+                "its step does not compile: "),
+    "missing": (None, "cannot read the controller file"),
+    "no_name": ("import math\n", "defines no 'PD'"),
+    "not_a_controller": ("PD = 3\n", "PD is not a quadswarm.controllers.Controller (an int)"),
+    "syntax": ("def (:\n", "cannot load it: SyntaxError"),
+    "signature": (EXAMPLE.read_text().replace(
+        "def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):",
+        "def step(t, sensed, leader, network, nominal, p, cs, work, cmd):"),
+        "step takes 9 parameters"),
+    "does_not_compile": (EXAMPLE.read_text().replace("p.kd * w.de1[a]", "p.kq * w.de1[a]"),
+                         "its step does not compile: it reads a record field 'kq'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_a_bad_controller_file_gets_one_line_naming_it(case, tmp_path, cache):
+    text, expected = BAD_FILES[case]
+    path = tmp_path / f"{case}.py"
+    if text is not None:
+        path.write_text(text)
+    r = _fly(path, tmp_path / "out", cache)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    error = [line for line in lines if line.startswith("quadswarm: error:")]
+    assert len(error) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert str(path) in error[0] and expected in error[0], error[0]
+
+
+def test_the_scenario_file_names_its_controller_relative_to_itself(tmp_path):
+    shutil.copy(EXAMPLE, tmp_path / "pd_position.py")
+    scenario = next(b for b in YAML_BLOCKS if "pd_position.py:PD" in b)
+    (tmp_path / "pd.yaml").write_text(scenario)
+    sc = load_scenario(tmp_path / "pd.yaml")
+    assert sc.controller == str(tmp_path / "pd_position.py:PD")
+    setup = build_setup(sc)
+    assert setup.controller.name == "pd-position"
+    assert setup.controller_options.kp == 1.2 and setup.controller_options.kd == 2.0
+    with pytest.raises(ScenarioError, match="kp"):
+        build_setup(sc.with_changes(controller_options={"pd-position": {"kp": -1.0}}))
+
+
+def test_the_api_takes_a_file_reference_and_checks_it():
+    spec = get_controller(f"{EXAMPLE}:PD")
+    assert spec.tag.startswith(f"file:{EXAMPLE}:PD:") and spec.source == f"{EXAMPLE}:PD"
+    assert get_controller(str(EXAMPLE)) is not None  # the only Controller of the file
+    with pytest.raises(ControllerError, match="known: "):
+        get_controller("no-such-controller")
+    with pytest.raises(ControllerError, match="non-empty"):
+        get_controller("")
+
+
+def test_the_documented_gust_scenario_shows_its_pulse():
+    block = next(b for b in YAML_BLOCKS if "discrete_gusts" in b)
+    assert yaml.safe_load(block) == yaml.safe_load((ROOT / "examples" /
+                                                    "discrete-gust.yaml").read_text())
+    sc = load_scenario(ROOT / "examples" / "discrete-gust.yaml").with_changes(
+        controller="open-loop", controller_options={"open-loop": {"hover_trim": True}},
+        uncertainty={}, duration_s=35.0, record_period_s=0.1)  # hovering, not flying
+    r = qs.run(sc)
+    assert r.ok, r.message
+    wind = r.dataset.wind.sel(axis="x").isel(agent=0)
+    assert float(wind.sel(time=29.9, method="nearest")) == pytest.approx(1.0)
+    assert float(wind.sel(time=32.0, method="nearest")) == pytest.approx(7.0)
+    assert float(wind.sel(time=34.1, method="nearest")) == pytest.approx(1.0)
+
+
+def test_the_documented_seam_code_is_the_package_code():
+    source = (ROOT / "src" / "quadswarm" / "disturbances.py").read_text()
+    for block in PYTHON_BLOCKS[1:]:
+        assert block in source, block.splitlines()[0]
