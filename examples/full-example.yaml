@@ -43,6 +43,7 @@ formation:
     - [0, 1, 0]
   pinning: [1.0, 0.0, 0.0]       # b_i: only follower 1 hears the leader (paper-notes §2)
   # pinned_agents: [1]           # the same by follower number (or all); not with pinning
+  min_separation_m: 0.45         # closer offsets give a collision warning [m]
 
 initial:
   positions_m: [[-1.0, 3.0, 0.01], [-1.0, -1.0, 0.01], [1.0, -3.0, 0.01]]

@@ -7,23 +7,38 @@
 :func:`run` loads (if needed), builds and simulates a scenario and computes its metrics;
 :func:`write_run` stores a result as ``timeseries.nc``, ``metrics.json``, ``scenario.yaml`` and
 PNG figures.
+
+Errors are the documented types of :mod:`quadswarm.errors` (``docs/errors.md``): bad input
+:class:`~quadswarm.errors.InputError` (a ``ValueError``; scenario errors are
+:class:`~quadswarm.config.ScenarioError`), a scenario too large for the memory
+:class:`~quadswarm.errors.ResourceError`, a refusing file system
+:class:`~quadswarm.errors.StorageError` (an ``OSError``). A diverged run is not an error: its
+result has status ``diverged``. An interrupted run (Ctrl-C while the compiled loop runs) has
+status ``interrupted`` and keeps the history computed so far; inside
+:func:`stop_after_interrupt` (the command line uses it) a later :func:`run` then raises
+:class:`~quadswarm.errors.Interrupted` instead of starting, so a loop over runs (``compare``)
+stops too.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import xarray as xr
 
-from .config import Scenario, build_setup, load_scenario
+from .config import Scenario, ScenarioError, build_setup, load_scenario
+from .controllers import get_controller
+from .errors import Interrupted
 from .metrics import compute_metrics
-from .results import write_json, write_netcdf, write_text
+from .resources import check_resources
+from .results import mark_incomplete, staged_directory, write_json, write_netcdf, write_text
 from .simulator import SimulationResult, simulate, simulate_batch
 
-__all__ = ["RunResult", "run", "run_batch", "write_run"]
+__all__ = ["RunResult", "run", "run_batch", "stop_after_interrupt", "write_run"]
 
 
 @dataclass
@@ -62,10 +77,51 @@ def run(scenario: Scenario | str | Path, controller: str | None = None,
         Controller name; default the scenario's.
     **changes
         Top-level scenario fields to replace, e.g. ``duration_s=10, seed=3``.
+
+    Raises
+    ------
+    ScenarioError, ResourceError
+        Bad scenario, unknown controller (``""`` included), a run too large for the memory.
+    Interrupted
+        Inside :func:`stop_after_interrupt`, after a run was interrupted.
     """
+    _refuse_after_interrupt()
     sc = _scenario(scenario, changes)
-    setup = build_setup(sc, controller)
+    setup = build_setup(sc, _controller(sc, controller))
     return _finish(sc, setup.controller.name, simulate(setup))
+
+
+_interrupted: list[list[str]] = []  # one list per open stop_after_interrupt block
+
+
+@contextlib.contextmanager
+def stop_after_interrupt() -> Iterator[list[str]]:
+    """Within the block, once a run was interrupted, later runs raise
+    :class:`~quadswarm.errors.Interrupted` instead of starting.
+
+    Yields the list of the block's interrupted runs (``"scenario / controller: message"``),
+    filled as they happen.
+    """
+    _interrupted.append([])
+    try:
+        yield _interrupted[-1]
+    finally:
+        _interrupted.pop()
+
+
+def _refuse_after_interrupt() -> None:
+    if _interrupted and _interrupted[-1]:
+        raise Interrupted(f"interrupted ({_interrupted[-1][-1]})")
+
+
+def _controller(sc: Scenario, controller: str | None) -> str:
+    """The controller's name: the given one (validated, ``""`` refused) or the scenario's."""
+    name = sc.controller if controller is None else controller
+    try:
+        get_controller(name)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    return name
 
 
 def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
@@ -79,8 +135,11 @@ def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
     ``keep_datasets=False`` only the metrics are kept (``dataset`` is ``None``), for large
     Monte Carlo studies.
     """
+    _refuse_after_interrupt()
     sc = _scenario(scenario, changes)
+    controller = _controller(sc, controller)
     seeds = list(seeds)
+    check_resources(sc, controller, runs=min(chunk_size, len(seeds)) or 1)
     out: list[RunResult] = []
     for start in range(0, len(seeds), chunk_size):
         chunk = [sc.with_changes(seed=s) for s in seeds[start : start + chunk_size]]
@@ -106,22 +165,56 @@ def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
         reference=mc.settling_reference,
     )
     metrics["quadswarm_version"] = sim.dataset.attrs["quadswarm_version"]  # provenance
+    if sim.status == "interrupted" and _interrupted:
+        _interrupted[-1].append(f"{sc.name} / {controller}: {sim.message}")
     return RunResult(sc, controller, sim.dataset, metrics, sim.status, sim.message,
                      sim.wall_time_s)
 
 
-def write_run(result: RunResult, out_dir: str | Path, plots: bool = True) -> list[Path]:
-    """Write a run into ``out_dir`` (created if needed); every file is written atomically."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [
-        write_netcdf(result.dataset, out / "timeseries.nc"),
-        write_json(result.metrics, out / "metrics.json"),
-        write_text(result.dataset.attrs["scenario_yaml"], out / "scenario.yaml"),
-    ]
-    if plots:
-        from .plotting import plot_run
+def write_run(result: RunResult, out_dir: str | Path, plots: bool = True, *,
+              force: bool = False) -> list[Path]:
+    """Write a run as the directory ``out_dir``, whole or not at all.
 
-        zoom = (result.scenario.metrics.transient_s, float(result.dataset.time[-1]))
-        written += plot_run(result.dataset, out, zoom=zoom if zoom[1] > zoom[0] else None)
-    return written
+    The files are written into a temporary sibling that replaces ``out_dir`` at the end
+    (:func:`quadswarm.results.staged_directory`). An interrupted run (status
+    ``interrupted``) is written without figures and marked incomplete (an ``INCOMPLETE``
+    file beside its data).
+
+    Parameters
+    ----------
+    result : RunResult
+        The run.
+    out_dir : path
+        The directory; it must be absent or empty unless ``force``.
+    plots : bool
+        Also draw the PNG figures.
+    force : bool
+        Replace an existing ``out_dir`` as a whole (none of its old files stays).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, as paths inside ``out_dir``.
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` is a file, or a non-empty directory without ``force``.
+    StorageError
+        The file system refuses (read-only, full, not a directory, permission).
+    """
+    out = Path(out_dir)
+    with staged_directory(out, force=force) as stage:
+        written = [
+            write_netcdf(result.dataset, stage / "timeseries.nc"),
+            write_json(result.metrics, stage / "metrics.json"),
+            write_text(result.dataset.attrs["scenario_yaml"], stage / "scenario.yaml"),
+        ]
+        if result.status == "interrupted":
+            written.append(mark_incomplete(stage, result.message))
+        elif plots:
+            from .plotting import plot_run
+
+            zoom = (result.scenario.metrics.transient_s, float(result.dataset.time[-1]))
+            written += plot_run(result.dataset, stage, zoom=zoom if zoom[1] > zoom[0] else None)
+    return [out / p.relative_to(stage) for p in written]

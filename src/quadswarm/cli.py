@@ -1,37 +1,129 @@
 """Command-line interface: ``quadswarm scenarios``, ``controllers``, ``run``, ``compare``,
-``reproduce``.
+``reproduce`` (also as ``python -m quadswarm``).
 
-Bad input (unknown scenario or controller, malformed YAML, an invalid value, an existing
-output directory without ``--force``) gives one line on stderr and exit status 2. A run that
-diverges still writes its results, says so on stderr and exits with status 1. In ``compare``
-and ``reproduce`` a diverged run is one of the results (its table rows say so): each is noted
-on stderr and the exit status stays 0.
+Everything that goes wrong is one line on stderr, ``quadswarm: error: ...`` (or
+``quadswarm: interrupted: ...``), with the exit status of its kind (:mod:`quadswarm.errors`,
+``docs/errors.md``): 2 for bad input (a usage error of the command line included) and for a
+scenario too large for the memory, 74 when the file system refuses, 130 for Ctrl-C and 143
+for SIGTERM, 70 for an internal error (a bug; ``QUADSWARM_DEBUG=1`` shows its traceback). A run
+that diverges still writes its results, says so on stderr and exits with 1; in ``compare`` and
+``reproduce`` a diverged run is one of the results (its table rows say so): each is noted on
+stderr and the exit status stays 0.
+
+Output directories are written whole or clearly not (:func:`quadswarm.results.staged_directory`):
+into a temporary sibling that replaces ``--out`` at the end; ``--force`` replaces an existing
+directory as a whole. An interrupted command leaves ``--out`` as it was, or (when something was
+computed) a directory marked incomplete by an ``INCOMPLETE`` file; an interrupted ``run``
+writes the history computed so far with status ``interrupted``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
+import os
 import sys
+import warnings
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-from .config import ScenarioError, list_presets
+from .errors import (
+    INTERNAL_STATUS,
+    Interrupted,
+    QuadswarmError,
+    install_signal_handlers,
+    last_signal,
+    storage_error,
+)
 
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-    help="Simulate and control quadcopter formations (Ccari et al. 2024 and beyond).",
+    rich_markup_mode=None,  # plain help: "[s]" stays visible, paragraphs wrap cleanly
+    context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
 )
 
-
-class UsageError(Exception):
-    """Bad input from the user: reported as one line."""
+_CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
 
-def _fail(message: str, code: int = 2) -> None:
-    typer.echo(f"quadswarm: error: {message}", err=True)
-    raise typer.Exit(code)
+# --- one line for everything that goes wrong ------------------------------------------------
+
+
+def describe(exc: BaseException) -> tuple[str, int]:
+    """(one-line message, exit status) of an exception, as the command line reports it."""
+    if isinstance(exc, Interrupted):
+        message, status = str(exc), exc.exit_status
+    elif isinstance(exc, KeyboardInterrupt):
+        message, status = "interrupted", 128 + last_signal()
+    elif isinstance(exc, QuadswarmError):
+        message, status = str(exc), exc.exit_status
+    elif isinstance(exc, ValueError):
+        message, status = str(exc), 2
+    elif isinstance(exc, OSError):
+        error = storage_error(exc)
+        message, status = str(error), error.exit_status
+    elif isinstance(exc, MemoryError):
+        message, status = ("out of memory: make the run smaller (raise record_period_s, "
+                           "shorten duration_s, fewer agents) or set QUADSWARM_MEMORY_LIMIT "
+                           "lower so that it is refused before it starts"), 2
+    else:
+        message = (f"internal error: {type(exc).__name__}: {exc} (a bug; please report it "
+                   "with the command; QUADSWARM_DEBUG=1 shows the traceback)")
+        status = INTERNAL_STATUS
+    return " ".join(message.split()) or type(exc).__name__, status
+
+
+def _guarded(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a command; report whatever it raises as one line with its exit status."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except (typer.Exit, typer.Abort, SystemExit):
+            raise
+        except BaseException as exc:
+            if os.environ.get("QUADSWARM_DEBUG"):
+                raise
+            message, status = describe(exc)
+            kind = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
+            typer.echo(f"quadswarm: {kind}: {message}", err=True)
+            raise typer.Exit(status) from None
+
+    return wrapper
+
+
+def _show_warning(message: Warning | str, category: type[Warning], *_args: Any,
+                  **_kwargs: Any) -> None:
+    from .errors import ScenarioWarning
+
+    kind = "" if issubclass(category, ScenarioWarning) else f"{category.__name__}: "
+    typer.echo(f"quadswarm: warning: {kind}{' '.join(str(message).split())}", err=True)
+
+
+@contextlib.contextmanager
+def _staged(out_dir: Path, force: bool) -> Iterator[Path]:
+    """The staged ``--out`` of a command (see the module docstring); an interrupted run
+    ends the command with :class:`Interrupted` once what it computed is in place."""
+    from .api import stop_after_interrupt
+    from .results import is_incomplete, mark_incomplete, staged_directory
+
+    try:
+        with stop_after_interrupt() as stopped, staged_directory(out_dir, force=force) as stage:
+            yield stage
+            if stopped:
+                mark_incomplete(stage, stopped[-1])
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", last_signal())
+        kept = ("what was computed is there, marked incomplete" if is_incomplete(out_dir)
+                else "left as it was")
+        raise Interrupted(f"{exc or 'interrupted'}; {out_dir}: {kept}", signum) from None
+    if stopped:
+        raise Interrupted(f"{stopped[-1]}; what was computed is in {out_dir} (marked "
+                          "incomplete)", last_signal())
 
 
 def _factor(x: float) -> str:
@@ -39,24 +131,44 @@ def _factor(x: float) -> str:
     return f"{x:,.0f}x" if x >= 100 else f"{x:.3g}x"
 
 
-def _prepare_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"output path {out} exists and is not a directory")
-    if out.exists() and any(out.iterdir()) and not force:
-        raise UsageError(f"output directory {out} already exists and is not empty "
-                         "(use --force to overwrite its files)")
+def _version(value: bool) -> None:
+    if value:
+        from .results import package_version
+
+        typer.echo(f"quadswarm {package_version()}")
+        raise typer.Exit()
 
 
-@app.command()
+# --- commands -------------------------------------------------------------------------------
+
+
+@app.callback()
+def _root(
+    version: Annotated[bool, typer.Option(
+        "--version", help="Print the version and exit.", is_eager=True,
+        callback=_version)] = False,
+) -> None:
+    """Simulate and control quadcopter formations (Ccari et al. 2024 and beyond).
+
+    Each command has its own help: quadswarm COMMAND -h. Bad input gives one line on stderr
+    and exit status 2 (docs/errors.md lists every case).
+    """
+
+
+@app.command(short_help="List the preset scenarios.")
+@_guarded
 def scenarios() -> None:
     """List the preset scenarios, one line each."""
+    from .config import list_presets
+
     presets = list_presets()
     width = max(map(len, presets))
     for name, description in presets.items():
         typer.echo(f"{name:<{width}}  {description}")
 
 
-@app.command()
+@app.command(short_help="List the registered controllers.")
+@_guarded
 def controllers() -> None:
     """List the registered controllers, one line each."""
     from .controllers import REGISTRY
@@ -66,32 +178,48 @@ def controllers() -> None:
         typer.echo(f"{name:<{width}}  {spec.summary}")
 
 
-@app.command("run")
-def run_command(
-    scenario: Annotated[str, typer.Argument(help="preset name or path to a scenario YAML")],
-    controller: Annotated[str | None, typer.Option(help="controller name")] = None,
-    out: Annotated[Path | None, typer.Option(help="output directory")] = None,
-    duration: Annotated[float | None, typer.Option(help="override duration [s]")] = None,
-    seed: Annotated[int | None, typer.Option(help="override the random seed")] = None,
-    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
-    plots: Annotated[bool, typer.Option(help="write PNG figures")] = True,
-) -> None:
-    """Fly SCENARIO and write timeseries.nc, metrics.json, scenario.yaml and figures."""
-    from .api import run, write_run
-    from .config import load_scenario
+ScenarioArg = Annotated[str, typer.Argument(
+    help="Preset name (quadswarm scenarios) or path to a scenario YAML file.",
+    metavar="SCENARIO", show_default=False)]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="Replace an existing, non-empty --out as a whole.")]
+PlotsOpt = Annotated[bool, typer.Option(help="Write the PNG figures.")]
 
-    try:
-        sc = load_scenario(scenario)
-        changes = {k: v for k, v in (("duration_s", duration), ("seed", seed)) if v is not None}
-        if changes:
-            sc = sc.with_changes(**changes)
-        name = controller or sc.controller
-        out_dir = out or Path("runs") / f"{sc.name}-{name}"
-        _prepare_out(out_dir, force)
+
+@app.command("run", short_help="Fly one scenario with one controller.")
+@_guarded
+def run_command(
+    scenario: ScenarioArg,
+    controller: Annotated[str | None, typer.Option(
+        help="Controller name (quadswarm controllers); default the scenario's.",
+        metavar="NAME", show_default=False)] = None,
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory; default runs/<scenario>-<controller>.",
+        metavar="DIR", show_default=False)] = None,
+    duration: Annotated[float | None, typer.Option(
+        help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",
+        show_default=False)] = None,
+    seed: Annotated[int | None, typer.Option(
+        help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
+        show_default=False)] = None,
+    force: ForceOpt = False,
+    plots: PlotsOpt = True,
+) -> None:
+    """Fly SCENARIO and write timeseries.nc, metrics.json, scenario.yaml and figures.
+
+    Exit status 0 when the run ends, 1 when it diverges (its results are written), 130 on
+    Ctrl-C (what was computed is written, marked incomplete).
+    """
+    from .api import run, write_run
+    from .controllers import get_controller
+
+    sc = _load(scenario, duration_s=duration, seed=seed)
+    name = sc.controller if controller is None else controller
+    get_controller(name)  # before the output directory is named after it
+    out_dir = out or Path("runs") / f"{sc.name}-{name}"
+    with _staged(out_dir, force) as stage:
         result = run(sc, controller=name)
-    except (ScenarioError, UsageError, ValueError) as exc:
-        _fail(str(exc))
-    write_run(result, out_dir, plots=plots)
+        write_run(result, stage, plots=plots)
     typer.echo(
         f"{sc.name} / {result.controller}: {result.status} ({result.message}); simulation "
         f"wall time {result.wall_time_s:.3f} s, {_factor(result.real_time_factor)} real time; "
@@ -102,31 +230,30 @@ def run_command(
         raise typer.Exit(1)
 
 
-@app.command("compare")
+@app.command("compare", short_help="Fly one scenario with several controllers; tables.")
+@_guarded
 def compare_command(
-    scenario: Annotated[str, typer.Argument(help="preset name or path to a scenario YAML")],
+    scenario: ScenarioArg,
     controllers: Annotated[str | None, typer.Option(
-        help="comma-separated controller names; default the study controllers that are "
-             "registered (abrinftsmc, pcfsmc, drfc, pid)")] = None,
+        help="Comma-separated controller names; default the study controllers that are "
+             "registered (abrinftsmc, pcfsmc, drfc, pid).", metavar="A,B,...",
+        show_default=False)] = None,
     out: Annotated[Path | None, typer.Option(
-        help="output directory; default comparisons/<scenario>")] = None,
-    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
-    plots: Annotated[bool, typer.Option(help="write PNG figures")] = True,
+        help="Output directory; default comparisons/<scenario>.", metavar="DIR",
+        show_default=False)] = None,
+    force: ForceOpt = False,
+    plots: PlotsOpt = True,
 ) -> None:
     """Fly SCENARIO with every controller (the same seed, plant and disturbances) and write
     the runs, the settling-time and RMSE tables (CSV, Markdown, LaTeX) and the comparison
     figures."""
-    from .config import load_scenario
     from .study import compare, resolve_controllers
 
-    try:
-        sc = load_scenario(scenario)
-        names = resolve_controllers(controllers)
-        out_dir = out or Path("comparisons") / sc.name
-        _prepare_out(out_dir, force)
-        result = compare(sc, names, out_dir, plots=plots, progress=True)
-    except (ScenarioError, UsageError, ValueError) as exc:
-        _fail(str(exc))
+    sc = _load(scenario)
+    names = resolve_controllers(controllers)
+    out_dir = out or Path("comparisons") / sc.name
+    with _staged(out_dir, force) as stage:
+        result = compare(sc, names, stage, plots=plots, progress=True)
     for name, r in result.runs.items():
         typer.echo(f"{sc.name} / {name}: {r.status} ({r.message}); simulation wall time "
                    f"{r.wall_time_s:.3f} s; results in {out_dir / name}")
@@ -134,27 +261,28 @@ def compare_command(
     if result.figures:
         typer.echo(f"comparison figures: {', '.join(p.name for p in result.figures.values())}"
                    f" in {out_dir}")
-    _note_diverged(result)
+    for name, r in result.runs.items():
+        if not r.ok:
+            typer.echo(f"quadswarm: note: {sc.name} / {name}: {r.message}", err=True)
 
 
-@app.command("reproduce")
+@app.command("reproduce", short_help="The paper's whole study and report.html.")
+@_guarded
 def reproduce_command(
-    out: Annotated[Path, typer.Option(help="output directory")] = Path("reproduction"),
-    force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
+    out: Annotated[Path, typer.Option(help="Output directory.", metavar="DIR")] = Path(
+        "reproduction"),
+    force: ForceOpt = False,
 ) -> None:
     """Reproduce the paper's section VI: paper-s1, paper-s1-limited and paper-s2 with every
     study controller; all figures, tables, an animation and a self-contained report.html."""
     from .study import DEFAULT_SCENARIOS, reproduce
 
-    try:
-        _prepare_out(out, force)
-        report = reproduce(out, scenarios=DEFAULT_SCENARIOS, progress=True,
-                           command_line="quadswarm " + " ".join(sys.argv[1:]))
-    except (ScenarioError, UsageError, ValueError) as exc:
-        _fail(str(exc))
+    with _staged(out, force) as stage:
+        reproduce(stage, scenarios=DEFAULT_SCENARIOS, progress=True,
+                  command_line="quadswarm " + " ".join(sys.argv[1:]))
     for name in DEFAULT_SCENARIOS:
         typer.echo(f"{name}: runs, tables and figures in {out / name}")
-    typer.echo(f"report: {report}")
+    typer.echo(f"report: {out / 'report.html'}")
     for name in DEFAULT_SCENARIOS:
         summary = json.loads((out / name / "comparison.json").read_text())
         for ctrl, r in summary["runs"].items():
@@ -162,15 +290,43 @@ def reproduce_command(
                 typer.echo(f"quadswarm: note: {name} / {ctrl}: {r['message']}", err=True)
 
 
-def _note_diverged(result) -> None:
-    for name, r in result.runs.items():
-        if not r.ok:
-            typer.echo(f"quadswarm: note: {result.scenario.name} / {name}: {r.message}", err=True)
+def _load(scenario: str, **changes: Any):
+    """The scenario with the given top-level fields replaced (``None``: kept)."""
+    from .config import load_scenario
+
+    sc = load_scenario(scenario)
+    changes = {k: v for k, v in changes.items() if v is not None}
+    return sc.with_changes(**changes) if changes else sc
 
 
-def main() -> None:  # pragma: no cover - console entry point
-    """Console entry point."""
-    app()
+# --- entry point ----------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point (``quadswarm``, ``python -m quadswarm``): the exit status."""
+    install_signal_handlers()
+    warnings.showwarning = _show_warning
+    try:
+        status = app(args=argv, prog_name="quadswarm", standalone_mode=False)
+    except _CLICK_ERROR as exc:  # usage: one line instead of click's box
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare "quadswarm": the help
+            exc.show()
+            return exc.exit_code
+        ctx = getattr(exc, "ctx", None)
+        where = ctx.command_path if ctx is not None else "quadswarm"
+        typer.echo(f"quadswarm: error: {' '.join(exc.format_message().split())} (see: "
+                   f"{where} -h)", err=True)
+        return exc.exit_code
+    except typer.Abort:
+        typer.echo("quadswarm: interrupted", err=True)
+        return 130
+    except BaseException as exc:  # outside a command (typer itself, an import)
+        if isinstance(exc, SystemExit) or os.environ.get("QUADSWARM_DEBUG"):
+            raise
+        message, status = describe(exc)
+        typer.echo(f"quadswarm: error: {message}", err=True)
+        return status
+    return status if isinstance(status, int) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,11 +5,19 @@ Every field is documented in ``docs/scenarios.md``. A scenario is named by a pre
 
 Randomness: one ``numpy.random.Generator`` per run, ``default_rng(seed)``, drawn in this order:
 per-agent parametric uncertainty, initial-position spread, wind turbulence.
+
+Strict reading: numbers must be finite numbers (no NaN/inf, no ``true`` for a number, no quoted
+numbers), a key given twice, YAML nested deeper than :data:`MAX_YAML_DEPTH` levels or aliases
+that expand the document by more than :data:`MAX_ALIAS_EXPANSION` values are refused, every
+error of a file is reported on one line (``docs/errors.md``).
 """
 
 from __future__ import annotations
 
+import json
 import math
+import re
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -17,28 +25,59 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from scipy.spatial import cKDTree
 
 from . import graph as graph_mod
 from . import trajectory
 from .controllers import get_controller
 from .controllers.common import check_solve_converges, nominal_vector
 from .disturbances import no_gusts, paper_gusts
+from .errors import InputError, ScenarioWarning
+from .resources import check_resources
 from .simulator import SimulationSetup
 from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
 
-__all__ = ["Scenario", "ScenarioError", "build_setup", "list_presets", "load_scenario"]
+__all__ = ["MAX_ALIAS_EXPANSION", "MAX_SEED", "MAX_YAML_DEPTH", "Scenario", "ScenarioError",
+           "build_setup", "list_presets", "load_scenario"]
 
 Vec3 = tuple[float, float, float]
 Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+MAX_YAML_DEPTH = 32
+"""Deepest nesting of mappings and lists a scenario file may have."""
+MAX_ALIAS_EXPANSION = 100_000
+"""Most values YAML aliases may add to a document when expanded (refuses alias bombs)."""
+MAX_SEED = 2**63 - 1
+"""Largest seed: it is stored as a signed 64-bit NetCDF attribute."""
+MAX_COLLISION_CHECK = 10**5
+"""Most followers whose offsets are checked for collisions when a scenario is loaded."""
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be loaded or built; the message is one readable line."""
+class ScenarioError(InputError):
+    """A scenario that cannot be loaded or built; the message is one readable line (exit
+    status 2; a ``ValueError``)."""
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def _offsets(fc: FormationConfig) -> np.ndarray:
+    if fc.shape == "custom":
+        if fc.offsets_m is None:
+            raise ValueError("formation.shape 'custom' needs formation.offsets_m")
+        return np.array(fc.offsets_m, dtype=float)
+    if fc.shape == "paper-triangle":
+        return graph_mod.paper_triangle().offsets_m
+    if fc.n_agents is None:
+        raise ValueError(f"formation.shape {fc.shape!r} needs formation.n_agents")
+    if fc.shape == "polygon":
+        return graph_mod.polygon_offsets(fc.n_agents, fc.radius_m)
+    if fc.shape == "line":
+        return graph_mod.line_offsets(fc.n_agents, fc.spacing_m)
+    return graph_mod.grid_offsets(fc.n_agents, fc.spacing_m)
 
 
 class VehicleConfig(_Model):
@@ -78,11 +117,64 @@ class FormationConfig(_Model):
     adjacency: list[list[float]] | None = None
     pinning: list[float] | None = None
     pinned_agents: list[int] | Literal["all"] | None = None
+    min_separation_m: NonNegative = 0.45
+
+    @property
+    def n_followers(self) -> int | None:
+        """Number of followers the configuration fixes (``None``: not determined)."""
+        if self.shape == "paper-triangle":
+            return 3
+        if self.shape == "custom":
+            return None if self.offsets_m is None else len(self.offsets_m)
+        return self.n_agents
 
     @model_validator(mode="after")
     def _one_pinning(self) -> FormationConfig:
         if self.pinning is not None and self.pinned_agents is not None:
             raise ValueError("give either pinning (weights) or pinned_agents (indices), not both")
+        return self
+
+    @model_validator(mode="after")
+    def _sizes(self) -> FormationConfig:
+        n, a = self.n_followers, self.adjacency
+        if self.graph == "custom" and a is not None:
+            for i, row in enumerate(a):
+                if len(row) != len(a):
+                    raise ValueError(f"adjacency must be square: row {i + 1} has {len(row)} "
+                                     f"entries but there are {len(a)} rows")
+            if n is not None and len(a) != n:
+                raise ValueError(f"adjacency is {len(a)} x {len(a)} but the formation has {n} "
+                                 f"followers ({self._size_source()})")
+        if self.pinning is not None and n is not None and len(self.pinning) != n:
+            raise ValueError(f"pinning has {len(self.pinning)} weights but the formation has {n} "
+                             f"followers ({self._size_source()})")
+        return self
+
+    def _size_source(self) -> str:
+        return {"paper-triangle": "the paper triangle", "custom": "offsets_m"}.get(
+            self.shape, "n_agents")
+
+    @model_validator(mode="after")
+    def _warn_collisions(self) -> FormationConfig:
+        n = self.n_followers
+        if n is None or not 2 <= n <= MAX_COLLISION_CHECK:  # larger: refused when built
+            return self
+        try:
+            offsets = _offsets(self)
+        except ValueError:  # reported when the scenario is built
+            return self
+        dist, nearest = cKDTree(offsets).query(offsets, k=2)  # itself and its nearest other
+        other = np.where(nearest[:, 0] == np.arange(len(offsets)), nearest[:, 1], nearest[:, 0])
+        close = sorted({(min(i, j), max(i, j)) for i, j in enumerate(other.tolist())
+                        if dist[i, 1] <= self.min_separation_m})
+        if close:
+            shown = ", ".join(f"{i + 1} and {j + 1} ({np.linalg.norm(offsets[i] - offsets[j]):.3g}"
+                              " m)" for i, j in close[:5])
+            more = f" and {len(close) - 5} more pairs" if len(close) > 5 else ""
+            warnings.warn(ScenarioWarning(
+                f"formation: the offsets of followers {shown}{more} are at most "
+                f"min_separation_m = {self.min_separation_m:g} m apart: they would collide"),
+                stacklevel=2)
         return self
 
 
@@ -140,7 +232,7 @@ class DrydenConfig(_Model):
 class WindConfig(_Model):
     mean_mps: Vec3 = (0.0, 0.0, 0.0)
     dryden: DrydenConfig | None = None
-    drag_per_m: float | Vec3 = 0.04
+    drag_per_m: NonNegative | tuple[NonNegative, NonNegative, NonNegative] = 0.04
     shared: bool = True
     sample_period_s: Positive = 0.01
 
@@ -172,7 +264,7 @@ class Scenario(_Model):
     dt_s: Positive = 0.001
     control_period_s: Positive | None = None
     record_period_s: Positive = 0.01
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
     vehicle: VehicleConfig = VehicleConfig()
     uncertainty: UncertaintyConfig = UncertaintyConfig()
     formation: FormationConfig = FormationConfig()
@@ -184,11 +276,32 @@ class Scenario(_Model):
     safety: SafetyConfig = SafetyConfig()
     metrics: MetricsConfig = MetricsConfig()
 
+    @field_validator("name")
+    @classmethod
+    def _one_path_component(cls, v: str) -> str:
+        if v in ("", ".", "..") or re.search(r"[/\\\x00-\x1f]", v) or len(v) > 128:
+            raise ValueError(f"{v!r} cannot name a folder: use at most 128 characters without "
+                             "'/', '\\' or control characters, not '.' or '..'")
+        return v
+
     @model_validator(mode="after")
     def _check_controllers(self) -> Scenario:
-        for name in {self.controller, *self.controller_options}:
-            spec = get_controller(name)
-            spec.options(self.controller_options.get(name))
+        problems = []
+        names = [("controller", self.controller)]
+        names += [(f"controller_options.{k}", k) for k in self.controller_options]
+        for where, name in names:
+            try:
+                spec = get_controller(name)
+            except ValueError as exc:
+                problems.append(f"{where}: {exc}")
+                continue
+            values = {**spec.option_defaults, **self.controller_options.get(name, {})}
+            try:
+                spec.options_model.model_validate_json(_json(values), strict=True)
+            except ValidationError as exc:
+                problems.append(_describe(exc, f"controller_options.{name}"))
+        if problems:
+            raise ValueError("; ".join(dict.fromkeys(problems)))
         return self
 
     def with_changes(self, **changes: Any) -> Scenario:
@@ -218,11 +331,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a preset by name or a YAML file by path; :class:`ScenarioError` on bad input."""
     text, source = _read_source(str(name_or_path))
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
+    except _Refused as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError(f"{source}: malformed YAML{where}") from None
+        problem = getattr(exc, "problem", None)
+        raise ScenarioError(f"{source}: malformed YAML{where}"
+                            + (f": {problem}" if problem else "")) from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario must be a YAML mapping of fields")
     data.setdefault("name", Path(source).stem)
@@ -235,24 +352,149 @@ def _read_source(name: str) -> tuple[str, str]:
     if preset.is_file():
         return preset.read_text(), name
     path = Path(name)
+    if path.is_dir():
+        raise ScenarioError(f"{path}: is a directory, not a scenario file")
     if path.is_file():
         try:
-            return path.read_text(), str(path)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{path}: cannot read the file ({exc})") from None
+            return path.read_text(encoding="utf-8"), str(path)
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{path}: not a text (UTF-8) file") from None
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot read the file ({exc.strerror})") from None
     known = ", ".join(list_presets())
     raise ScenarioError(f"unknown scenario {name!r}: neither a preset ({known}) nor a file")
 
 
 def _validate(data: dict[str, Any], source: str) -> Scenario:
+    """Strict validation: through JSON, so that no boolean or string passes for a number."""
     try:
-        return Scenario.model_validate(data)
+        return Scenario.model_validate_json(_json(data), strict=True)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        raise ScenarioError(f"{source}: {_describe(exc)}") from None
+
+
+def _json(data: Any) -> str:
+    try:
+        return json.dumps(data, default=_json_default)
+    except (TypeError, ValueError) as exc:  # a non-scalar mapping key, a recursive structure
+        raise ScenarioError(f"not a scenario: {exc}") from None
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray | np.generic):
+        return obj.tolist()
+    if isinstance(obj, set | frozenset):
+        return sorted(obj, key=repr)
+    return str(obj)  # dates, bytes, ...: refused as "not a number" where a number is expected
+
+
+_UNION_TAG = re.compile(r"[a-z-]+\[.*\]|float|int|str|bool|none|constrained-\w+|function-\w+")
+
+
+def _describe(exc: ValidationError, prefix: str = "") -> str:
+    """Every error of ``exc`` on one line: ``where: what; where: what``.
+
+    Of the alternatives of a union (``1.5`` or ``[1, 2, 3]``) the one that got furthest is
+    reported; a missing tuple entry reads "expected 3 values".
+    """
+    chosen: dict[tuple, tuple[tuple, dict]] = {}
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        tag = next((k for k, p in enumerate(loc)
+                    if isinstance(p, str) and _UNION_TAG.fullmatch(p)), None)
+        key = loc[:tag] if tag is not None else loc + (len(chosen),)
+        if key not in chosen or len(loc) > len(chosen[key][0]):
+            chosen[key] = (loc, err)
+    parts = []
+    for loc, err in chosen.values():
         msg = err["msg"].removeprefix("Value error, ")
-        more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-        raise ScenarioError(f"{source}: {where}: {msg}{more}") from None
+        tuple_tag = next((p for p in loc if isinstance(p, str) and p.startswith("tuple[")), None)
+        if err["type"] == "missing" and tuple_tag and isinstance(loc[-1], int):
+            loc, msg = loc[:-1], f"expected {tuple_tag.count(',') + 1} values"
+        elif err["type"].endswith("_type") and isinstance(err.get("input"), bool | str | int):
+            msg += f", got {json.dumps(err['input'])}"
+        where = prefix
+        for p in loc:
+            if isinstance(p, int):
+                where += f"[{p}]"
+            elif not _UNION_TAG.fullmatch(str(p)):
+                where += f".{p}" if where else str(p)
+        parts.append(f"{where}: {msg}" if where else msg)
+    return "; ".join(dict.fromkeys(parts))
+
+
+class _Refused(yaml.YAMLError):
+    """A YAML document refused by :class:`_StrictLoader` (the message is the whole line)."""
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses keys given twice, nesting deeper than
+    :data:`MAX_YAML_DEPTH` and alias bombs, and reads ``1e3`` as a number (YAML 1.2)."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                line = self.peek_event().start_mark.line + 1
+                raise _Refused(f"line {line}: YAML nested deeper than {MAX_YAML_DEPTH} levels")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_data(self) -> Any:
+        node = self.get_single_node()
+        if node is None:
+            return None
+        sizes: dict[int, int] = {}
+        added = _expanded_size(node, sizes, set()) - len(sizes)
+        if added > MAX_ALIAS_EXPANSION:
+            raise _Refused(f"YAML aliases expand the document by {added:,} values, more than "
+                           f"{MAX_ALIAS_EXPANSION:,}")
+        return self.construct_document(node)
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        first: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                if key in first:
+                    raise _Refused(f"line {line}: key {key!r} given twice (first on line "
+                                   f"{first[key]})")
+            except TypeError:  # unhashable key: SafeLoader says so
+                break
+            first[key] = line
+        return super().construct_mapping(node, deep)
+
+
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int], open_: set[int]) -> int:
+    """Number of values of ``node`` with every alias expanded (``sizes``: memo by node)."""
+    key = id(node)
+    if key in sizes:
+        return sizes[key]
+    if key in open_:
+        raise _Refused(f"line {node.start_mark.line + 1}: a YAML alias refers to itself")
+    open_.add(key)
+    size = 1
+    if isinstance(node, yaml.SequenceNode):
+        size += sum(_expanded_size(v, sizes, open_) for v in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        size += sum(_expanded_size(k, sizes, open_) + _expanded_size(v, sizes, open_)
+                    for k, v in node.value)
+    open_.discard(key)
+    sizes[key] = size
+    return size
 
 
 # --- building a setup --------------------------------------------------------------------------
@@ -264,6 +506,7 @@ def build_setup(scenario: Scenario, controller: str | None = None) -> Simulation
     ``controller`` overrides the scenario's controller name (its options, if the scenario gives
     any under ``controller_options``, still apply).
     """
+    check_resources(scenario, controller or scenario.controller)
     try:
         setup = _build(scenario, controller or scenario.controller)
         setup.steps()  # timing multiples
@@ -348,22 +591,6 @@ def _pinning(fc: FormationConfig, n: int) -> np.ndarray:
             raise ValueError(f"formation.pinned_agents: {k} is not a follower (1..{n})")
         b[k - 1] = 1.0
     return b
-
-
-def _offsets(fc: FormationConfig) -> np.ndarray:
-    if fc.shape == "custom":
-        if fc.offsets_m is None:
-            raise ValueError("formation.shape 'custom' needs formation.offsets_m")
-        return np.array(fc.offsets_m, dtype=float)
-    if fc.shape == "paper-triangle":
-        return graph_mod.paper_triangle().offsets_m
-    if fc.n_agents is None:
-        raise ValueError(f"formation.shape {fc.shape!r} needs formation.n_agents")
-    if fc.shape == "polygon":
-        return graph_mod.polygon_offsets(fc.n_agents, fc.radius_m)
-    if fc.shape == "line":
-        return graph_mod.line_offsets(fc.n_agents, fc.spacing_m)
-    return graph_mod.grid_offsets(fc.n_agents, fc.spacing_m)
 
 
 def build_leader(lc: LeaderConfig) -> trajectory.SumOfSines:

@@ -1,14 +1,26 @@
-"""Result containers: the xarray dataset of a run, provenance, and atomic file writing.
+"""Result containers: the xarray dataset of a run, provenance, atomic files and result
+directories that are whole or clearly marked incomplete.
 
 The dataset layout is documented in ``docs/timeseries.md``.
+
+Files and directories: every file is written to a temporary sibling and moved into place
+(:func:`atomic_path`); a result directory is filled as a temporary sibling and moved into place
+as a whole at the end (:func:`staged_directory`). SIGINT and SIGTERM are held back while a
+temporary is moved or removed, and whatever temporaries are left when the process ends
+(an exception, an interrupt) are removed at exit, so none outlives its process (short of
+SIGKILL: then a hidden ``.<name>.*.partial`` or ``.<name>.*.tmp`` sibling may remain). File-system
+refusals are raised as :class:`quadswarm.errors.StorageError` with one line naming the path.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import errno
 import json
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from datetime import UTC, datetime
@@ -18,6 +30,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from .errors import InputError, StorageError, deferred_signals, storage_error
 from .graph import Formation
 
 AXES = ("x", "y", "z")
@@ -115,7 +128,27 @@ def build_dataset(
     return ds
 
 
-# --- atomic files ---------------------------------------------------------------------------
+# --- atomic files and staged directories -------------------------------------------------------
+
+INCOMPLETE = "INCOMPLETE"
+"""Name of the file that marks a result directory as incomplete (an interrupted run)."""
+
+_LIVE: set[Path] = set()  # temporaries of this process, removed at exit if still there
+
+
+def _remove(path: Path) -> None:
+    with deferred_signals():
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+        _LIVE.discard(path)
+
+
+@atexit.register
+def _remove_leftovers() -> None:
+    for path in list(_LIVE):
+        _remove(path)
 
 
 @contextlib.contextmanager
@@ -123,17 +156,142 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; move it onto ``target`` only on success.
 
     A crash or exception leaves ``target`` untouched (old content or absent), never half written.
+
+    Raises
+    ------
+    StorageError
+        When the file system refuses (read-only, full, not a directory, permission).
     """
     target = Path(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
+    try:
+        with deferred_signals():
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                                       dir=target.parent)
+            os.close(fd)
+            tmp_path = Path(tmp)
+            _LIVE.add(tmp_path)
+    except OSError as exc:
+        raise storage_error(exc, target) from None
     try:
         yield tmp_path
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp_path, target)
+        with deferred_signals():
+            os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+            os.replace(tmp_path, target)
+    except StorageError:
+        raise
+    except OSError as exc:
+        raise storage_error(exc, target) from None
     finally:
-        tmp_path.unlink(missing_ok=True)
+        _remove(tmp_path)
+
+
+@contextlib.contextmanager
+def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> Iterator[Path]:
+    """Yield an empty temporary sibling of the directory ``target``; on success it replaces
+    ``target`` as a whole.
+
+    ``target`` must be absent or an empty directory, or ``force`` must be given (then the old
+    directory is replaced as a whole: none of its files stays beside the new ones). These checks
+    and the creation of the temporary sibling happen on entry, before any work, so a read-only
+    or full disk or a parent that is a file is reported at once.
+
+    Outcomes: the block ends normally: the staged directory becomes ``target`` (a symbolic
+    link to a directory stays: its destination is replaced). It raises
+    :class:`KeyboardInterrupt` (SIGINT, or SIGTERM turned into one by the command line) after
+    writing something: what was written becomes ``target``, marked with an
+    :data:`INCOMPLETE` file (:func:`mark_incomplete`), and the interrupt goes on. It raises
+    anything else, or is interrupted before writing anything: the staged directory is removed
+    and ``target`` is left as it was.
+
+    Raises
+    ------
+    InputError
+        ``target`` exists and is not a directory, is not empty (without ``force``), or holds the
+        current directory.
+    StorageError
+        The temporary sibling cannot be created or moved into place.
+    """
+    target = _check_target(Path(target), force)
+    try:
+        _make_parents(target)
+        with deferred_signals():
+            stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial",
+                                          dir=target.parent))
+            _LIVE.add(stage)
+    except OSError as exc:
+        raise storage_error(exc, target, "create") from None
+    try:
+        try:
+            yield stage
+        except KeyboardInterrupt:
+            if any(stage.iterdir()):
+                mark_incomplete(stage, "interrupted before the end; what was computed is here")
+                _commit(stage, target)
+            raise
+        except StorageError as exc:  # name the file as the user knows it, not the temporary
+            raise StorageError(exc.errno, str(exc).replace(str(stage), str(target)),
+                               str(exc.filename).replace(str(stage), str(target))) from None
+        _commit(stage, target)
+    finally:
+        _remove(stage)
+
+
+def _check_target(target: Path, force: bool) -> Path:
+    if target.is_symlink() and target.is_dir():
+        target = target.resolve()
+    target = Path(os.path.abspath(target))
+    if target.exists() and not target.is_dir():
+        raise InputError(f"output path {target} exists and is not a directory")
+    try:
+        occupied = target.is_dir() and any(target.iterdir())
+    except OSError as exc:
+        raise storage_error(exc, target, "read") from None
+    if occupied and not force:
+        raise InputError(f"output directory {target} already exists and is not empty (use "
+                         "--force to replace it as a whole)")
+    if occupied and Path.cwd().resolve().is_relative_to(target.resolve()):
+        raise InputError(f"output directory {target} holds the current directory: it cannot "
+                         "be replaced; choose another output directory")
+    return target
+
+
+def _make_parents(target: Path) -> None:
+    """Create the parents of ``target``; an existing one that is a file is an ``ENOTDIR``."""
+    for parent in target.parents:
+        if parent.exists() or parent.is_symlink():
+            if not parent.is_dir():
+                raise OSError(errno.ENOTDIR, f"{parent} is a file", str(target))
+            break
+    target.parent.mkdir(parents=True, exist_ok=True)
+
+
+def _commit(stage: Path, target: Path) -> None:
+    """Move ``stage`` onto ``target``; an old ``target`` is moved aside first, then removed."""
+    try:
+        with deferred_signals():
+            os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes 0700
+            old = None
+            if target.is_dir() and any(target.iterdir()):
+                old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old",
+                                            dir=target.parent))
+                _LIVE.add(old)
+                os.replace(target, old)  # onto the empty placeholder
+            os.replace(stage, target)  # replaces an empty target directory
+            _LIVE.discard(stage)
+    except OSError as exc:
+        raise storage_error(exc, target, "move into place") from None
+    if old is not None:
+        _remove(old)
+
+
+def mark_incomplete(directory: str | os.PathLike[str], reason: str) -> Path:
+    """Mark a result directory incomplete: an :data:`INCOMPLETE` file saying why."""
+    return write_text(f"incomplete: {reason}\n", Path(directory) / INCOMPLETE)
+
+
+def is_incomplete(directory: str | os.PathLike[str]) -> bool:
+    """True when ``directory`` is marked incomplete (:func:`mark_incomplete`)."""
+    return (Path(directory) / INCOMPLETE).is_file()
 
 
 def _umask() -> int:
@@ -145,7 +303,12 @@ def _umask() -> int:
 def write_netcdf(ds: xr.Dataset, target: str | os.PathLike[str]) -> Path:
     """Write ``ds`` to NetCDF atomically."""
     with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp)
+        try:
+            ds.to_netcdf(tmp)
+        except RuntimeError as exc:  # the netCDF library says "HDF error" for a full disk
+            free = shutil.disk_usage(tmp.parent).free
+            code = errno.ENOSPC if free < ds.nbytes + 2**20 else errno.EIO
+            raise storage_error(OSError(code, str(exc)), target) from None
     return Path(target)
 
 

@@ -49,7 +49,7 @@ class CommonOptions(BaseModel):
     Gauss-Seidel solve. A controller's options model inherits them and overrides only the
     defaults that differ (e.g. the baselines' thrust and tilt caps)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     attitude_filter_omega_rad_s: float = Field(
         100.0, gt=0, description="natural frequency of the η_d command filter [rad/s]")

@@ -16,7 +16,7 @@ from .common import NOM_G, NOM_MASS
 class OpenLoopOptions(BaseModel):
     """Constant inputs ``[u_z (N), u_φ, u_θ, u_ψ (N m)]``, or the hover trim."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     inputs: tuple[float, float, float, float] = Field((0.0, 0.0, 0.0, 0.0))
     hover_trim: bool = Field(False, description="u_z = m g (nominal) instead of inputs[0]")

@@ -1,0 +1,208 @@
+"""What can go wrong, as exception types with one-line messages and exit statuses.
+
+Everything a user can get wrong or the machine can refuse is raised as a
+:class:`QuadswarmError` (an interrupt as :class:`Interrupted`); the command line prints its
+message as one line on stderr (``quadswarm: error: ...``) and exits with its ``exit_status``;
+the Python API raises the same exception with the same message. ``docs/errors.md`` lists the
+cases with their messages.
+
+======================  ======  ================================================================
+type                    status  when
+======================  ======  ================================================================
+:class:`InputError`     2       bad input: a scenario file, a field, a value, an option, an
+                                output directory in the way (also a ``ValueError``)
+:class:`ResourceError`  2       the scenario needs more memory (or steps) than allowed: the
+                                message gives the estimate and the option that lowers it (an
+                                ``InputError``)
+:class:`StorageError`   74      the file system refuses: read-only, full, a folder on the path
+                                that is a file, permission (also an ``OSError``; ``EX_IOERR``)
+:class:`Interrupted`    130     Ctrl-C (SIGINT); 143 for SIGTERM (128 + the signal number); a
+                                ``KeyboardInterrupt``, not an ``Exception``
+(diverged run)          1       not an exception: the run's result has status ``diverged`` and
+                                keeps its history (:data:`DIVERGED_STATUS`)
+(internal error)        70      a bug: one line naming the exception (``EX_SOFTWARE``)
+======================  ======  ================================================================
+
+:func:`install_signal_handlers` turns SIGINT and SIGTERM into :class:`Interrupted`;
+:func:`deferred_signals` holds them back while a temporary file is moved or removed.
+:class:`ScenarioWarning` is a valid scenario that is probably not what was meant.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = [
+    "DIVERGED_STATUS",
+    "INTERNAL_STATUS",
+    "InputError",
+    "Interrupted",
+    "QuadswarmError",
+    "ResourceError",
+    "ScenarioWarning",
+    "StorageError",
+    "deferred_signals",
+    "install_signal_handlers",
+    "last_signal",
+    "storage_error",
+]
+
+DIVERGED_STATUS = 1
+"""Exit status of ``quadswarm run`` when the run diverged (its results are written)."""
+INTERNAL_STATUS = 70
+"""Exit status of an unexpected internal error (a bug; ``EX_SOFTWARE`` of sysexits.h)."""
+
+
+class QuadswarmError(Exception):
+    """Base of every documented error; ``str(error)`` is one readable line."""
+
+    exit_status = 1
+
+
+class InputError(QuadswarmError, ValueError):
+    """Bad input: scenario file or value, command-line option, output directory in the way."""
+
+    exit_status = 2
+
+
+class ResourceError(InputError):
+    """A scenario larger than the memory (or step count) allowed; the message names the
+    estimate and the option that lowers it."""
+
+
+class ScenarioWarning(UserWarning):
+    """A valid scenario that is probably not what was meant (colliding formation offsets);
+    the command line prints it as one line, ``quadswarm: warning: ...``."""
+
+
+class StorageError(QuadswarmError, OSError):
+    """The file system refused a read or write (read-only, full, not a directory, permission).
+
+    Build it with :func:`storage_error`, which gives the message its path and its remedy;
+    ``errno`` and ``filename`` are those of the operating system's error.
+    """
+
+    exit_status = 74
+
+    def __str__(self) -> str:
+        return self.strerror if self.strerror is not None else super().__str__()
+
+
+class Interrupted(KeyboardInterrupt):
+    """Stopped by SIGINT (Ctrl-C) or SIGTERM; ``signum`` is the signal.
+
+    Like :class:`KeyboardInterrupt`, of which it is one, it is not an :class:`Exception`:
+    ``except Exception`` does not swallow it.
+    """
+
+    def __init__(self, message: str = "interrupted", signum: int = signal.SIGINT) -> None:
+        super().__init__(message)
+        self.signum = int(signum)
+
+    @property
+    def exit_status(self) -> int:
+        """128 + the signal number: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + self.signum
+
+
+_REMEDIES = {
+    errno.ENOSPC: "the disk is full: free space or write elsewhere",
+    errno.EDQUOT: "the disk quota is exhausted: free space or write elsewhere",
+    errno.EROFS: "the file system is read-only: write elsewhere",
+    errno.EACCES: "permission denied: write elsewhere or change the permissions",
+    errno.EPERM: "operation not permitted: write elsewhere or change the permissions",
+    errno.ENOTDIR: "a folder on its path is a file",
+    errno.EISDIR: "it is a directory",
+    errno.ENAMETOOLONG: "the name is too long",
+    errno.ELOOP: "too many symbolic links",
+    errno.EMFILE: "too many open files",
+}
+
+
+def storage_error(exc: OSError, path: str | os.PathLike[str] | None = None,
+                  action: str = "write") -> StorageError:
+    """A :class:`StorageError` for ``exc``: ``cannot write PATH: REMEDY``, one line.
+
+    Parameters
+    ----------
+    exc : OSError
+        The error raised by the operating system (its ``errno`` selects the remedy).
+    path : path, optional
+        The file or directory; default the one the error names.
+    action : str
+        ``"write"``, ``"read"``, ``"create"``, ...
+    """
+    if isinstance(exc, StorageError):
+        return exc
+    where = path if path is not None else (exc.filename or "?")
+    reason = _REMEDIES.get(exc.errno) or (exc.strerror or str(exc) or type(exc).__name__)
+    return StorageError(exc.errno, f"cannot {action} {os.fspath(where)}: {reason}",
+                        os.fspath(where))
+
+
+# --- interrupts -------------------------------------------------------------------------------
+
+_received: list[int] = []  # signals handled by on_signal, newest last
+_pending: list[int] = []  # those held back by deferred_signals
+_depth = [0]  # nesting of deferred_signals in the main thread
+
+
+def on_signal(signum: int, _frame: Any = None) -> None:
+    """Signal handler for SIGINT and SIGTERM: raise :class:`Interrupted` (a KeyboardInterrupt,
+    so the simulation ends with an ``interrupted`` result), or inside
+    :func:`deferred_signals` raise it when the block ends."""
+    _received.append(signum)
+    if _depth[0]:
+        _pending.append(signum)
+        return
+    raise Interrupted(_signal_text(signum), signum)
+
+
+def _signal_text(signum: int) -> str:
+    return "interrupted (Ctrl-C)" if signum == signal.SIGINT else (
+        f"interrupted ({signal.Signals(signum).name})")
+
+
+def install_signal_handlers() -> None:
+    """Handle SIGINT and SIGTERM with :func:`on_signal` (the command line does)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+
+
+def last_signal() -> int:
+    """The last signal :func:`on_signal` handled (SIGINT if none)."""
+    return _received[-1] if _received else signal.SIGINT
+
+
+@contextlib.contextmanager
+def deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back until the block ends; then the interrupt happens.
+
+    Used around the moves and removals of temporaries, so that an interrupt cannot leave one
+    half done. The signals are masked for the main thread and, with :func:`on_signal`
+    installed, also held back when another thread takes them. Outside the main thread a
+    no-op.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    masked = hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if (
+        masked) else None
+    _depth[0] += 1
+    try:
+        yield
+    finally:
+        _depth[0] -= 1
+        if masked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if not _depth[0] and _pending:
+            signum = _pending[-1]
+            _pending.clear()
+            raise Interrupted(_signal_text(signum), signum)
