@@ -120,7 +120,7 @@ def _staged(out_dir: Path, force: bool) -> Iterator[Path]:
         signum = getattr(exc, "signum", last_signal())
         kept = ("what was computed is there, marked incomplete" if is_incomplete(out_dir)
                 else "left as it was")
-        raise Interrupted(f"{exc or 'interrupted'}; {out_dir}: {kept}", signum) from None
+        raise Interrupted(f"{str(exc) or 'interrupted'}; {out_dir}: {kept}", signum) from None
     if stopped:
         raise Interrupted(f"{stopped[-1]}; what was computed is in {out_dir} (marked "
                           "incomplete)", last_signal())

@@ -170,7 +170,10 @@ def _signal_text(signum: int) -> str:
 
 
 def install_signal_handlers() -> None:
-    """Handle SIGINT and SIGTERM with :func:`on_signal` (the command line does)."""
+    """Handle SIGINT and SIGTERM with :func:`on_signal` (the command line does); the record
+    of received signals (:func:`last_signal`) starts afresh."""
+    _received.clear()
+    _pending.clear()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)
 

@@ -89,7 +89,7 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
         streams = 1 if wind.shared else n
         parts["wind series"] = 4 * samples * streams * 3 * _FLOAT
         detail["wind series"] = (
-            f"{samples:,} wind samples x {streams:,} streams: raise "
+            f"{samples:,} wind samples x {streams:,} stream{'s' if streams > 1 else ''}: raise "
             f"disturbances.wind.sample_period_s (now {wind.sample_period_s:g} s)"
             + ("" if wind.shared else " or set disturbances.wind.shared: true"))
     return Estimate(parts, detail)

@@ -239,7 +239,6 @@ def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> 
 def _check_target(target: Path, force: bool) -> Path:
     if target.is_symlink() and target.is_dir():
         target = target.resolve()
-    target = Path(os.path.abspath(target))
     if target.exists() and not target.is_dir():
         raise InputError(f"output path {target} exists and is not a directory")
     try:

@@ -1,0 +1,58 @@
+"""Ctrl-C and SIGTERM stop a long run promptly and keep what it computed.
+
+These need the compiled loop to return to Python every ~0.1 s of wall time and ``simulate()``
+to return an ``interrupted`` result on KeyboardInterrupt (issue 11 item 5, in the simulator).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import xarray as xr
+
+LONG = "name: long\nduration_s: 20000\nrecord_period_s: 1.0\n"  # about a minute of loop
+
+
+def _cli(*args, cwd):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.Popen([sys.executable, "-m", "quadswarm", *args], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("signum,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_signal_two_seconds_into_a_long_run(tmp_path, signum, status):
+    (tmp_path / "long.yaml").write_text(LONG)
+    warm = _cli("run", "paper-s1", "--duration", "0.01", "--no-plots", "--out", "warm",
+                cwd=tmp_path)  # compiled core in the cache: the next run starts at once
+    assert warm.wait(timeout=600) == 0, warm.stderr.read()
+    p = _cli("run", "long.yaml", "--no-plots", "--out", "out", cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while not any(x.name.startswith(".out.") for x in tmp_path.iterdir()):  # run started
+        assert p.poll() is None and time.monotonic() < deadline, p.stderr.read()
+        time.sleep(0.05)
+    time.sleep(2.0)
+    t0 = time.monotonic()
+    p.send_signal(signum)
+    try:
+        _, err = p.communicate(timeout=30)
+    finally:
+        p.kill()
+    elapsed = time.monotonic() - t0
+    assert p.returncode == status, err
+    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("quadswarm: interrupted: long / "), err
+    out = tmp_path / "out"
+    assert (out / "INCOMPLETE").is_file()
+    assert json.loads((out / "metrics.json").read_text())["status"] == "interrupted"
+    with xr.open_dataset(out / "timeseries.nc") as ds:
+        assert ds.attrs["status"] == "interrupted"
+        assert 1.0 <= float(ds.time[-1]) < 20000.0
+    assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]

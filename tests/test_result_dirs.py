@@ -1,0 +1,247 @@
+"""Result directories are whole or clearly not: staged_directory, atomic_path, --force."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+import xarray as xr
+
+from quadswarm import api, cli
+from quadswarm.errors import (
+    InputError,
+    Interrupted,
+    StorageError,
+    deferred_signals,
+    install_signal_handlers,
+)
+from quadswarm.results import (
+    INCOMPLETE,
+    atomic_path,
+    is_incomplete,
+    staged_directory,
+    write_text,
+)
+
+
+@pytest.fixture
+def handlers():
+    """Install the command line's signal handlers; restore the previous ones afterwards."""
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    install_signal_handlers()
+    yield
+    for s, h in old.items():
+        signal.signal(s, h)
+
+
+def _hidden(folder):
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def _old_run(folder):
+    folder.mkdir()
+    (folder / "wind.png").write_text("figure of another scenario")
+    (folder / "pcfsmc").mkdir()
+    (folder / "pcfsmc" / "metrics.json").write_text("{}")
+
+
+def test_success_replaces_the_directory_as_a_whole(tmp_path):
+    out = tmp_path / "run"
+    _old_run(out)
+    with pytest.raises(InputError, match="--force"):
+        with staged_directory(out):
+            pass
+    with staged_directory(out, force=True) as stage:
+        assert stage.parent == out.parent and stage.name.startswith(".run.")
+        write_text("new", stage / "metrics.json")
+        assert (out / "wind.png").exists()  # the old directory stays until the end
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]
+    assert _hidden(tmp_path) == []
+
+
+def test_an_error_leaves_the_old_directory_untouched(tmp_path):
+    out = tmp_path / "run"
+    _old_run(out)
+    with pytest.raises(RuntimeError):
+        with staged_directory(out, force=True) as stage:
+            write_text("half", stage / "metrics.json")
+            raise RuntimeError("figure failed")
+    assert sorted(p.name for p in out.iterdir()) == ["pcfsmc", "wind.png"]
+    assert _hidden(tmp_path) == []
+
+
+def test_an_interrupt_keeps_what_was_written_marked_incomplete(tmp_path):
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        with staged_directory(out) as stage:
+            write_text("data", stage / "timeseries.nc")
+            raise KeyboardInterrupt
+    assert is_incomplete(out) and (out / "timeseries.nc").read_text() == "data"
+    assert "interrupted" in (out / INCOMPLETE).read_text()
+    # interrupted before writing anything: the old directory stays as it was
+    with pytest.raises(KeyboardInterrupt):
+        with staged_directory(out, force=True):
+            raise KeyboardInterrupt
+    assert sorted(p.name for p in out.iterdir()) == [INCOMPLETE, "timeseries.nc"]
+    assert _hidden(tmp_path) == []
+
+
+def test_atomic_path_leaves_no_temporary(tmp_path):
+    target = tmp_path / "a.txt"
+    target.write_text("old")
+    with pytest.raises(ValueError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise ValueError
+    assert target.read_text() == "old" and _hidden(tmp_path) == []
+
+
+def test_a_file_on_the_path_is_one_storage_error(tmp_path):
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(StorageError, match="cannot create .*notes.txt/run: a folder on its "
+                       "path is a file") as info:
+        with staged_directory(tmp_path / "notes.txt" / "run"):
+            pass
+    assert isinstance(info.value, OSError) and info.value.exit_status == 74
+
+
+def test_a_full_disk_names_the_final_path(tmp_path, monkeypatch):
+    import errno
+
+    out = tmp_path / "run"
+
+    def full(*_a, **_k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(StorageError) as info:
+        with staged_directory(out) as stage:
+            with atomic_path(stage / "timeseries.nc") as tmp:
+                monkeypatch.setattr(os, "replace", full)
+                tmp.write_text("x")
+    monkeypatch.undo()
+    assert str(info.value) == (f"cannot write {out}/timeseries.nc: the disk is full: free "
+                               "space or write elsewhere")
+    assert not out.exists() and _hidden(tmp_path) == []
+
+
+def test_signals_are_held_back_while_temporaries_move(handlers):
+    with pytest.raises(Interrupted) as info:
+        with deferred_signals():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)
+            reached = True  # the signal did not cut the block short
+    assert reached and info.value.exit_status == 143
+
+
+def test_sigterm_while_writing_leaves_no_temporary(tmp_path):
+    script = textwrap.dedent(f"""
+        import time
+        from pathlib import Path
+        from quadswarm.errors import install_signal_handlers
+        from quadswarm.results import atomic_path, staged_directory, write_text
+        install_signal_handlers()
+        with staged_directory(Path({str(tmp_path / 'run')!r})) as stage:
+            write_text("data", stage / "metrics.json")
+            with atomic_path(stage / "timeseries.nc") as tmp:
+                tmp.write_text("half")
+                print("writing", flush=True)
+                time.sleep(60)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "writing"
+    p.send_signal(signal.SIGTERM)
+    p.wait(timeout=30)
+    out = tmp_path / "run"
+    assert sorted(x.name for x in out.iterdir()) == [INCOMPLETE, "metrics.json"]
+    assert _hidden(tmp_path) == [] and _hidden(out) == []
+
+
+def test_write_run_refuses_an_occupied_directory_and_replaces_it_with_force(tmp_path):
+    result = api.run("paper-s1", duration_s=0.5)
+    out = tmp_path / "run"
+    _old_run(out)
+    with pytest.raises(InputError, match="already exists and is not empty"):
+        api.write_run(result, out, plots=False)
+    files = api.write_run(result, out, plots=False, force=True)
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "scenario.yaml",
+                                                     "timeseries.nc"]
+    assert sorted(files) == sorted(out.iterdir())
+
+
+# --- the command line and the interrupted-run contract ---------------------------------------
+
+
+def _main(argv, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return cli.main(argv)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def test_cli_force_leaves_no_stale_files(tmp_path, monkeypatch, capsys):
+    _old_run(tmp_path / "out")
+    status = _main(["run", "paper-s1", "--duration", "0.5", "--no-plots", "--out", "out",
+                    "--force"], monkeypatch, tmp_path)
+    assert status == 0, capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "metrics.json", "scenario.yaml", "timeseries.nc"]
+    assert _hidden(tmp_path) == []
+
+
+def _interrupted_simulate(real):
+    """A simulate() that behaves as the interruptible loop promises: history so far kept,
+    status ``interrupted``."""
+    def simulate(setup):
+        sim = real(setup)
+        sim.status = sim.dataset.attrs["status"] = "interrupted"
+        sim.message = sim.dataset.attrs["message"] = "interrupted at t = 0.5 s"
+        return sim
+    return simulate
+
+
+def test_cli_writes_an_interrupted_run_marked_incomplete(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(api, "simulate", _interrupted_simulate(api.simulate))
+    status = _main(["run", "paper-s1", "--duration", "0.5", "--out", "out"], monkeypatch,
+                   tmp_path)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 130 and len(err) == 1
+    assert err[0].startswith("quadswarm: interrupted: paper-s1 / abrinftsmc: interrupted at")
+    out = tmp_path / "out"
+    assert is_incomplete(out) and not list(out.glob("*.png"))
+    assert json.loads((out / "metrics.json").read_text())["status"] == "interrupted"
+    with xr.open_dataset(out / "timeseries.nc") as ds:
+        assert ds.attrs["status"] == "interrupted" and ds.sizes["time"] == 51
+
+
+def test_cli_compare_stops_after_an_interrupted_run(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(api, "simulate", _interrupted_simulate(api.simulate))
+    status = _main(["compare", "paper-s1", "--controllers", "abrinftsmc,pid", "--no-plots",
+                    "--out", "out"], monkeypatch, tmp_path)
+    err = capsys.readouterr().err
+    assert status == 130, err
+    out = tmp_path / "out"
+    assert is_incomplete(out) and is_incomplete(out / "abrinftsmc")
+    assert not (out / "pid").exists()  # the second run did not start
+
+
+def test_cli_interrupt_before_anything_was_computed(tmp_path, monkeypatch, capsys):
+    def interrupted(_setup):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(api, "simulate", interrupted)
+    _old_run(tmp_path / "out")
+    status = _main(["run", "paper-s1", "--out", "out", "--force"], monkeypatch, tmp_path)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 130 and err == ["quadswarm: interrupted: interrupted; out: left as it was"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["pcfsmc", "wind.png"]
+    assert _hidden(tmp_path) == []
