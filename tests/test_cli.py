@@ -76,3 +76,36 @@ def test_malformed_yaml_and_existing_output(tmp_path):
     r = cli("run", "paper-s1", "--out", str(out), "--duration", "1")
     assert r.returncode == 2 and "--force" in r.stderr
     assert (out / "metrics.json").read_text() == "precious"
+
+
+def pym(*args):
+    env = {**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "100"}
+    return subprocess.run([sys.executable, "-m", "quadswarm", *args], capture_output=True,
+                          text=True, env=env, timeout=600)
+
+
+def test_version_help_and_python_m():
+    from quadswarm.results import package_version
+
+    r = pym("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"quadswarm {package_version()}"
+    top = pym("-h")
+    assert top.returncode == 0 and "--version" in top.stdout
+    for command in ("run", "compare", "reproduce"):
+        assert command in top.stdout
+    h = pym("run", "-h")
+    assert h.returncode == 0
+    assert "Simulated time [s]" in h.stdout  # units survive (no markup swallows "[s]")
+    assert "[default: plots]" in h.stdout and "runs/<scenario>-<controller>" in h.stdout
+    assert "<bool>" not in h.stdout and "│" not in h.stdout
+    assert max(map(len, h.stdout.splitlines())) <= 100
+    assert "[default: reproduction]" in pym("reproduce", "--help").stdout
+
+
+@pytest.mark.parametrize("args", [("run", "paper-s1", "--bogus"), ("run",), ("nope",)])
+def test_usage_errors_are_one_line(args):
+    r = pym(*args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("quadswarm: error: "), r.stderr
+    assert "-h)" in lines[0] and "│" not in r.stderr

@@ -245,3 +245,13 @@ def test_cli_interrupt_before_anything_was_computed(tmp_path, monkeypatch, capsy
     assert status == 130 and err == ["quadswarm: interrupted: interrupted; out: left as it was"]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["pcfsmc", "wind.png"]
     assert _hidden(tmp_path) == []
+
+
+def test_the_largest_seed_is_stored_exactly(tmp_path):
+    from quadswarm.config import MAX_SEED
+
+    result = api.run("paper-s1", duration_s=0.05, seed=MAX_SEED)
+    api.write_run(result, tmp_path / "run", plots=False)
+    with xr.open_dataset(tmp_path / "run" / "timeseries.nc") as ds:
+        assert int(ds.attrs["seed"]) == MAX_SEED and ds.attrs["seed"].dtype == "int64"
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["seed"] == MAX_SEED
