@@ -300,6 +300,8 @@ class Scenario(_Model):
                 spec.options_model.model_validate_json(_json(values), strict=True)
             except ValidationError as exc:
                 problems.append(_describe(exc, f"controller_options.{name}"))
+            except TypeError as exc:
+                problems.append(f"controller_options.{name}: {exc}")
         if problems:
             raise ValueError("; ".join(dict.fromkeys(problems)))
         return self
@@ -331,7 +333,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a preset by name or a YAML file by path; :class:`ScenarioError` on bad input."""
     text, source = _read_source(str(name_or_path))
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader
+        data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader, stricter
     except _Refused as exc:
         raise ScenarioError(f"{source}: {exc}") from None
     except yaml.YAMLError as exc:
@@ -371,13 +373,15 @@ def _validate(data: dict[str, Any], source: str) -> Scenario:
         return Scenario.model_validate_json(_json(data), strict=True)
     except ValidationError as exc:
         raise ScenarioError(f"{source}: {_describe(exc)}") from None
+    except TypeError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
 
 
 def _json(data: Any) -> str:
     try:
         return json.dumps(data, default=_json_default)
     except (TypeError, ValueError) as exc:  # a non-scalar mapping key, a recursive structure
-        raise ScenarioError(f"not a scenario: {exc}") from None
+        raise TypeError(f"not a scenario: {exc}") from None
 
 
 def _json_default(obj: Any) -> Any:
