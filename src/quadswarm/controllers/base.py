@@ -69,9 +69,10 @@ class ControllerError(ValueError):
 
 
 class ControllerOptions(BaseModel):
-    """Base of every controller's options model: unknown keys are refused."""
+    """Base of every controller's options model: unknown keys are refused, and so are NaN
+    and infinite numbers."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class Command(NamedTuple):
