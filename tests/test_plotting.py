@@ -187,7 +187,7 @@ def test_single_instant(func):
 
 
 def test_time_subsampling():
-    idx = plotting._time_index(10_001, 2000)
+    idx = plotting.time_index(10_001, 2000)
     assert idx.size <= 2001
     assert idx[0] == 0 and idx[-1] == 10_000
     ds = synthetic(paper_triangle(), n_time=5001)

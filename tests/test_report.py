@@ -5,8 +5,8 @@ import re
 import pytest
 
 from quadswarm.config import load_scenario
-from quadswarm.report import markdown_to_html, write_report
 from quadswarm.study import compare
+from quadswarm.study.report import markdown_to_html, write_report
 
 
 @pytest.fixture(scope="module")

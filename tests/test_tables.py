@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from quadswarm import tables as T
+from quadswarm.study import tables as T
 
 DIVERGED_MSG = ("diverged at t = 1.5980 s: agent 3: tilt beyond the limit; history kept up "
                 "to t = 1.5900 s")

@@ -37,10 +37,14 @@ from .graph import adjacent_pairs
 from .results import atomic_path
 
 __all__ = [
+    "LEADER_STYLE",
     "LEGEND_MAX_AGENTS",
     "MAX_POINTS",
     "MIN_POINTS",
     "PANEL_POINT_BUDGET",
+    "POLYGON_COLOR",
+    "Agents",
+    "error_inset",
     "fig_attitudes",
     "fig_controls",
     "fig_distances",
@@ -50,7 +54,13 @@ __all__ = [
     "fig_positions",
     "fig_velocities",
     "fig_wind",
+    "finite",
+    "formation_data",
+    "limits_3d",
+    "new_figure",
     "plot_run",
+    "subsample",
+    "time_index",
 ]
 
 MAX_POINTS = 2000
@@ -66,20 +76,22 @@ LEGEND_MAX_AGENTS = 10
 """Above this many followers: no per-agent legend, thin colormapped lines."""
 
 _TIME_LABEL = "time [s]"
-_LEADER_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
-_POLYGON_COLOR = "0.35"
+LEADER_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
+"""Line style of the virtual leader (black dashed)."""
+POLYGON_COLOR = "0.35"
+"""Colour of the formation polygons of the snapshots."""
 
 
-# --- helpers --------------------------------------------------------------------------------
+# --- helpers (the public ones are shared with quadswarm.study) ---------------------------------
 
 
-def _finite(a: np.ndarray) -> np.ndarray:
+def finite(a: np.ndarray) -> np.ndarray:
     """Float copy of ``a`` with non-finite entries replaced by NaN (drawn as gaps)."""
     a = np.asarray(a, dtype=float)
     return np.where(np.isfinite(a), a, np.nan)
 
 
-def _time_index(n_time: int, max_points: int) -> np.ndarray:
+def time_index(n_time: int, max_points: int) -> np.ndarray:
     """Uniform-stride indices of at most ~``max_points`` instants, first and last included."""
     if n_time == 0:
         return np.zeros(0, dtype=int)
@@ -95,12 +107,14 @@ def _points_per_line(max_points: int, n_lines: int) -> int:
     return max(MIN_POINTS, min(int(max_points), PANEL_POINT_BUDGET // max(n_lines, 1)))
 
 
-def _subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
+def subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
+    """``ds`` at uniformly strided instants: at most ``max_points`` per line, fewer with many
+    agents (the panel point budget); ``ds`` itself when it is short enough."""
     n = ds.sizes.get("time", 0)
     per_line = _points_per_line(max_points, ds.sizes.get("agent", 1))
     if n <= per_line:
         return ds
-    return ds.isel(time=_time_index(n, per_line))
+    return ds.isel(time=time_index(n, per_line))
 
 
 def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
@@ -114,7 +128,8 @@ def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
     return text
 
 
-def _new_figure(figsize: tuple[float, float], title: str) -> Figure:
+def new_figure(figsize: tuple[float, float], title: str) -> Figure:
+    """A constrained-layout figure [inches] on its own Agg canvas (no pyplot state)."""
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     fig.suptitle(title)
@@ -122,7 +137,7 @@ def _new_figure(figsize: tuple[float, float], title: str) -> Figure:
 
 
 def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, list[Axes]]:
-    fig = _new_figure((8.5, 1.0 + row_height * nrows), title)
+    fig = new_figure((8.5, 1.0 + row_height * nrows), title)
     axes = list(fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0])
     for ax in axes:
         ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -130,7 +145,7 @@ def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, l
     return fig, axes
 
 
-class _Agents:
+class Agents:
     """Labels, colours and line drawing for the followers of a dataset."""
 
     def __init__(self, ds: xr.Dataset) -> None:
@@ -148,7 +163,7 @@ class _Agents:
 
     def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str = "-") -> None:
         """Draw one line per agent; ``y`` is (T, N)."""
-        y = _finite(y)
+        y = finite(y)
         if self.many:
             seg = np.empty((self.n, t.size, 2))
             seg[..., 0] = t
@@ -173,7 +188,7 @@ class _Agents:
 
 
 def _leader_handle() -> Line2D:
-    return Line2D([], [], label="Leader", **_LEADER_STYLE)
+    return Line2D([], [], label="Leader", **LEADER_STYLE)
 
 
 def _axes_legend(ax: Axes, handles: Sequence[Line2D]) -> None:
@@ -208,7 +223,7 @@ def _series(
 
     ``leader`` is drawn black dashed, ``ref`` (a per-agent reference) dotted in agent colours.
     """
-    agents = _Agents(ds)
+    agents = Agents(ds)
     t = np.asarray(ds["time"].values, dtype=float)
     fig, axes = _stacked(len(panels), _title(ds, base, title), row_height)
     has_leader = False
@@ -217,7 +232,7 @@ def _series(
         if ref is not None:
             agents.lines(ax, t, ref, linestyle=":")
         if leader is not None:
-            ax.plot(t, _finite(leader), **_LEADER_STYLE)
+            ax.plot(t, finite(leader), **LEADER_STYLE)
             has_leader = True
         ax.set_ylabel(ylabel)
     handles = agents.handles() + ([_leader_handle()] if has_leader else []) + list(extra_handles)
@@ -248,7 +263,7 @@ def fig_positions(
     matplotlib.figure.Figure
         Three stacked axes sharing the time axis.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     pos, lead = d["position"], d["leader_position"]
     panels = [(f"{a} [m]", pos.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"]
     return _series(d, base="Positions", title=title, panels=panels)
@@ -261,7 +276,7 @@ def fig_velocities(
 
     Parameters are those of :func:`fig_positions`; returns three stacked axes.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     vel, lead = d["velocity"], d["leader_velocity"]
     panels = [
         (f"$v_{a}$ [m/s]", vel.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"
@@ -276,7 +291,7 @@ def fig_attitudes(
 
     Parameters are those of :func:`fig_positions`; returns three stacked axes.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     att, des = np.rad2deg(d["attitude"]), np.rad2deg(d["desired_attitude"])
     symbols = {"phi": r"$\phi$", "theta": r"$\theta$", "psi": r"$\psi$"}
     panels = [
@@ -300,7 +315,7 @@ def fig_controls(
 
     Parameters are those of :func:`fig_positions`; returns four stacked axes.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     u = d["control"]
     labels = {
         "thrust": "$u_z$ [N]",
@@ -324,8 +339,8 @@ def fig_wind(ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_
     Only meaningful when the run has wind (otherwise every line is zero). Parameters are those
     of :func:`fig_positions`; returns four stacked axes.
     """
-    d = _subsample(ds, max_points)
-    w = _finite(d["wind"].transpose("time", "agent", "axis").values)
+    d = subsample(ds, max_points)
+    w = finite(d["wind"].transpose("time", "agent", "axis").values)
     panels = [("$|W|$ [m/s]", np.linalg.norm(w, axis=-1), None, None)]
     panels += [(f"$W_{a}$ [m/s]", w[:, :, k], None, None) for k, a in enumerate("xyz")]
     return _series(d, base="Wind speed", title=title, panels=panels, row_height=1.7)
@@ -360,20 +375,20 @@ def fig_formation_errors(
         t0, t1 = (float(v) for v in zoom)
         if not t1 > t0:
             raise ValueError(f"zoom must be (t0, t1) with t1 > t0, got {zoom!r}")
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     err = d["formation_error"]
     panels = [(f"$e_{a}$ [m]", err.sel(axis=a).values, None, None) for a in "xyz"]
     fig = _series(d, base="Formation errors", title=title, panels=panels)
     if zoom is None:
         return fig
-    agents = _Agents(ds)
+    agents = Agents(ds)
     for ax, a in zip(fig.axes, "xyz", strict=True):
         error_inset(ax, ds, a, (t0, t1), agents, max_points)
     return fig
 
 
 def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
-                agents: _Agents, max_points: int = MAX_POINTS) -> Axes:
+                agents: Agents, max_points: int = MAX_POINTS) -> Axes:
     """Inset of ``ax`` magnifying the formation error on ``axis`` over the window ``zoom``.
 
     Uses the full-resolution data inside the window (itself subsampled to ``max_points``),
@@ -386,7 +401,7 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
         t0, t1 = max(t0, t_full[0]), min(t1, t_full[-1])
     sel = np.flatnonzero((t_full >= t0) & (t_full <= t1)) if t1 > t0 else np.array([], int)
     lo, hi = ax.get_ylim()
-    level = _finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
+    level = finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
     high = (level is not None and np.isfinite(level).any()
             and np.nanmedian(level) > 0.5 * (lo + hi))
     inset = ax.inset_axes((0.5, 0.07 if high else 0.45, 0.47, 0.47))
@@ -397,8 +412,8 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
         inset.text(0.5, 0.5, "no data in the zoom window", transform=inset.transAxes,
                    ha="center", va="center", fontsize="x-small", color="0.4")
         return inset
-    window = _subsample(ds[["formation_error"]].isel(time=sel), max_points)
-    y = _finite(window["formation_error"].sel(axis=axis).values)
+    window = subsample(ds[["formation_error"]].isel(time=sel), max_points)
+    y = finite(window["formation_error"].sel(axis=axis).values)
     agents.lines(inset, np.asarray(window["time"].values, dtype=float), y)
     if np.isfinite(y).any():
         lo, hi = np.nanmin(y), np.nanmax(y)
@@ -419,13 +434,13 @@ def fig_distances(
     Parameters are those of :func:`fig_positions`; returns two stacked axes (the upper one
     says so when there are no adjacent pairs, e.g. a single follower).
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     t = np.asarray(d["time"].values, dtype=float)
-    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
-    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    pos = finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = finite(d["leader_position"].transpose("time", "axis").values)
     off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
     names = [str(a) for a in d["agent"].values]
-    agents = _Agents(d)
+    agents = Agents(d)
     fig, (ax_adj, ax_lead) = _stacked(2, _title(d, "Inter-agent distances", title), 2.6)
     t_span = (t[0], t[-1]) if t.size else (0.0, 1.0)
 
@@ -485,17 +500,17 @@ def _snapshot_index(n_time: int, snapshots: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_time - 1, snapshots).round().astype(int))
 
 
-def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
+def formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
     """Trajectories (subsampled) and snapshot positions/segments (full resolution)."""
-    d = _subsample(ds, max_points)
-    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
-    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    d = subsample(ds, max_points)
+    pos = finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = finite(d["leader_position"].transpose("time", "axis").values)
     off = np.asarray(ds["formation_offset"].transpose("agent", "axis").values, dtype=float)
     pairs = adjacent_pairs(off)
     idx = _snapshot_index(ds.sizes.get("time", 0), snapshots)
     snap = ds[["position", "leader_position"]].isel(time=idx)
-    snap_pos = _finite(snap["position"].transpose("time", "agent", "axis").values)
-    snap_lead = _finite(snap["leader_position"].transpose("time", "axis").values)
+    snap_pos = finite(snap["position"].transpose("time", "agent", "axis").values)
+    snap_lead = finite(snap["leader_position"].transpose("time", "axis").values)
     if pairs:
         i, j = (np.array(p) for p in zip(*pairs, strict=True))
         seg = np.stack([snap_pos[:, i], snap_pos[:, j]], axis=2)  # (S, P, 2, 3)
@@ -511,14 +526,14 @@ def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
     }
 
 
-def _formation_handles(agents: _Agents, n_snap: int) -> list[Line2D]:
+def _formation_handles(agents: Agents, n_snap: int) -> list[Line2D]:
     handles = agents.handles() + [_leader_handle()]
     if n_snap:
         handles.append(
             Line2D(
                 [],
                 [],
-                color=_POLYGON_COLOR,
+                color=POLYGON_COLOR,
                 marker="o",
                 ms=4,
                 lw=1.0,
@@ -528,7 +543,7 @@ def _formation_handles(agents: _Agents, n_snap: int) -> list[Line2D]:
     return handles
 
 
-def _limits(*arrays: np.ndarray) -> np.ndarray | None:
+def limits_3d(*arrays: np.ndarray) -> np.ndarray | None:
     """(3, 2) min/max per axis over point arrays ``(..., 3)``, with a 5 % margin."""
     pts = np.concatenate([a.reshape(-1, 3) for a in arrays])
     pts = pts[np.isfinite(pts).all(axis=1)]
@@ -566,9 +581,9 @@ def fig_formation_3d(
     matplotlib.figure.Figure
         One 3-D axes.
     """
-    agents = _Agents(ds)
-    f = _formation_data(ds, snapshots, max_points)
-    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (3-D)", title))
+    agents = Agents(ds)
+    f = formation_data(ds, snapshots, max_points)
+    fig = new_figure((8.5, 6.5), _title(ds, "Formation trajectories (3-D)", title))
     ax = fig.add_subplot(projection="3d")
     pos, lead = f["pos"], f["lead"]
     if agents.many:
@@ -578,11 +593,11 @@ def fig_formation_3d(
     else:
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], pos[:, k, 2], color=agents.colors[k], lw=agents.lw)
-    ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **_LEADER_STYLE)
+    ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **LEADER_STYLE)
     for s, t_s in enumerate(f["snap_t"]):
         if f["seg"].shape[1]:
             ax.add_collection3d(
-                Line3DCollection(f["seg"][s], colors=_POLYGON_COLOR, linewidths=1.0)
+                Line3DCollection(f["seg"][s], colors=POLYGON_COLOR, linewidths=1.0)
             )
         p = f["snap_pos"][s]
         ax.scatter(
@@ -592,7 +607,7 @@ def fig_formation_3d(
         ax.scatter([lx], [ly], [lz], c="k", marker="*", s=50, depthshade=False)
         if np.isfinite([lx, ly, lz]).all():
             ax.text(lx, ly, lz, f"  t = {t_s:.3g} s", fontsize="x-small")
-    lim = _limits(pos, lead[:, None, :], f["snap_pos"])
+    lim = limits_3d(pos, lead[:, None, :], f["snap_pos"])
     if lim is not None:
         ax.set_xlim(*lim[0])
         ax.set_ylim(*lim[1])
@@ -621,9 +636,9 @@ def fig_formation_top(
     Same content and parameters as :func:`fig_formation_3d`, drawn with equal axis scales;
     returns one axes.
     """
-    agents = _Agents(ds)
-    f = _formation_data(ds, snapshots, max_points)
-    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (top view)", title))
+    agents = Agents(ds)
+    f = formation_data(ds, snapshots, max_points)
+    fig = new_figure((8.5, 6.5), _title(ds, "Formation trajectories (top view)", title))
     ax = fig.add_subplot()
     pos, lead = f["pos"], f["lead"]
     if agents.many:
@@ -632,11 +647,11 @@ def fig_formation_top(
     else:
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], color=agents.colors[k], lw=agents.lw)
-    ax.plot(lead[:, 0], lead[:, 1], **_LEADER_STYLE)
+    ax.plot(lead[:, 0], lead[:, 1], **LEADER_STYLE)
     for s, t_s in enumerate(f["snap_t"]):
         if f["seg"].shape[1]:
             ax.add_collection(
-                LineCollection(f["seg"][s][..., :2], colors=_POLYGON_COLOR, linewidths=1.0)
+                LineCollection(f["seg"][s][..., :2], colors=POLYGON_COLOR, linewidths=1.0)
             )
         p = f["snap_pos"][s]
         ax.scatter(p[:, 0], p[:, 1], c=agents.colors, s=6 if agents.many else 18, zorder=3)

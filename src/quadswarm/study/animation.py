@@ -27,9 +27,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from PIL import Image
 
-from .graph import adjacent_pairs
-from .plotting import LEGEND_MAX_AGENTS, _Agents, _finite, _time_index
-from .results import atomic_path
+from ..graph import adjacent_pairs
+from ..plotting import LEGEND_MAX_AGENTS, Agents, finite, time_index
+from ..results import atomic_path
 
 __all__ = ["MAX_FRAMES", "animate", "frame_index", "has_ffmpeg", "write_animation"]
 
@@ -139,12 +139,12 @@ def animate(
         raise ValueError("cannot animate a run without samples")
 
     t = np.asarray(ds["time"].values, dtype=float)
-    pos = _finite(ds["position"].transpose("time", "agent", "axis").values)
-    lead = _finite(ds["leader_position"].transpose("time", "axis").values)
+    pos = finite(ds["position"].transpose("time", "agent", "axis").values)
+    lead = finite(ds["leader_position"].transpose("time", "axis").values)
     off = np.asarray(ds["formation_offset"].transpose("agent", "axis").values, dtype=float)
     pairs = adjacent_pairs(off)
     frames = frame_index(n_time, max_frames)
-    agents = _Agents(ds)
+    agents = Agents(ds)
     many = agents.n > LEGEND_MAX_AGENTS
     speed = (t[-1] - t[0]) / max(frames.size / fps, 1e-9) if frames.size > 1 else 1.0
 
@@ -179,7 +179,7 @@ def animate(
                         fontsize="small")
 
     z = pos[:, :, 2]
-    keep = _time_index(n_time, 1000)  # the static altitude lines need no full resolution
+    keep = time_index(n_time, 1000)  # the static altitude lines need no full resolution
     if many:
         zk = z[keep]
         ax_z.fill_between(t[keep], np.nanmin(zk, axis=1), np.nanmax(zk, axis=1), color="C0",

@@ -1,4 +1,4 @@
-"""A single self-contained ``report.html`` of one or more comparisons (:mod:`quadswarm.study`).
+"""A single self-contained ``report.html`` of one or more comparisons (:func:`compare`).
 
 Everything is in the one file: images (PNG figures and the GIF animation) are embedded as
 base64 ``data:`` URIs, the style sheet is inline, there is no script and no external reference,
@@ -32,45 +32,20 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from .results import package_version, write_text
+from ..results import package_version, write_text
+from .claims import PAPER_FIGURES, PAPER_TABLES, PROPOSED, claims
 from .tables import (
-    NOT_AVAILABLE,
-    NOT_SETTLED,
-    Table,
     baseline_wins_text,
-    format_value,
     status_text,
     to_html,
     wins,
 )
 
-__all__ = ["CLAIM_DISTANCE_TOL_M", "markdown_to_html", "render_report", "write_report"]
+__all__ = ["markdown_to_html", "render_report", "write_report"]
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 """The source tree (an editable install); ``docs/`` is looked up there."""
 
-CLAIM_DISTANCE_TOL_M = 0.05
-"""A distance "holds" its target when it stays within this many metres after the transient."""
-
-PROPOSED = "abrinftsmc"
-BASELINES_PAPER = ("pcfsmc", "drfc")
-
-# Paper figure numbers per scenario: (figure kind, controller or None for the proposed method)
-_PAPER_FIGURES: dict[str, dict[str, Any]] = {
-    "paper-s1": {
-        "history": {"positions": 3, "velocities": 4, "attitudes": 5, "controls": 6},
-        "formation": {"abrinftsmc": 7, "pcfsmc": 8, "drfc": 9},
-        "errors": {"abrinftsmc": 10, "pcfsmc": 11, "drfc": 12},
-    },
-    "paper-s2": {
-        "history": {"wind": 13, "positions": 14, "velocities": 15, "attitudes": 16,
-                    "controls": 17},
-        "formation": {"abrinftsmc": 18, "pcfsmc": 19, "drfc": 20},
-        "errors": {"abrinftsmc": 21, "pcfsmc": 22, "drfc": 23},
-    },
-}
-_PAPER_TABLES = {"paper-s1": {"settling_time": 2, "rmse": 3},
-                 "paper-s2": {"settling_time": 4, "rmse": 5}}
 _RUN_FIGURES = [
     ("positions.png", "Positions", "positions"),
     ("velocities.png", "Velocities", "velocities"),
@@ -287,173 +262,6 @@ def markdown_to_html(text: str, base: Path | None = None, heading_offset: int = 
     return "\n".join(out)
 
 
-# --- claims ---------------------------------------------------------------------------------
-
-
-def _verdict(kind: str, text: str) -> str:
-    return f'<span class="verdict-{kind}">{_e(text)}</span>'
-
-
-def _mean(values: Sequence[float | None]) -> float | None:
-    vals = [v for v in values if v is not None]
-    return sum(vals) / len(vals) if vals else None
-
-
-def _others_text(runs, exclude: str) -> str:
-    return ", ".join(f"{n} {status_text(r.metrics)}" for n, r in runs.items() if n != exclude)
-
-
-def _restricted(table: Table, keep: Sequence[str]) -> Table:
-    """``table`` with only the rows of ``keep``."""
-    from dataclasses import replace
-
-    return replace(table, rows=tuple(r for r in table.rows if r.controller in keep))
-
-
-def _claims(c) -> list[tuple[str, str, str, str]]:
-    """(claim, the paper says, our numbers (HTML), verdict (HTML)) for one comparison.
-
-    Verdicts are against the paper's baselines (PCFSMC, DRFC) where they are in the
-    comparison, else against every other controller; the numbers list every controller, so
-    that a column won by any other controller (PID included) is named.
-    """
-    runs = c.runs
-    name = c.scenario.name
-    in_paper = name in _PAPER_TABLES
-    suffix = "" if in_paper else " (no counterpart in the paper)"
-    others = [b for b in runs if b != PROPOSED]
-    rivals = [b for b in others if b in BASELINES_PAPER] or others
-    rivals_text = ", ".join(rivals)
-    if PROPOSED not in runs:
-        return [("all claims" + suffix, "ABRINFTSMC outperforms PCFSMC and DRFC",
-                 "abrinftsmc is not part of this comparison",
-                 _verdict("untestable", "not testable"))]
-    prop = runs[PROPOSED]
-    if not prop.ok:
-        more = _others_text(runs, PROPOSED)
-        return [("all claims" + suffix, "ABRINFTSMC reaches and keeps the formation, "
-                 "more accurately than the baselines",
-                 f"abrinftsmc {_e(status_text(prop.metrics))}: {_e(prop.message)}"
-                 + (f"; the others: {_e(more)}" if more else ""),
-                 _verdict("no", "does not hold here (abrinftsmc diverged)"))]
-    rows: list[tuple[str, str, str, str]] = []
-    if not others:
-        rows.append(("comparison", "ABRINFTSMC beats the baselines",
-                     "no other controller in this comparison",
-                     _verdict("untestable", "not testable")))
-
-    tables: Mapping[str, Table] = c.tables
-    tab = _PAPER_TABLES.get(name, {})
-    st_ref = f" (Table {tab['settling_time']})" if tab else ""
-    rm_ref = f" (Table {tab['rmse']}; window unstated)" if tab else ""
-    claim_text = {
-        "settling_time": ("faster convergence", "“lower convergence times for all errors "
-                          f"than the PCFSMC and DRFC controllers”{st_ref}"),
-        "rmse": ("lower RMSE", "“lower RMSE values compared to the PCFSMC and DRFC "
-                 f"controllers”{rm_ref}"),
-        "rmse_after_transient": ("lower RMSE after the transient",
-                                 "(the same claim, over the window after the transient)"),
-    }
-    if others:
-        for key, (claim, says) in claim_text.items():
-            t = tables[key]
-            verdict_ws = wins(_restricted(t, [PROPOSED, *rivals]), PROPOSED)
-            v_lost = [w for w in verdict_ws if not w.reference_wins]
-            ws = wins(t, PROPOSED)
-            lost = [w for w in ws if not w.reference_wins]
-            won = len(verdict_ws) - len(v_lost)
-            detail = f"abrinftsmc best against {rivals_text} in {won} of {len(t.columns)} columns"
-            if len(verdict_ws) < len(t.columns):
-                detail += (f" ({len(t.columns) - len(verdict_ws)} columns without a comparable "
-                           "value)")
-            if lost:
-                parts = []
-                for w in lost:
-                    if w.reference_value is not None:
-                        ref = format_value(w.reference_value, t.digits)
-                    else:
-                        ref = NOT_SETTLED if t.kind == "settling_time" else NOT_AVAILABLE
-                    parts.append(f"{w.column}: {', '.join(w.best)} "
-                                 f"{format_value(w.best_value, t.digits)} vs {ref}")
-                detail += "; another controller wins in " + "; ".join(parts)
-            elif ws:
-                detail += f"; best of all {len(runs)} controllers in every compared column"
-            if not verdict_ws:
-                verdict = _verdict("untestable", "not testable (no comparable values)")
-            elif not v_lost:
-                verdict = _verdict("holds", "holds")
-            elif won:
-                verdict = _verdict("partly", "holds partly")
-            else:
-                verdict = _verdict("no", "does not hold")
-            rows.append((claim + suffix, says, _e(detail), verdict))
-
-    # the baselines' altitude error never returns to zero (scenario 1), ABRINFTSMC's does
-    ra, st = tables["rmse_after_transient"], tables["settling_time"]
-    z_cols = [k for k, (_, ax) in enumerate(ra.agents_axes) if ax == "z"]
-    if others and z_cols:
-        parts: list[str] = []
-        stats: dict[str, tuple[float | None, int]] = {}
-        for r_ra, r_st in zip(ra.rows, st.rows, strict=True):
-            if not r_ra.ok:
-                status = status_text({"status": r_ra.status, "message": r_ra.message})
-                parts.append(f"{r_ra.controller}: {status}")
-                continue
-            mean_z = _mean([r_ra.values[k] for k in z_cols])
-            unsettled = sum(r_st.values[k] is None for k in z_cols)
-            stats[r_ra.controller] = (mean_z, unsettled)
-            parts.append(f"{r_ra.controller}: mean RMSE of e_z after the transient "
-                         f"{format_value(mean_z) if mean_z is not None else NOT_AVAILABLE} m, "
-                         f"e_z did not settle for {unsettled} of {len(z_cols)} agents")
-        prop_z, prop_unsettled = stats.get(PROPOSED, (None, 0))
-        rival_stats = [stats[b] for b in rivals if b in stats]
-        rivals_stay = bool(rival_stats) and all(u > 0 for _, u in rival_stats)
-        prop_lower = prop_z is not None and all(z is not None and z > prop_z
-                                                for z, _ in rival_stats)
-        if prop_z is None or not rival_stats:
-            verdict = _verdict("untestable", "not testable (no comparable values after the "
-                                             "transient)")
-        elif rivals_stay and prop_unsettled == 0 and prop_lower:
-            verdict = _verdict("holds", "holds")
-        elif prop_unsettled == 0 and prop_lower:
-            verdict = _verdict("partly", f"holds partly (some of {rivals_text} settle in z)")
-        else:
-            verdict = _verdict("no", "does not hold")
-        rows.append(("altitude error" + suffix,
-                     "“the altitude formation errors of the PCFSMC and DRFC control methods "
-                     "never reach zero”; ABRINFTSMC “maintains these errors at the zero origin”",
-                     _e("; ".join(parts)), verdict))
-
-    # distances converge to 3 m and 1.73 m and stay there
-    m = prop.metrics
-    adj, lead = m.get("adjacent_distance_m") or {}, m.get("leader_distance_m") or {}
-    parts = []
-    for ctrl, r in runs.items():
-        if not r.ok:
-            parts.append(f"{ctrl}: {status_text(r.metrics)}")
-            continue
-        a = (r.metrics.get("adjacent_distance_m") or {}).get("max_abs_error_after_transient")
-        b = (r.metrics.get("leader_distance_m") or {}).get("max_abs_error_after_transient")
-        parts.append(f"{ctrl}: max |d − d*| after the transient "
-                     f"{format_value(a) if a is not None else NOT_AVAILABLE} m (adjacent), "
-                     f"{format_value(b) if b is not None else NOT_AVAILABLE} m (leader)")
-    worst = [v for v in (adj.get("max_abs_error_after_transient"),
-                         lead.get("max_abs_error_after_transient")) if v is not None]
-    if len(worst) < 2:
-        verdict = _verdict("untestable", "not testable (no samples after the transient)")
-    elif max(worst) <= CLAIM_DISTANCE_TOL_M:
-        verdict = _verdict("holds", f"holds for abrinftsmc (within {CLAIM_DISTANCE_TOL_M:g} m)")
-    else:
-        verdict = _verdict("no", f"does not hold (beyond {CLAIM_DISTANCE_TOL_M:g} m)")
-    target_adj, target_lead = adj.get("target"), lead.get("target")
-    targets = (f"{target_adj:.3g} m and {target_lead:.3g} m"
-               if target_adj is not None and target_lead is not None else "their targets")
-    rows.append(("formation kept" + suffix, "adjacent and leader distances “converge rapidly "
-                 "to their desired values of 3 meters and 1.73 meters … and remain constant” "
-                 f"(here {targets})", _e("; ".join(parts)), verdict))
-    return rows
-
-
 # --- sections -------------------------------------------------------------------------------
 
 
@@ -475,9 +283,9 @@ def _summary(comparisons) -> str:
     out.append("<table><thead><tr><th>scenario</th><th>claim</th><th>the paper says</th>"
                "<th>our numbers</th><th>verdict</th></tr></thead><tbody>")
     for c in comparisons:
-        claims = _claims(c)
-        for k, (claim, says, ours, verdict) in enumerate(claims):
-            first = (f'<th rowspan="{len(claims)}"><a href="#{_slug(c.scenario.name)}">'
+        rows = claims(c)
+        for k, (claim, says, ours, verdict) in enumerate(rows):
+            first = (f'<th rowspan="{len(rows)}"><a href="#{_slug(c.scenario.name)}">'
                      f"{_e(c.scenario.name)}</a></th>" if k == 0 else "")
             out.append(f"<tr>{first}<td>{_e(claim)}</td><td>{_e(says)}</td><td>{ours}</td>"
                        f"<td>{verdict}</td></tr>")
@@ -495,7 +303,7 @@ def _summary(comparisons) -> str:
 
 
 def _paper_ref(scenario: str, kind: str, key: str) -> str:
-    num = _PAPER_FIGURES.get(scenario, {}).get(kind, {}).get(key)
+    num = PAPER_FIGURES.get(scenario, {}).get(kind, {}).get(key)
     return f" (cf. paper Fig. {num})" if num else ""
 
 
@@ -518,7 +326,7 @@ def _scenario_section(c) -> str:
                    "to the divergence.</p>")
 
     out.append(f'<h3 id="{sid}-tables">Tables</h3>')
-    paper_tables = _PAPER_TABLES.get(sc.name, {})
+    paper_tables = PAPER_TABLES.get(sc.name, {})
     for key, table in c.tables.items():
         ref = paper_tables.get("rmse" if key.startswith("rmse") else key)
         if ref:
@@ -576,7 +384,7 @@ def _scenario_section(c) -> str:
 
 
 def _paper_figs(scenario: str, kind: str, runs, panel: str = "") -> str:
-    nums = [(ctrl, _PAPER_FIGURES.get(scenario, {}).get(kind, {}).get(ctrl)) for ctrl in runs]
+    nums = [(ctrl, PAPER_FIGURES.get(scenario, {}).get(kind, {}).get(ctrl)) for ctrl in runs]
     nums = [(ctrl, n) for ctrl, n in nums if n]
     if not nums:
         return ""
@@ -621,8 +429,8 @@ def _preset_comments(name: str) -> list[str]:
 
 
 def _defaults_section(comparisons) -> str:
-    from .controllers import REGISTRY
-    from .controllers.abrinftsmc import LITERAL_OPTIONS, ABRINFTSMCOptions
+    from ..controllers import REGISTRY
+    from ..controllers.abrinftsmc import LITERAL_OPTIONS, ABRINFTSMCOptions
 
     out = ['<h2 id="defaults">Defaults chosen where the paper is silent</h2>',
            "<h3>ABRINFTSMC options (<code>ABRINFTSMCOptions</code>)</h3>",
@@ -668,7 +476,7 @@ def _defaults_section(comparisons) -> str:
 
 
 def _baselines_section(comparisons, baselines_doc: Path | None) -> str:
-    from .controllers import REGISTRY
+    from ..controllers import REGISTRY
 
     out = ['<h2 id="baselines">How the baselines were reconstructed and tuned</h2>']
     path = baselines_doc if baselines_doc is not None else ROOT / "docs" / "baselines.md"

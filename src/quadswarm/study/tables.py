@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from .results import write_text
+from ..results import write_text
 
 __all__ = [
     "DIVERGED",

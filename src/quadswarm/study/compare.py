@@ -1,0 +1,335 @@
+"""Controller comparisons on one scenario.
+
+:func:`compare` flies several controllers on the *identical* scenario, the fair protocol of the
+paper's comparison: the same seed, plant, parameter uncertainty, disturbance realization,
+sampling and duration (each run is :func:`quadswarm.run` of the same :class:`Scenario`, only
+the controller name differs). It writes::
+
+    out_dir/
+      <controller>/                   one folder per run (quadswarm.write_run + its figures)
+      settling_time.{csv,md,tex}      paper Tables 2 / 4
+      rmse.{csv,md,tex}               paper Tables 3 / 5, whole run
+      rmse_after_transient.{csv,md,tex}
+      compare_formation.png           3-D and top view per controller (figs 7-9, 18-20)
+      compare_errors.png              formation errors with zoomed inset (figs 10a-12a, 21a-23a)
+      compare_distances.png           adjacent / leader distances (figs 10b-12b, 21b-23b)
+      compare_overlay.png             all controllers on one axis: |e_i| and e_z per agent
+      animation.gif                   (``animation=True``) formation flight of the first run
+      comparison.json                 statuses, timings, files, provenance
+
+A run that diverges is part of the result, not an error: its folder is written, its table rows
+say "diverged at t = … s" and the figures show its truncated history.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+from matplotlib.figure import Figure
+
+from ..api import RunResult, run, write_run
+from ..config import Scenario, load_scenario
+from ..plotting import plot_run
+from ..results import atomic_path, package_version, write_json
+from .claims import STUDY_CONTROLLERS
+from .figures import (
+    fig_compare_distances,
+    fig_compare_errors,
+    fig_compare_formation,
+    fig_compare_overlay,
+)
+from .tables import Table, status_text, tables_for, write_table
+
+__all__ = ["ComparisonResult", "Progress", "compare", "default_controllers", "resolve_controllers"]
+
+FIGURE_DPI = 110
+"""Resolution of the comparison figures."""
+
+RUN_FIGURE_DPI = 95
+"""Resolution of every run's figure set (there are many of them in the report)."""
+
+Progress = bool | Callable[[str], None] | None
+"""``None``/``False``: silent; ``True``: a rich progress bar on stderr; a callable: called
+with a short description after each completed step."""
+
+
+def default_controllers() -> tuple[str, ...]:
+    """Those of :data:`STUDY_CONTROLLERS` that are registered now."""
+    from ..controllers import REGISTRY
+
+    return tuple(c for c in STUDY_CONTROLLERS if c in REGISTRY)
+
+
+def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, ...]:
+    """Validated controller names, in order, without duplicates.
+
+    ``None``: :func:`default_controllers`; a string is split at commas. Raises
+    :class:`ValueError` (one line, listing the known names) for an unknown name or an empty
+    list.
+    """
+    from ..controllers import get_controller
+
+    if controllers is None:
+        names = list(default_controllers())
+    elif isinstance(controllers, str):
+        names = [c.strip() for c in controllers.split(",") if c.strip()]
+    else:
+        names = [str(c).strip() for c in controllers]
+    if not names:
+        raise ValueError("no controllers to compare")
+    out: list[str] = []
+    for name in names:
+        get_controller(name)  # ValueError for an unknown name
+        if name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+@dataclass
+class ComparisonResult:
+    """All runs of one scenario and what :func:`compare` wrote from them."""
+
+    scenario: Scenario
+    out_dir: Path
+    runs: dict[str, RunResult]
+    """Controller → its run (dataset and metrics in memory), in table order."""
+    tables: dict[str, Table]
+    """``settling_time``, ``rmse``, ``rmse_after_transient``."""
+    zoom: tuple[float, float] | None
+    figures: dict[str, Path] = field(default_factory=dict)
+    """Comparison figures: ``formation``, ``errors``, ``distances``, ``overlay``."""
+    run_figures: dict[str, list[Path]] = field(default_factory=dict)
+    """Controller → the PNG files of :func:`quadswarm.plotting.plot_run`."""
+    animation: Path | None = None
+    files: list[Path] = field(default_factory=list)
+    timings_s: dict[str, float] = field(default_factory=dict)
+    """Wall-clock seconds: ``simulate``, ``write``, ``plots``, ``tables``, ``animation``,
+    ``total``."""
+
+    @property
+    def controllers(self) -> list[str]:
+        """Controller names in table order."""
+        return list(self.runs)
+
+    @property
+    def metrics(self) -> dict[str, dict[str, Any]]:
+        """Controller → metrics dict."""
+        return {name: r.metrics for name, r in self.runs.items()}
+
+
+# --- progress -------------------------------------------------------------------------------
+
+
+class _Bar:
+    """A rich progress bar on stderr, used as a ``progress`` callable."""
+
+    def __init__(self, total: int, description: str) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        self._progress = Progress(
+            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TimeElapsedColumn(), console=Console(stderr=True), transient=False,
+        )
+        self._task = self._progress.add_task(description, total=total)
+        self._progress.start()
+
+    def __call__(self, text: str) -> None:
+        self._progress.update(self._task, advance=1, description=text)
+
+    def close(self) -> None:
+        self._progress.stop()
+
+
+def _n_steps(n_controllers: int, plots: bool, animation: bool) -> int:
+    # per controller: simulate, write; then tables; comparison figures; animation
+    return 2 * n_controllers + 1 + int(plots) + int(plots and animation)
+
+
+# --- compare --------------------------------------------------------------------------------
+
+
+def compare(
+    scenario: Scenario | str | Path,
+    controllers: Sequence[str] | str | None,
+    out_dir: str | Path,
+    *,
+    plots: bool = True,
+    progress: Progress = None,
+    zoom: tuple[float, float] | None = None,
+    animation: bool = False,
+) -> ComparisonResult:
+    """Fly every controller on the identical scenario and write runs, tables and figures.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or Path
+        The scenario object, or a preset name / YAML path (:func:`quadswarm.load_scenario`).
+    controllers : sequence of str, str or None
+        Controller names (a string is split at commas); ``None``: :func:`default_controllers`.
+    out_dir : path
+        Output folder (created; existing files of the same names are replaced atomically).
+    plots : bool
+        Write the per-run figures and the comparison figures.
+    progress : bool or callable, optional
+        See :data:`Progress`.
+    zoom : (t0, t1), optional
+        Window [s] of the formation-error insets; default ``(transient_s, duration_s)``
+        (none when the run is not longer than the transient).
+    animation : bool
+        Also write ``animation.gif`` (and ``.mp4`` where ffmpeg exists) of the first run.
+
+    Returns
+    -------
+    ComparisonResult
+
+    Raises
+    ------
+    ValueError
+        Unknown scenario or controller (:class:`quadswarm.ScenarioError` is a ValueError),
+        or a bad ``zoom``.
+    """
+    t_start = time.perf_counter()
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    names = resolve_controllers(controllers)
+    zoom = _zoom(sc, zoom)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    own_bar = None
+    if progress is True:
+        own_bar = _Bar(_n_steps(len(names), plots, animation), f"{sc.name}: starting")
+        report: Callable[[str], None] = own_bar
+    elif callable(progress):
+        report = progress
+    else:
+        def report(_text: str) -> None:
+            return None
+
+    timings = dict.fromkeys(("simulate", "write", "plots", "tables", "animation"), 0.0)
+    runs: dict[str, RunResult] = {}
+    run_figures: dict[str, list[Path]] = {}
+    files: list[Path] = []
+    try:
+        for name in names:
+            t0 = time.perf_counter()
+            result = run(sc, controller=name)
+            timings["simulate"] += time.perf_counter() - t0
+            runs[name] = result
+            report(f"{sc.name} / {name}: simulated ({result.status})")
+            t0 = time.perf_counter()
+            files += write_run(result, out / name, plots=False)
+            timings["write"] += time.perf_counter() - t0
+            if plots:
+                t0 = time.perf_counter()
+                figs = plot_run(result.dataset, out / name, zoom=_clip(zoom, result.dataset),
+                                dpi=RUN_FIGURE_DPI)
+                timings["plots"] += time.perf_counter() - t0
+                run_figures[name] = figs
+                files += figs
+            report(f"{sc.name} / {name}: written")
+
+        t0 = time.perf_counter()
+        metrics = {name: r.metrics for name, r in runs.items()}
+        tables = tables_for(metrics, sc.name)
+        for stem, table in tables.items():
+            files += write_table(table, out, stem)
+        timings["tables"] = time.perf_counter() - t0
+        report(f"{sc.name}: tables written")
+
+        figures: dict[str, Path] = {}
+        if plots:
+            t0 = time.perf_counter()
+            datasets = {name: r.dataset for name, r in runs.items()}
+            for key, make in (
+                ("formation", lambda: fig_compare_formation(datasets, title_prefix=sc.name)),
+                ("errors", lambda: fig_compare_errors(datasets, zoom, title_prefix=sc.name)),
+                ("distances", lambda: fig_compare_distances(datasets, title_prefix=sc.name)),
+                ("overlay", lambda: fig_compare_overlay(datasets, zoom, title_prefix=sc.name)),
+            ):
+                figures[key] = _save(make(), out / f"compare_{key}.png")
+                files.append(figures[key])
+            timings["plots"] += time.perf_counter() - t0
+            report(f"{sc.name}: comparison figures written")
+
+        anim_path = None
+        if plots and animation:
+            from .animation import write_animation
+
+            t0 = time.perf_counter()
+            first = names[0]
+            written = write_animation(runs[first].dataset, out, stem="animation")
+            anim_path = written[0]
+            files += written
+            timings["animation"] = time.perf_counter() - t0
+            report(f"{sc.name}: animation of {first} written")
+    finally:
+        if own_bar is not None:
+            own_bar.close()
+
+    timings["total"] = time.perf_counter() - t_start
+    result = ComparisonResult(sc, out, runs, tables, zoom, figures, run_figures, anim_path,
+                              files, timings)
+    files.append(write_json(_summary(result), out / "comparison.json"))
+    return result
+
+
+def _zoom(sc: Scenario, zoom: tuple[float, float] | None) -> tuple[float, float] | None:
+    if zoom is not None:
+        t0, t1 = (float(v) for v in zoom)
+        if not t1 > t0:
+            raise ValueError(f"zoom must be (t0, t1) with t1 > t0, got {zoom!r}")
+        return (t0, t1)
+    t0, t1 = float(sc.metrics.transient_s), float(sc.duration_s)
+    return (t0, t1) if t1 > t0 else None
+
+
+def _clip(zoom: tuple[float, float] | None, ds: xr.Dataset) -> tuple[float, float] | None:
+    """``zoom`` as given when the run reaches into it (the figure clips it), else ``None``."""
+    if zoom is None or ds.sizes.get("time", 0) < 2:
+        return None
+    return zoom if float(ds.time[-1]) > zoom[0] else None
+
+
+def _save(fig: Figure, target: Path, dpi: int = FIGURE_DPI) -> Path:
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    return target
+
+
+def _summary(c: ComparisonResult) -> dict[str, Any]:
+    return {
+        "scenario": c.scenario.name,
+        "controllers": c.controllers,
+        "seed": c.scenario.seed,
+        "duration_s": c.scenario.duration_s,
+        "dt_s": c.scenario.dt_s,
+        "zoom_s": list(c.zoom) if c.zoom else None,
+        "runs": {
+            name: {
+                "status": r.status,
+                "status_text": status_text(r.metrics),
+                "message": r.message,
+                "wall_time_s": r.wall_time_s,
+                "real_time_factor": r.real_time_factor,
+            }
+            for name, r in c.runs.items()
+        },
+        "timings_s": c.timings_s,
+        "files": [str(p.relative_to(c.out_dir)) if p.is_relative_to(c.out_dir) else str(p)
+                  for p in c.files],
+        "quadswarm_version": package_version(),
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
