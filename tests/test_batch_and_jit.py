@@ -22,7 +22,7 @@ def test_batch_equals_single_runs_run_for_run():
     for seed, b in zip(seeds, batch, strict=True):
         single = qs.run(sc, seed=seed)
         assert b.status == single.status and b.dataset.attrs["seed"] == seed
-        for var in ("position", "attitude", "control", "wind", "controller_state"):
+        for var in ("position", "attitude", "thrust", "torque", "wind", "controller_state"):
             np.testing.assert_array_equal(b.dataset[var].values, single.dataset[var].values)
     # the draws really differ between seeds
     assert not np.array_equal(batch[0].dataset.position.values, batch[1].dataset.position.values)

@@ -34,7 +34,8 @@ def test_run_writes_dataset_metrics_and_figures(tmp_path):
     assert (out / "scenario.yaml").read_text().count("seed: 4") == 1
     ds = xr.open_dataset(out / "timeseries.nc")
     assert ds.attrs["seed"] == 4 and ds.attrs["controller"] == "abrinftsmc"
-    assert {"position", "velocity", "attitude", "desired_attitude", "control", "rotor_speed",
+    assert {"position", "velocity", "attitude", "desired_attitude", "thrust", "torque",
+            "rotor_speed",
             "formation_error", "wind", "controller_state"} <= set(ds.data_vars)
     ds.close()
     for png in ("positions", "velocities", "attitudes", "controls", "formation_3d",

@@ -79,7 +79,8 @@ def test_short_run_shapes_and_finiteness(name, runs):
     assert ds.sizes["agent"] == N_AGENTS and ds.sizes["time"] >= 2
     for var in ("position", "velocity", "formation_error", "consensus_error"):
         assert ds[var].dims == ("time", "agent", "axis")
-    assert ds["control"].dims == ("time", "agent", "input")
+    assert ds["thrust"].dims == ("time", "agent")
+    assert ds["torque"].dims == ("time", "agent", "angle")
     assert ds["desired_attitude"].dims == ("time", "agent", "angle")
     cs = ds["controller_state"]
     assert cs.dims == ("time", "agent", "controller_var")
@@ -91,7 +92,7 @@ def test_short_run_shapes_and_finiteness(name, runs):
     if name != "open-loop":
         # a feedback controller that is dispatched commands thrust from the first instant
         assert r.ok, r.message
-        assert np.all(ds["control"].sel(input="thrust").isel(time=0).values > 0)
+        assert np.all(ds["thrust"].isel(time=0).values > 0)
 
 
 # --- the shared blocks (controllers.common) ----------------------------------------------------
@@ -117,12 +118,11 @@ def test_thrust_and_torque_caps_are_kept(name, scenario):
     commanded); the caps are well below what paper-s1's start asks for (71 N, 159 N m)."""
     caps = {"thrust_max_N": 30.0, "torque_max_Nm": [1.0, 1.5, 0.2]}
     r = simulate(build_setup(scenario.with_changes(controller_options={name: caps}), name))
-    u = r.dataset["control"]
-    assert float(u.sel(input="thrust").max()) <= 30.0
-    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)  # the cap is reached
-    for axis, cap in zip(("tau_phi", "tau_theta", "tau_psi"), caps["torque_max_Nm"],
-                         strict=True):
-        assert float(abs(u.sel(input=axis)).max()) <= cap
+    thrust, torque = r.dataset["thrust"], r.dataset["torque"]
+    assert float(thrust.max()) <= 30.0
+    assert float(thrust.max()) == pytest.approx(30.0)  # the cap is reached
+    for angle, cap in zip(("phi", "theta", "psi"), caps["torque_max_Nm"], strict=True):
+        assert float(abs(torque.sel(angle=angle)).max()) <= cap
 
 
 def _abrinftsmc(scenario, **options):
@@ -135,13 +135,13 @@ def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
     assert not o.anti_windup and o.thrust_max_N is None and o.torque_max_Nm is None
     default = _abrinftsmc(scenario).dataset
     off = _abrinftsmc(scenario, anti_windup=False, thrust_max_N=None, torque_max_Nm=None).dataset
-    for var in ("position", "control", "controller_state"):
+    for var in ("position", "thrust", "torque", "controller_state"):
         np.testing.assert_array_equal(default[var].values, off[var].values)
     # with every guard and cap off nothing is ever limited, so anti-windup changes nothing
     free = {"vertical_accel_floor_mps2": None, "tilt_max_deg": None}
     a = _abrinftsmc(scenario, **free).dataset
     b = _abrinftsmc(scenario, anti_windup=True, **free).dataset
-    for var in ("position", "control", "controller_state"):
+    for var in ("position", "thrust", "torque", "controller_state"):
         np.testing.assert_array_equal(a[var].values, b[var].values)
 
 

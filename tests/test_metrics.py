@@ -4,13 +4,23 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from scipy.optimize import brentq
 
 from quadswarm import graph
-from quadswarm.metrics import compute_metrics, rmse, settling_time, total_variation_rate
+from quadswarm.metrics import (
+    METRICS_SCHEMA_VERSION,
+    Metrics,
+    compute_metrics,
+    metrics_json_schema,
+    rmse,
+    settling_time,
+    total_variation_rate,
+)
 from quadswarm.results import build_dataset
 
 DT = 0.01
@@ -146,7 +156,8 @@ def test_total_variation_rate_sine():
 # --- compute_metrics ------------------------------------------------------------------------
 
 TOP_KEYS = {
-    "scenario", "controller", "status", "message", "duration_s", "dt_s", "seed", "wall_time_s",
+    "schema_version", "scenario", "controller", "status", "message", "duration_s", "dt_s",
+    "seed", "wall_time_s",
     "settling_time_s", "settling_definition", "rmse_m", "rmse_after_transient_m", "transient_s",
     "adjacent_distance_m", "leader_distance_m", "peak", "chattering",
 }  # fmt: skip
@@ -219,6 +230,8 @@ def triangle_metrics():
 def test_compute_metrics_schema(triangle_metrics):
     _, _, _, m = triangle_metrics
     assert set(m) == TOP_KEYS
+    assert m["schema_version"] == METRICS_SCHEMA_VERSION
+    Metrics.model_validate(m)  # the published model accepts what compute_metrics returns
     json.dumps(m, allow_nan=False)
     assert plain_json_types(m)
     assert (m["scenario"], m["controller"], m["status"]) == ("synthetic", "abrinftsmc", "ok")
@@ -379,3 +392,18 @@ def test_compute_metrics_options_passed_through():
     peak = compute_metrics(ds, reference="peak")
     assert "max_t" in peak["settling_definition"]
     assert peak["settling_time_s"]["1"]["x"] == compute_metrics(ds)["settling_time_s"]["1"]["x"]
+
+
+def test_metrics_model_rejects_what_the_schema_does_not_allow(triangle_metrics):
+    m = dict(triangle_metrics[3])
+    with pytest.raises(ValidationError):
+        Metrics.model_validate({**m, "unexpected_key": 1})
+    with pytest.raises(ValidationError):
+        Metrics.model_validate({k: v for k, v in m.items() if k != "schema_version"})
+
+
+def test_shipped_json_schema_is_the_generated_one():
+    shipped = Path(__file__).resolve().parents[1] / "docs" / "metrics.schema.json"
+    assert json.loads(shipped.read_text()) == json.loads(json.dumps(metrics_json_schema())), (
+        "docs/metrics.schema.json is stale: run python tools/metrics_schema.py")
+    assert set(metrics_json_schema()["required"]) == TOP_KEYS

@@ -16,14 +16,14 @@ def test_free_fall_is_exact_for_rk4():
     res = simulate(build_setup(open_loop(1.0, 0.01, z0=10.0)))
     assert res.ok
     t = res.dataset.time.values
-    z = res.dataset.position.sel(agent="1", axis="z").values
+    z = res.dataset.position.sel(agent=1, axis="z").values
     np.testing.assert_allclose(z, 10.0 - 0.5 * 9.81 * t**2, atol=1e-10)
 
 
 def test_hover_trim_holds_position():
     res = simulate(build_setup(open_loop(5.0, 0.001, hover_trim=True, record_period_s=0.1,
                                          drag=True, friction=True, gyroscopic=True)))
-    pos = res.dataset.position.sel(agent="1").values
+    pos = res.dataset.position.sel(agent=1).values
     np.testing.assert_allclose(pos - pos[0], 0.0, atol=1e-9)
 
 

@@ -2,7 +2,11 @@
 
 import math
 import re
+import shutil
+import subprocess
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from quadswarm.study import tables as T
@@ -54,22 +58,56 @@ def test_columns_and_rows(tables):
 def test_settling_csv_is_exact(tables):
     assert T.to_csv(tables["settling_time"]) == (
         "controller,status,e_x1,e_y1,e_z1,e_x2,e_y2,e_z2\n"
-        "abrinftsmc,ok,2.48,2.5,2.53,1,did not settle,3\n"
-        "my_ctrl,ok,5,did not settle,1.25,4,7.5,3\n"
-        "lit,diverged at t = 1.598 s,diverged,diverged,diverged,diverged,diverged,diverged\n"
+        "abrinftsmc,ok,2.48,2.5,2.53,1.0,,3.0\n"
+        "my_ctrl,ok,5.0,,1.25,4.0,7.5,3.0\n"
+        "lit,diverged at t = 1.598 s,,,,,,\n"
     )
 
 
 def test_rmse_csv_is_exact(tables):
     assert T.to_csv(tables["rmse"]) == (
         "controller,status,e_x1,e_y1,e_z1,e_x2,e_y2,e_z2\n"
-        "abrinftsmc,ok,0.5,0.25,1.2e-05,0.125,2,0.3\n"
+        "abrinftsmc,ok,0.5,0.25,1.2e-05,0.125,2.0,0.3\n"
         "my_ctrl,ok,0.75,0.2,0.5,0.25,1.5,0.3\n"
-        "lit,diverged at t = 1.598 s,diverged,diverged,diverged,diverged,diverged,diverged\n"
+        "lit,diverged at t = 1.598 s,,,,,,\n"
     )
     after = T.to_csv(tables["rmse_after_transient"])
-    assert "abrinftsmc,ok,0.002,0.001,0.003,0.004,n/a,0.005\n" in after
-    assert "my_ctrl,ok,0.01,n/a,0.02,0.03,0.04,0.05\n" in after  # NaN in → marker out
+    assert "abrinftsmc,ok,0.002,0.001,0.003,0.004,,0.005\n" in after
+    assert "my_ctrl,ok,0.01,,0.02,0.03,0.04,0.05\n" in after  # NaN in → empty cell out
+
+
+@pytest.mark.parametrize("kind", ["settling_time", "rmse", "rmse_after_transient"])
+def test_wide_csv_reads_numeric(tables, kind, tmp_path):
+    path = T.write_table(tables[kind], tmp_path)[0]
+    df = pd.read_csv(path)
+    assert list(df.columns[:2]) == ["controller", "status"]
+    for col in df.columns[2:]:
+        assert pd.api.types.is_float_dtype(df[col]), col
+    assert df.loc[df.controller == "lit", df.columns[2:]].isna().all(axis=None)
+
+
+def test_tidy_table_rows_dtypes_and_flags(tables, tmp_path):
+    tidy = T.tidy_frame(tables, "hand_made")
+    assert len(tidy) == 3 * 3 * 6  # metrics x controllers x (agent, axis)
+    paths = T.write_tidy(tidy, tmp_path)
+    assert [p.name for p in paths] == ["tables.csv", "tables.parquet"]
+    plain = pd.read_csv(paths[0])
+    for col in ("value", "diverged_at_s"):
+        assert pd.api.types.is_float_dtype(plain[col]), col
+    assert pd.api.types.is_integer_dtype(plain["agent"])
+    assert pd.api.types.is_bool_dtype(plain["settled"]) and pd.api.types.is_bool_dtype(
+        plain["best"])
+    for back in (T.read_tidy(paths[0]), T.read_tidy(paths[1])):
+        pd.testing.assert_frame_equal(back, tidy)
+    row = tidy.set_index(["controller", "metric", "agent", "axis"])
+    assert row.loc[("abrinftsmc", "settling_time", 2, "y")].pipe(
+        lambda r: math.isnan(r.value) and not r.settled)
+    assert row.loc[("abrinftsmc", "rmse", 2, "y")].pipe(lambda r: r.value == 2.0
+                                                        and not r.settled)
+    assert row.loc[("my_ctrl", "settling_time", 1, "z")].pipe(lambda r: r.best and r.settled)
+    lit = tidy[tidy.controller == "lit"]
+    assert lit.value.isna().all() and np.allclose(lit.diverged_at_s, 1.598)
+    assert set(tidy.unit) == {"s", "m"}
 
 
 def test_best_values(tables):
@@ -89,7 +127,7 @@ def test_best_values(tables):
 
 
 def test_markdown_bold_and_markers(tables):
-    md = T.to_markdown(tables["settling_time"])
+    md = re.sub(r" +", " ", T.to_markdown(tables["settling_time"]))
     assert "| abrinftsmc | ok | **2.48** | **2.50** | 2.53 | **1.00** | did not settle | " \
            "**3.00** |" in md
     assert "| my\\_ctrl | ok | 5.00 | did not settle | **1.25** | 4.00 | **7.50** | **3.00** |" \
@@ -112,17 +150,21 @@ def _balanced(tex):
 @pytest.mark.parametrize("kind", ["settling_time", "rmse", "rmse_after_transient"])
 def test_latex_looks_compilable(tables, kind):
     tex = T.to_latex(tables[kind])
-    assert tex.count(r"\begin{tabular}") == 1 and tex.rstrip().endswith(r"\end{tabular}")
+    assert tex.startswith(r"\begin{table}") and tex.rstrip().endswith(r"\end{table}")
+    assert tex.count(r"\begin{tabular}") == 1
+    assert r"\caption{" in tex and r"\label{tab:" in tex
     assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex
+    assert f"[{tables[kind].unit}]" in tex  # units in the column heads
     assert _balanced(tex)
     assert "my\\_ctrl" in tex and "my_ctrl" not in tex.replace("my\\_ctrl", "")
-    assert r"lit & \multicolumn{6}{c}{diverged at $t = 1.598$~s} \\" in tex
-    # every non-comment row has the right number of cells
-    for line in tex.splitlines():
-        if line.endswith(r"\\") and "multicolumn" not in line:
-            assert len(re.split(r"(?<!\\)&", line)) == 7, line
-    # math mode is closed in every line
-    for line in tex.splitlines():
+    # every row of the tabular has controller, agent and the three axes
+    body = tex.split(r"\midrule")[1].split(r"\bottomrule")[0]
+    rows = [line for line in body.splitlines() if line.endswith(r"\\")]
+    assert len(rows) == 3 * 2
+    for line in rows:
+        assert len(re.split(r"(?<!\\)&", line)) == 5, line
+    assert r"lit & 1 & -- & -- & -- \\" in tex
+    for line in tex.splitlines():  # math mode is closed in every line
         assert len(re.findall(r"(?<!\\)\$", line)) % 2 == 0, line
 
 
@@ -133,11 +175,25 @@ def test_latex_markers_and_bold(tables):
     assert r"\textbf{$1.20\times 10^{-5}$}" in rm
 
 
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not installed")
+def test_latex_compiles_in_a_portrait_article_without_overfull_boxes(tables, tmp_path):
+    many = {f"controller_number_{k}": METRICS["abrinftsmc"] for k in range(3)} | METRICS
+    body = "\n".join(T.to_latex(t) for t in [*tables.values(), T.settling_table(many)])
+    (tmp_path / "t.tex").write_text(
+        "\\documentclass{article}\n\\usepackage[T1]{fontenc}\n\\usepackage{booktabs}\n"
+        "\\begin{document}\n" + body + "\n\\end{document}\n")
+    r = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "t.tex"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    log = (tmp_path / "t.log").read_text(errors="replace")
+    assert r.returncode == 0, log[-2000:]
+    assert "Overfull" not in log and "Underfull \\hbox" not in log
+
+
 def test_no_nan_anywhere(tables):
     for table in tables.values():
         for text in (T.to_csv(table), T.to_markdown(table), T.to_latex(table),
                      T.to_html(table)):
-            assert "nan" not in text.lower()
+            assert "nan" not in text.lower().replace("hand_made", "")
             assert "none" not in text.lower()
 
 

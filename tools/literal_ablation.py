@@ -38,13 +38,12 @@ def main() -> None:
         late = ds.sel(time=slice(20.0, None))
         if r.ok and late.sizes["time"]:
             err = f"{float(np.abs(late.formation_error).max()) * 1e3:.1f}"
-            tau = late.control.sel(input=["tau_phi", "tau_theta"]).values
+            tau = late.torque.sel(angle=["phi", "theta"]).values
             span = float(late.time[-1] - late.time[0])
             tilt_rms = f"{np.abs(np.diff(tau, axis=0)).sum(axis=0).max() / span:.3g}"
         else:
             err = tilt_rms = "–"
-        torque = ds.control.sel(time=slice(1.0, None)).sel(input=["tau_phi", "tau_theta",
-                                                                  "tau_psi"])
+        torque = ds.torque.sel(time=slice(1.0, None))
         peak = f"{float(np.abs(torque).max()):.2f}" if torque.sizes["time"] else "–"
         status = r.status if r.ok else r.message.split(";")[0]
         print(f"| {label} | {status} | {err} | {tilt_rms} | {peak} |")

@@ -24,11 +24,24 @@ from typing import Any, Literal
 
 import numpy as np
 import xarray as xr
+from pydantic import BaseModel, ConfigDict, Field
 
 from .graph import adjacent_pairs
 from .results import ANGLES, AXES, CONTROLS
 
-__all__ = ["compute_metrics", "rmse", "settling_time", "total_variation_rate"]
+__all__ = [
+    "METRICS_SCHEMA_VERSION",
+    "Metrics",
+    "compute_metrics",
+    "metrics_json_schema",
+    "rmse",
+    "settling_time",
+    "total_variation_rate",
+]
+
+METRICS_SCHEMA_VERSION = "1.0"
+"""Version of the ``metrics.json`` schema (:class:`Metrics`); a change of a key's meaning or a
+removed key raises the major number, an added key the minor number."""
 
 Reference = Literal["initial", "peak"]
 _REFERENCES = ("initial", "peak")
@@ -157,11 +170,13 @@ def compute_metrics(
     Returns
     -------
     dict
-        Keys ``scenario, controller, status, message, duration_s, dt_s, seed, wall_time_s,
-        settling_time_s, settling_definition, rmse_m, rmse_after_transient_m, transient_s,
+        Keys ``schema_version, scenario, controller, status, message, duration_s, dt_s, seed,
+        wall_time_s, settling_time_s, settling_definition, rmse_m, rmse_after_transient_m,
+        transient_s,
         adjacent_distance_m, leader_distance_m, peak, chattering``. Per-agent entries are keyed
-        by the ``agent`` coordinate (``"1"``, ``"2"``, …) and then by axis or input. Values are
-        Python floats, ints, strings, lists, dicts or ``None`` (never NaN).
+        by the ``agent`` coordinate as a string (``"1"``, ``"2"``, …) and then by axis or input.
+        Values are Python floats, ints, strings, lists, dicts or ``None`` (never NaN). The
+        schema is :class:`Metrics` (JSON Schema: ``docs/metrics.schema.json``).
     """
     time = _check_time(ds["time"].values, ds.sizes["time"])  # raises on an empty run
     agents = [str(a) for a in ds["agent"].values]
@@ -169,7 +184,7 @@ def compute_metrics(
     pos = _array(ds["position"], ("time", "agent", "axis"), "axis", AXES)
     leader = _array(ds["leader_position"], ("time", "axis"), "axis", AXES)
     offsets = _array(ds["formation_offset"], ("agent", "axis"), "axis", AXES)
-    control = _array(ds["control"], ("time", "agent", "input"), "input", CONTROLS)
+    control = _controls(ds)
     attitude = _array(ds["attitude"], ("time", "agent", "angle"), "angle", ANGLES)
     n_time, n_agents = err.shape[:2]
     k0 = int(np.searchsorted(time, transient_s, side="left"))  # first sample with t ≥ transient
@@ -189,6 +204,7 @@ def compute_metrics(
 
     attrs = ds.attrs
     return {
+        "schema_version": METRICS_SCHEMA_VERSION,
         "scenario": str(attrs.get("scenario", "")),
         "controller": str(attrs.get("controller", "")),
         "status": str(attrs.get("status", "")),
@@ -360,6 +376,13 @@ def _array(da: xr.DataArray, dims: tuple[str, ...], label_dim: str, labels: Sequ
     return np.asarray(da.transpose(*dims).values, dtype=float)
 
 
+def _controls(ds: xr.Dataset) -> np.ndarray:
+    """(T, N, 4) inputs ``[u_z, u_φ, u_θ, u_ψ]`` [N, N m] from ``thrust`` and ``torque``."""
+    thrust = np.asarray(ds["thrust"].transpose("time", "agent").values, dtype=float)
+    torque = _array(ds["torque"], ("time", "agent", "angle"), "angle", ANGLES)
+    return np.concatenate([thrust[:, :, None], torque], axis=2)
+
+
 def _num(x: Any) -> float | None:
     """A plain float, or ``None`` for a missing or non-finite value."""
     if x is None:
@@ -376,3 +399,82 @@ def _per_agent(
         a: {k: (v if math.isfinite(v) else None) for k, v in zip(labels, row, strict=True)}
         for a, row in zip(agents, rows, strict=True)
     }
+
+
+# --- the metrics.json schema ----------------------------------------------------------------
+
+PerAxis = dict[str, float | None]
+"""Axis (``x``, ``y``, ``z``) or input name → value; ``None``: missing or not finite."""
+PerAgent = dict[str, PerAxis]
+"""Agent label (``"1"``, ``"2"``, …) → :data:`PerAxis`."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class AdjacentDistances(_Strict):
+    """Distances between adjacent followers (pairs of :func:`quadswarm.graph.adjacent_pairs`)."""
+
+    target: float | None = Field(description="mean target distance |δ_i0 − δ_j0| [m]")
+    final: list[float | None] = Field(description="distance of each pair at the last sample [m]")
+    max_abs_error_after_transient: float | None = Field(
+        description="largest |d − d*| over the pairs and the samples with t ≥ transient_s [m]")
+    pairs: list[list[str]] = Field(description="the adjacent pairs, as agent labels")
+
+
+class LeaderDistances(_Strict):
+    """Distances of the followers to the leader."""
+
+    target: float | None = Field(description="mean target distance |δ_i0| [m]")
+    final: list[float | None] = Field(description="distance of each follower at the last "
+                                                  "sample [m]")
+    max_abs_error_after_transient: float | None = Field(
+        description="largest |d − d*| over the followers and the samples with t ≥ transient_s "
+                    "[m]")
+    targets: list[float | None] | None = Field(
+        None, description="per-follower target distances [m], only when they differ")
+
+
+class Peaks(_Strict):
+    """Largest inputs and tilt over the run."""
+
+    thrust_N: float | None = Field(description="largest thrust u_z [N]")
+    torque_Nm: float | None = Field(description="largest |torque| of any channel [N m]")
+    tilt_deg: float | None = Field(description="largest tilt acos(cos φ cos θ) [deg]")
+
+
+class Metrics(_Strict):
+    """The ``metrics.json`` of a run (:func:`compute_metrics`, plus ``quadswarm_version``)."""
+
+    schema_version: str = Field(description="version of this schema (METRICS_SCHEMA_VERSION)")
+    scenario: str = Field(description="scenario name")
+    controller: str = Field(description="controller name")
+    status: str = Field(description="'ok' or 'diverged'")
+    message: str = Field(description="how the run ended")
+    duration_s: float = Field(description="time of the last recorded sample [s]")
+    dt_s: float | None = Field(description="integration step [s]")
+    seed: int | None = Field(description="random seed of the run")
+    wall_time_s: float | None = Field(description="wall-clock time of the simulation [s]")
+    settling_time_s: PerAgent = Field(description="settling time per agent and axis of the "
+                                                  "formation error [s]; null: did not settle")
+    settling_definition: str = Field(description="the settling rule, in words")
+    rmse_m: PerAgent = Field(description="RMSE of the formation error over the run [m]")
+    rmse_after_transient_m: PerAgent = Field(
+        description="RMSE of the formation error over t ≥ transient_s [m]; null: no sample")
+    transient_s: float = Field(description="start of the post-transient window [s]")
+    adjacent_distance_m: AdjacentDistances
+    leader_distance_m: LeaderDistances
+    peak: Peaks
+    chattering: dict[str, str | PerAxis] = Field(
+        description="'definition' → the rule in words; agent label → input → total variation "
+                    "rate [N/s or N m/s]")
+    quadswarm_version: str | None = Field(None, description="version of quadswarm that ran it")
+
+
+def metrics_json_schema() -> dict[str, Any]:
+    """The JSON Schema of ``metrics.json`` (shipped as ``docs/metrics.schema.json``)."""
+    schema = Metrics.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["$id"] = f"quadswarm-metrics-{METRICS_SCHEMA_VERSION}"
+    return schema

@@ -18,6 +18,7 @@ as gaps.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -31,10 +32,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
+from PIL import Image
 
 from .graph import adjacent_pairs
-from .results import atomic_path
+from .results import ANGLES, atomic_path
 
 __all__ = [
     "LEADER_STYLE",
@@ -44,6 +47,8 @@ __all__ = [
     "PANEL_POINT_BUDGET",
     "POLYGON_COLOR",
     "Agents",
+    "clip_spikes",
+    "coincide",
     "error_inset",
     "fig_attitudes",
     "fig_controls",
@@ -59,6 +64,8 @@ __all__ = [
     "limits_3d",
     "new_figure",
     "plot_run",
+    "save_png",
+    "snapshot_labels",
     "subsample",
     "time_index",
 ]
@@ -145,8 +152,21 @@ def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, l
     return fig, axes
 
 
+COINCIDE_FRACTION = 0.005
+"""Curves of all followers closer than this fraction of the panel's range are noted as
+coinciding (they would hide each other)."""
+
+_LINESTYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "h")
+
+
 class Agents:
-    """Labels, colours and line drawing for the followers of a dataset."""
+    """Labels, colours, line styles, markers and line drawing for the followers of a dataset.
+
+    With at most :data:`LEGEND_MAX_AGENTS` followers each one has its own colour, line style and
+    open marker (markers staggered along the line), so that coinciding curves stay
+    distinguishable; a panel whose curves all coincide says so (:data:`COINCIDE_FRACTION`).
+    """
 
     def __init__(self, ds: xr.Dataset) -> None:
         names = [str(a) for a in ds["agent"].values]
@@ -161,30 +181,86 @@ class Agents:
             self.range_label = ""
         self.lw = 0.5 if self.many else 1.2
 
-    def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str = "-") -> None:
-        """Draw one line per agent; ``y`` is (T, N)."""
+    def style(self, i: int, linestyle: str | None = None, markers: bool = True) -> dict:
+        """Keyword arguments of ``Axes.plot`` for follower ``i`` (few followers)."""
+        kw = {"color": self.colors[i], "lw": self.lw,
+              "ls": linestyle or _LINESTYLES[i % len(_LINESTYLES)]}
+        if markers:
+            kw |= {"marker": _MARKERS[i % len(_MARKERS)], "ms": 4.5, "mfc": "none",
+                   "mew": 0.9, "markevery": (0.03 + 0.1 * i / max(self.n, 1), 0.1)}
+        return kw
+
+    def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str | None = None, *,
+              markers: bool = True, note: bool = True, **kw) -> None:
+        """Draw one line per agent; ``y`` is (T, N); ``kw`` override the style of every line.
+
+        With ``note`` a panel whose agents' curves all coincide gets the text "curves of all
+        followers coincide".
+        """
         y = finite(y)
         if self.many:
             seg = np.empty((self.n, t.size, 2))
             seg[..., 0] = t
             seg[..., 1] = y.T
-            ax.add_collection(
-                LineCollection(seg, colors=self.colors, linewidths=self.lw, linestyles=linestyle)
-            )
+            ax.add_collection(LineCollection(seg, colors=self.colors, linewidths=self.lw,
+                                             linestyles=linestyle or "-"))
             ax.autoscale_view()
-        else:
-            for i in range(self.n):
-                ax.plot(t, y[:, i], color=self.colors[i], lw=self.lw, ls=linestyle)
+            return
+        for i in range(self.n):
+            ax.plot(t, y[:, i], **(self.style(i, linestyle, markers) | kw))
+        if note and coincide(y):
+            ax.text(0.01, 0.96, "curves of all followers coincide", transform=ax.transAxes,
+                    ha="left", va="top", fontsize="x-small", color="0.25",
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.85})
 
-    def handles(self) -> list[Line2D]:
+    def handles(self, linestyle: str | None = None, markers: bool = True) -> list[Line2D]:
         """Legend proxies: one per agent, or one for the whole colormapped range."""
         if self.many:
             mid = self.colors[self.n // 2]
             return [Line2D([], [], color=mid, lw=1.5, label=self.range_label)]
-        return [
-            Line2D([], [], color=c, lw=self.lw, label=lab)
-            for c, lab in zip(self.colors, self.labels, strict=True)
-        ]
+        return [Line2D([], [], label=lab, **(self.style(i, linestyle, markers)
+                                             | {"markevery": None}))
+                for i, lab in enumerate(self.labels)]
+
+
+def coincide(y: np.ndarray, fraction: float = COINCIDE_FRACTION) -> bool:
+    """True when the (T, N) curves of N ≥ 2 agents differ by less than ``fraction`` of their
+    range everywhere (they would be drawn on top of each other)."""
+    y = finite(y)
+    if y.ndim != 2 or y.shape[1] < 2 or not np.isfinite(y).any():
+        return False
+    span = float(np.nanmax(y) - np.nanmin(y))
+    spread = float(np.nanmax(np.nanmax(y, axis=1) - np.nanmin(y, axis=1)))
+    return spread <= fraction * span if span > 0 else True
+
+
+def clip_spikes(ax: Axes, t: np.ndarray, y: np.ndarray, unit: str, *,
+                quantile: float = 0.005, margin: float = 0.3) -> tuple[float, float] | None:
+    """Clip the y axis of ``ax`` to the bulk of ``y`` when a short spike would flatten it.
+
+    The bulk is the ``quantile`` … 1 − ``quantile`` range of all finite samples of ``y``
+    (T, N), widened by ``margin`` of its span. When the extreme samples lie beyond it by more
+    than half the span, the axis is clipped to the bulk and the peak is stated in the panel
+    ("peak 160 N m at t = 0.00 s, QUAV 2; axis clipped"). Returns the peak ``(t, value)`` or
+    ``None`` (nothing clipped).
+    """
+    y = finite(y)
+    if not np.isfinite(y).any():
+        return None
+    lo, hi = np.nanquantile(y, [quantile, 1.0 - quantile])
+    span = max(float(hi - lo), 1e-12)
+    lim = (lo - margin * span, hi + margin * span)
+    ymin, ymax = float(np.nanmin(y)), float(np.nanmax(y))
+    if ymax <= lim[1] + 0.5 * span and ymin >= lim[0] - 0.5 * span:
+        return None
+    k, i = np.unravel_index(np.nanargmax(np.abs(y)), y.shape)
+    peak = float(y[k, i])
+    ax.set_ylim(*lim)
+    agent = f", QUAV {i + 1}" if y.shape[1] > 1 else ""
+    ax.text(0.99, 0.96, f"peak {peak:.3g} {unit} at t = {t[k]:.2f} s{agent}; axis clipped",
+            transform=ax.transAxes, ha="right", va="top", fontsize="x-small", color="0.15",
+            bbox={"boxstyle": "round,pad=0.2", "fc": "#fff3d6", "ec": "0.6"})
+    return float(t[k]), peak
 
 
 def _leader_handle() -> Line2D:
@@ -218,24 +294,40 @@ def _series(
     panels: Sequence[tuple[str, np.ndarray, np.ndarray | None, np.ndarray | None]],
     extra_handles: Sequence[Line2D] = (),
     row_height: float = 2.0,
+    clip: Sequence[tuple[np.ndarray, np.ndarray, str]] | None = None,
 ) -> Figure:
     """Stacked time histories; each panel is ``(ylabel, agents (T, N), leader (T,), ref (T, N))``.
 
-    ``leader`` is drawn black dashed, ``ref`` (a per-agent reference) dotted in agent colours.
+    ``leader`` is drawn black dashed. A panel with a per-agent reference ``ref`` draws the
+    agents wide and translucent and the reference thin and dotted *on top*, so both show where
+    they coincide. ``clip`` gives per panel ``(time, full-resolution values, unit)``: the panel
+    is clipped to the bulk of the values when a spike would flatten it (:func:`clip_spikes`).
     """
     agents = Agents(ds)
     t = np.asarray(ds["time"].values, dtype=float)
     fig, axes = _stacked(len(panels), _title(ds, base, title), row_height)
-    has_leader = False
-    for ax, (ylabel, y, leader, ref) in zip(axes, panels, strict=True):
-        agents.lines(ax, t, y)
-        if ref is not None:
-            agents.lines(ax, t, ref, linestyle=":")
+    has_leader = has_ref = False
+    for k, (ax, (ylabel, y, leader, ref)) in enumerate(zip(axes, panels, strict=True)):
+        if ref is None:
+            agents.lines(ax, t, y)
+        else:
+            agents.lines(ax, t, y, lw=2.6, alpha=0.45, markers=False, note=False)
+            agents.lines(ax, t, ref, linestyle=":", lw=1.1, zorder=3, note=False)
+            has_ref = True
+            if agents.n > 1 and coincide(y) and coincide(ref):
+                ax.text(0.01, 0.96, "curves of all followers coincide", transform=ax.transAxes,
+                        ha="left", va="top", fontsize="x-small", color="0.25")
         if leader is not None:
             ax.plot(t, finite(leader), **LEADER_STYLE)
             has_leader = True
+        if clip is not None:
+            clip_spikes(ax, *clip[k])
         ax.set_ylabel(ylabel)
-    handles = agents.handles() + ([_leader_handle()] if has_leader else []) + list(extra_handles)
+    handles = agents.handles()
+    if has_ref:
+        handles += [Line2D([], [], color="0.45", lw=2.6, alpha=0.45, label="actual (wide)"),
+                    Line2D([], [], color="0.2", ls=":", lw=1.1, label="desired (dotted, on top)")]
+    handles += ([_leader_handle()] if has_leader else []) + list(extra_handles)
     _axes_legend(axes[0], handles)
     return fig
 
@@ -287,7 +379,8 @@ def fig_velocities(
 def fig_attitudes(
     ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
 ) -> Figure:
-    """Roll, pitch, yaw in degrees vs time, desired attitude η^d dotted (paper figs 5, 16).
+    """Roll, pitch, yaw in degrees vs time (wide) with the desired attitude η^d dotted on top
+    (paper figs 5, 16).
 
     Parameters are those of :func:`fig_positions`; returns three stacked axes.
     """
@@ -298,14 +391,7 @@ def fig_attitudes(
         (f"{symbols[a]} [deg]", att.sel(angle=a).values, None, des.sel(angle=a).values)
         for a in ("phi", "theta", "psi")
     ]
-    desired = Line2D([], [], color="0.3", ls=":", lw=1.2, label="desired (dotted)")
-    return _series(
-        d,
-        base="Attitudes",
-        title=title,
-        panels=panels,
-        extra_handles=[desired],
-    )
+    return _series(d, base="Attitudes", title=title, panels=panels)
 
 
 def fig_controls(
@@ -313,23 +399,25 @@ def fig_controls(
 ) -> Figure:
     """Thrust u_z [N] and torques u_φ, u_θ, u_ψ [N m] vs time (paper figs 6, 17).
 
+    A start-up spike that would flatten a panel is clipped, with its peak stated in the panel
+    (:func:`clip_spikes`, on the full-resolution data).
+
     Parameters are those of :func:`fig_positions`; returns four stacked axes.
     """
     d = subsample(ds, max_points)
-    u = d["control"]
-    labels = {
-        "thrust": "$u_z$ [N]",
-        "tau_phi": r"$u_\phi$ [N m]",
-        "tau_theta": r"$u_\theta$ [N m]",
-        "tau_psi": r"$u_\psi$ [N m]",
-    }
-    panels = [(lab, u.sel(input=k).values, None, None) for k, lab in labels.items()]
+    t_full = np.asarray(ds["time"].values, dtype=float)
+    thrust = ("$u_z$ [N]", d["thrust"].transpose("time", "agent").values,
+              ds["thrust"].transpose("time", "agent").values, "N")
+    symbols = {"phi": r"$u_\phi$", "theta": r"$u_\theta$", "psi": r"$u_\psi$"}
+    rows = [thrust] + [(f"{symbols[a]} [N m]", d["torque"].sel(angle=a).values,
+                        ds["torque"].sel(angle=a).values, "N m") for a in ANGLES]
     return _series(
         d,
         base="Control inputs",
         title=title,
-        panels=panels,
+        panels=[(label, y, None, None) for label, y, _, _ in rows],
         row_height=1.7,
+        clip=[(t_full, full, unit) for _, _, full, unit in rows],
     )
 
 
@@ -414,7 +502,7 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
         return inset
     window = subsample(ds[["formation_error"]].isel(time=sel), max_points)
     y = finite(window["formation_error"].sel(axis=axis).values)
-    agents.lines(inset, np.asarray(window["time"].values, dtype=float), y)
+    agents.lines(inset, np.asarray(window["time"].values, dtype=float), y, note=False)
     if np.isfinite(y).any():
         lo, hi = np.nanmin(y), np.nanmax(y)
         pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
@@ -543,6 +631,33 @@ def _formation_handles(agents: Agents, n_snap: int) -> list[Line2D]:
     return handles
 
 
+LABEL_MIN_DISTANCE = 0.09
+"""Snapshot labels closer than this fraction of the plotted extent are merged into one."""
+
+
+def snapshot_labels(points: np.ndarray, times: np.ndarray,
+                    extent: np.ndarray | None) -> list[tuple[int, str]]:
+    """Labels ``"t = 0, 100 s"`` of the snapshot points (S, k), merged where they would overlap.
+
+    Points closer than :data:`LABEL_MIN_DISTANCE` of ``extent`` ((k, 2) axis limits) share one
+    label at the first of them; non-finite points get none.
+    """
+    if extent is None:
+        return []
+    scale = np.maximum(extent[: points.shape[1], 1] - extent[: points.shape[1], 0], 1e-12)
+    groups: list[list[int]] = []
+    for s, p in enumerate(points):
+        if not np.isfinite(p).all():
+            continue
+        for g in groups:
+            if np.linalg.norm((p - points[g[0]]) / scale) < LABEL_MIN_DISTANCE:
+                g.append(s)
+                break
+        else:
+            groups.append([s])
+    return [(g[0], "t = " + ", ".join(f"{times[s]:.3g}" for s in g) + " s") for g in groups]
+
+
 def limits_3d(*arrays: np.ndarray) -> np.ndarray | None:
     """(3, 2) min/max per axis over point arrays ``(..., 3)``, with a 5 % margin."""
     pts = np.concatenate([a.reshape(-1, 3) for a in arrays])
@@ -594,7 +709,7 @@ def fig_formation_3d(
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], pos[:, k, 2], color=agents.colors[k], lw=agents.lw)
     ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **LEADER_STYLE)
-    for s, t_s in enumerate(f["snap_t"]):
+    for s in range(f["snap_t"].size):
         if f["seg"].shape[1]:
             ax.add_collection3d(
                 Line3DCollection(f["seg"][s], colors=POLYGON_COLOR, linewidths=1.0)
@@ -605,9 +720,15 @@ def fig_formation_3d(
         )
         lx, ly, lz = f["snap_lead"][s]
         ax.scatter([lx], [ly], [lz], c="k", marker="*", s=50, depthshade=False)
-        if np.isfinite([lx, ly, lz]).all():
-            ax.text(lx, ly, lz, f"  t = {t_s:.3g} s", fontsize="x-small")
     lim = limits_3d(pos, lead[:, None, :], f["snap_pos"])
+    # snapshot times in a column at the top left, each joined to its leader star: in a 3-D
+    # view labels beside the stars overlap wherever the path runs towards the viewer
+    proj = ax.get_proj()
+    for k, (s, text) in enumerate(snapshot_labels(f["snap_lead"], f["snap_t"], lim)):
+        x2, y2, _ = proj3d.proj_transform(*f["snap_lead"][s], proj)
+        ax.annotate(text, xy=(x2, y2), xycoords="data", xytext=(0.01, 0.98 - 0.045 * k),
+                    textcoords="axes fraction", va="top", fontsize="x-small",
+                    arrowprops={"arrowstyle": "-", "color": "0.55", "lw": 0.6})
     if lim is not None:
         ax.set_xlim(*lim[0])
         ax.set_ylim(*lim[1])
@@ -648,7 +769,7 @@ def fig_formation_top(
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], color=agents.colors[k], lw=agents.lw)
     ax.plot(lead[:, 0], lead[:, 1], **LEADER_STYLE)
-    for s, t_s in enumerate(f["snap_t"]):
+    for s in range(f["snap_t"].size):
         if f["seg"].shape[1]:
             ax.add_collection(
                 LineCollection(f["seg"][s][..., :2], colors=POLYGON_COLOR, linewidths=1.0)
@@ -657,14 +778,10 @@ def fig_formation_top(
         ax.scatter(p[:, 0], p[:, 1], c=agents.colors, s=6 if agents.many else 18, zorder=3)
         lx, ly = f["snap_lead"][s][:2]
         ax.scatter([lx], [ly], c="k", marker="*", s=50, zorder=3)
-        if np.isfinite([lx, ly]).all():
-            ax.annotate(
-                f"t = {t_s:.3g} s",
-                (lx, ly),
-                xytext=(4, 4),
-                textcoords="offset points",
-                fontsize="x-small",
-            )
+    lim = limits_3d(pos, lead[:, None, :], f["snap_pos"])
+    for s, text in snapshot_labels(f["snap_lead"][:, :2], f["snap_t"], lim):
+        ax.annotate(text, tuple(f["snap_lead"][s][:2]), xytext=(4, 4),
+                    textcoords="offset points", fontsize="x-small")
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -675,6 +792,24 @@ def fig_formation_top(
 
 
 # --- the whole set --------------------------------------------------------------------------
+
+
+PNG_COLORS = 256
+"""Palette size of the written PNG files (quantized: a third of the size, no visible loss)."""
+
+
+def save_png(fig: Figure, target: str | os.PathLike[str], dpi: int = 120) -> Path:
+    """Write ``fig`` as a palette PNG (:data:`PNG_COLORS` colours, optimized) atomically."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        small = im.convert("RGB").quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT,
+                                           dither=Image.Dither.NONE)
+    target = Path(target)
+    with atomic_path(target) as tmp:
+        small.save(tmp, format="PNG", optimize=True)
+    return target
 
 
 def _has_wind(ds: xr.Dataset) -> bool:
@@ -693,7 +828,7 @@ def plot_run(
     Files: ``positions.png``, ``velocities.png``, ``attitudes.png``, ``controls.png``,
     ``formation_3d.png``, ``formation_top.png``, ``formation_errors.png``, ``distances.png``,
     and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written atomically
-    (:func:`quadswarm.results.atomic_path`), so no half-written PNG is ever left.
+    (:func:`save_png`: palette PNG, atomic), so no half-written PNG is ever left.
 
     Parameters
     ----------
@@ -725,11 +860,4 @@ def plot_run(
     ]
     if _has_wind(ds):
         figures.append(("wind.png", lambda: fig_wind(ds)))
-    written = []
-    for name, make in figures:
-        fig = make()
-        target = out / name
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format="png", dpi=dpi)
-        written.append(target)
-    return written
+    return [save_png(make(), out / name, dpi) for name, make in figures]

@@ -6,9 +6,11 @@ The dataset layout is documented in ``docs/timeseries.md``.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
+import subprocess
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from datetime import UTC, datetime
@@ -25,6 +27,63 @@ ANGLES = ("phi", "theta", "psi")
 CONTROLS = ("thrust", "tau_phi", "tau_theta", "tau_psi")
 
 
+CONVENTIONS = "CF-1.10"
+"""The metadata conventions ``timeseries.nc`` follows."""
+
+FRAMES = {
+    "world_frame": "inertial world frame: x and y horizontal, z up (against gravity), metres",
+    "body_frame": "body frame of each quadcopter: x forward, y left, z up (along the thrust)",
+    "euler_convention": "ZYX (yaw-pitch-roll) Euler angles: body-to-world rotation "
+                        "R = Rz(psi) Ry(theta) Rx(phi) (eq 9); phi roll, theta pitch, psi yaw",
+    "rotor_layout": "X configuration: rotor 1 front-right, 2 front-left, 3 rear-left, "
+                    "4 rear-right; rotors 1 and 3 spin about body +z, 2 and 4 about -z",
+}
+"""Global attributes that fix the frames and the attitude convention of a run dataset."""
+
+# (name, dims, unit (UDUNITS), long_name) of every data variable, in dataset order
+_TAD, _TAN = ("time", "agent", "axis"), ("time", "agent", "angle")
+_VARIABLES = (
+    ("position", _TAD, "m", "follower position xi_i in the world frame"),
+    ("velocity", _TAD, "m s-1", "follower velocity nu_i in the world frame"),
+    ("attitude", _TAN, "rad", "follower Euler angles eta_i (roll, pitch, yaw)"),
+    ("attitude_rate", _TAN, "rad s-1", "time derivative of the follower Euler angles"),
+    ("desired_attitude", _TAN, "rad", "desired Euler angles eta_i^d (eq 33, before the command "
+                                      "filter)"),
+    ("thrust", ("time", "agent"), "N", "total rotor thrust u_z applied along body z"),
+    ("torque", _TAN, "N m", "body torques u_phi, u_theta, u_psi applied to the roll, pitch and "
+                            "yaw channels"),
+    ("rotor_speed", ("time", "agent", "rotor"), "rad s-1", "rotor angular speed Omega_k from "
+                                                          "the inverted mixer (eq 10)"),
+    ("formation_error", _TAD, "m", "formation error e_i = xi_i - xi_0 - delta_i0"),
+    ("consensus_error", _TAD, "m", "local consensus error e^xi_i,1 (eq 18)"),
+    ("leader_position", ("time", "axis"), "m", "virtual leader position xi_0"),
+    ("leader_velocity", ("time", "axis"), "m s-1", "virtual leader velocity nu_0"),
+    ("wind", _TAD, "m s-1", "total wind velocity at the follower (mean wind plus turbulence)"),
+    ("controller_state", ("time", "agent", "controller_var"), "1",
+     "recorded controller states (controller-defined, see controller_var)"),
+    ("formation_offset", ("agent", "axis"), "m", "desired offset delta_i0 of the follower from "
+                                                 "the leader"),
+    ("pinning", ("agent",), "1", "pinning gain b_i (the follower receives the leader's state "
+                                 "when b_i > 0)"),
+    ("edge_receiver", ("edge",), "1", "agent index i of the follower that receives the state "
+                                      "over this edge"),
+    ("edge_sender", ("edge",), "1", "agent index j of the follower whose state is sent over "
+                                    "this edge"),
+    ("edge_weight", ("edge",), "1", "adjacency weight a_ij > 0 of the edge (sender j to "
+                                    "receiver i)"),
+)
+_COORDS = {
+    "time": ("s", "time since the start of the simulation"),
+    "agent": ("1", "follower index (1-based, in the order of the scenario file)"),
+    "axis": (None, "world axis"),
+    "angle": (None, "Euler angle"),
+    "rotor": ("1", "rotor index (1 front-right, 2 front-left, 3 rear-left, 4 rear-right)"),
+    "controller_var": (None, "name of the recorded controller state"),
+}
+COMPRESSION = {"zlib": True, "complevel": 4, "shuffle": True}
+"""NetCDF encoding of every data variable (lossless)."""
+
+
 def package_version() -> str:
     """Installed quadswarm version (``0+unknown`` when run from a bare source tree)."""
     from importlib.metadata import PackageNotFoundError, version
@@ -33,6 +92,23 @@ def package_version() -> str:
         return version("quadswarm")
     except PackageNotFoundError:
         return "0+unknown"
+
+
+@functools.cache
+def source_revision() -> str:
+    """``git describe --always --dirty`` of the source tree, or ``"unknown"`` outside a checkout.
+
+    Asked once per process: an edit of the source during the process is not seen.
+    """
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        return "unknown"
+    try:
+        out = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty",
+                              "--tags"], capture_output=True, text=True, timeout=5, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
 
 
 def build_dataset(
@@ -49,8 +125,9 @@ def build_dataset(
     controller_var_names: Sequence[str],
     formation: Formation,
     attrs: Mapping[str, Any],
+    controller_var_units: Sequence[str] | None = None,
 ) -> xr.Dataset:
-    """Assemble the run dataset from recorded arrays (layout of ``docs/timeseries.md``).
+    """Assemble the CF-1.10 run dataset from recorded arrays (layout of ``docs/timeseries.md``).
 
     Parameters
     ----------
@@ -59,7 +136,7 @@ def build_dataset(
     state : (T, N, 12) array
         Plant states ``[ξ, ν, η, η̇]`` per agent (SI units, rad).
     control : (T, N, 4) array
-        Applied inputs ``[u_z, u_φ, u_θ, u_ψ]`` [N, N m].
+        Applied inputs ``[u_z, u_φ, u_θ, u_ψ]`` [N, N m]; stored as ``thrust`` and ``torque``.
     desired_attitude : (T, N, 3) array
         ``η^d`` from eq 33 [rad].
     rotor_speed : (T, N, 4) array
@@ -71,48 +148,70 @@ def build_dataset(
     controller_state : (T, N, K) array
         Recorded controller states named by ``controller_var_names``.
     formation : Formation
-        Graph and offsets; gives the formation and consensus errors (eq 18).
+        Graph and offsets; gives the formation and consensus errors (eq 18) and the edge list.
     attrs : mapping
-        Provenance attributes (strings and numbers).
+        Provenance attributes (strings and numbers); ``scenario`` and ``controller`` name the
+        title.
+    controller_var_units : sequence of str, optional
+        UDUNITS unit of each recorded controller state, stored as the coordinate
+        ``controller_var_units``; without it the states are marked controller-defined.
     """
-    agents = [str(i + 1) for i in range(formation.n_agents)]
+    n = formation.n_agents
     err = state[:, :, 0:3] - leader_position_m[:, None, :] - formation.offsets_m[None]
     # eq 18 stacked over agents (eq 19): e1 = (L + B) e, per axis.
     consensus = np.einsum("ij,tjk->tik", formation.laplacian + formation.leader_matrix, err)
-    tad = ("time", "agent", "axis")
-    tan = ("time", "agent", "angle")
-    ds = xr.Dataset(
-        {
-            "position": (tad, state[:, :, 0:3], {"units": "m"}),
-            "velocity": (tad, state[:, :, 3:6], {"units": "m/s"}),
-            "attitude": (tan, state[:, :, 6:9], {"units": "rad"}),
-            "attitude_rate": (tan, state[:, :, 9:12], {"units": "rad/s"}),
-            "desired_attitude": (tan, desired_attitude, {"units": "rad"}),
-            "control": (("time", "agent", "input"), control, {"units": "N | N m"}),
-            "rotor_speed": (("time", "agent", "rotor"), rotor_speed, {"units": "rad/s"}),
-            "formation_error": (tad, err, {"units": "m", "long_name": "xi_i - xi_0 - delta_i0"}),
-            "consensus_error": (tad, consensus, {"units": "m", "long_name": "eq 18"}),
-            "leader_position": (("time", "axis"), leader_position_m, {"units": "m"}),
-            "leader_velocity": (("time", "axis"), leader_velocity_mps, {"units": "m/s"}),
-            "wind": (tad, wind_mps, {"units": "m/s"}),
-            "controller_state": (("time", "agent", "controller_var"), controller_state),
-            "formation_offset": (("agent", "axis"), formation.offsets_m, {"units": "m"}),
-            "adjacency": (("agent", "agent_j"), formation.adjacency),
-            "pinning": (("agent",), formation.pinning),
-        },
-        coords={
-            "time": ("time", time_s, {"units": "s"}),
-            "agent": agents,
-            "agent_j": agents,
-            "axis": list(AXES),
-            "angle": list(ANGLES),
-            "input": list(CONTROLS),
-            "rotor": [1, 2, 3, 4],
-            "controller_var": np.array(list(controller_var_names), dtype=str),
-        },
-        attrs={"created_utc": datetime.now(UTC).isoformat(timespec="seconds"), **attrs},
-    )
-    return ds
+    receiver, sender = np.nonzero(formation.adjacency)
+    values = {
+        "position": state[:, :, 0:3], "velocity": state[:, :, 3:6],
+        "attitude": state[:, :, 6:9], "attitude_rate": state[:, :, 9:12],
+        "desired_attitude": desired_attitude, "thrust": control[:, :, 0],
+        "torque": control[:, :, 1:4], "rotor_speed": rotor_speed, "formation_error": err,
+        "consensus_error": consensus, "leader_position": leader_position_m,
+        "leader_velocity": leader_velocity_mps, "wind": wind_mps,
+        "controller_state": controller_state, "formation_offset": formation.offsets_m,
+        "pinning": formation.pinning, "edge_receiver": (receiver + 1).astype(np.int32),
+        "edge_sender": (sender + 1).astype(np.int32),
+        "edge_weight": formation.adjacency[receiver, sender],
+    }
+    data = {name: (dims, values[name], {"long_name": long_name, "units": unit})
+            for name, dims, unit, long_name in _VARIABLES}
+    names = np.array(list(controller_var_names), dtype=str)
+    coords = {
+        "time": np.asarray(time_s, dtype=float), "agent": np.arange(1, n + 1, dtype=np.int32),
+        "axis": list(AXES), "angle": list(ANGLES),
+        "rotor": np.arange(1, 5, dtype=np.int32), "controller_var": names,
+    }
+    coords = {k: (k, v, _coord_attrs(k)) for k, v in coords.items()}
+    if controller_var_units is not None:
+        coords["controller_var_units"] = ("controller_var",
+                                          np.array(list(controller_var_units), dtype=str),
+                                          {"long_name": "UDUNITS unit of each controller state"})
+        data["controller_state"][2]["comment"] = "units per entry: controller_var_units"
+    else:
+        data["controller_state"][2]["comment"] = (
+            "each entry in the controller's own units (see the controller's documentation); "
+            "units '1' marks them as not converted")
+    created = datetime.now(UTC).isoformat(timespec="seconds")
+    version, revision = package_version(), source_revision()
+    what = " / ".join(str(attrs[k]) for k in ("scenario", "controller") if attrs.get(k))
+    global_attrs = {
+        "Conventions": CONVENTIONS,
+        "title": f"quadswarm formation flight{': ' + what if what else ''}",
+        "source": f"quadswarm {version} (source revision {revision}), compiled RK4 simulation",
+        "history": f"{created}: simulated by quadswarm {version} (source revision {revision})",
+        "references": "L. F. C. Ccari et al., IEEE Access 12 (2024), section VI; "
+                      "docs/timeseries.md",
+        **FRAMES,
+        "created_utc": created,
+        "source_revision": revision,
+        **attrs,
+    }
+    return xr.Dataset(data, coords=coords, attrs=global_attrs)
+
+
+def _coord_attrs(name: str) -> dict[str, str]:
+    unit, long_name = _COORDS[name]
+    return {"long_name": long_name} | ({"units": unit} if unit is not None else {})
 
 
 # --- atomic files ---------------------------------------------------------------------------
@@ -143,9 +242,10 @@ def _umask() -> int:
 
 
 def write_netcdf(ds: xr.Dataset, target: str | os.PathLike[str]) -> Path:
-    """Write ``ds`` to NetCDF atomically."""
+    """Write ``ds`` to NetCDF-4 atomically, every data variable compressed (:data:`COMPRESSION`)."""
+    encoding = {name: dict(COMPRESSION) for name in ds.data_vars}
     with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp)
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
     return Path(target)
 
 

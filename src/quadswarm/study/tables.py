@@ -7,7 +7,8 @@ of the formation error, ``e_x1, e_y1, e_z1, e_x2, …`` (the paper's layout).
 Nothing is ever printed as a silent NaN:
 
 - a settling time of ``None`` (the error never stays in the band) is the marker
-  :data:`NOT_SETTLED` ("did not settle") in CSV and Markdown and "n.s." in LaTeX, with a note;
+  :data:`NOT_SETTLED` ("did not settle") in Markdown and HTML and "n.s." in LaTeX, with a note
+  (in the CSV and tidy tables: an empty cell / NaN, and ``settled`` false);
 - a missing value of a run that finished (e.g. no sample after the transient in a short run) is
   :data:`NOT_AVAILABLE` ("n/a"), with a note;
 - a diverged run keeps its row, which says "diverged at t = … s" (its values, computed on the
@@ -18,8 +19,12 @@ is the best: bold in Markdown (``**…**``), HTML (``<strong>``) and LaTeX (``\\
 :func:`wins` lists, per column, which controller is best, so that the report can say where a
 baseline beats the proposed method.
 
-Writers: :func:`to_csv`, :func:`to_markdown`, :func:`to_latex` (a booktabs ``tabular``), and
-:func:`to_html`; :func:`write_table` writes the first three atomically.
+Views: :func:`tidy_frame` (one row per scenario, controller, agent, axis and metric, numeric
+dtypes, a ``settled`` flag; written as CSV and Parquet by :func:`write_tidy`), and made from the
+same rows with pandas: :func:`wide_frame` and its CSV (:func:`to_csv`, numeric, empty cells for
+missing values), :func:`to_markdown`, :func:`to_latex` (a floating booktabs table with caption,
+label and units); :func:`to_html` for the report. :func:`write_table` writes the CSV, Markdown and
+LaTeX views atomically.
 """
 
 from __future__ import annotations
@@ -27,17 +32,20 @@ from __future__ import annotations
 import html
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from ..results import write_text
+import pandas as pd
+
+from ..results import atomic_path, write_text
 
 __all__ = [
     "DIVERGED",
     "NOT_AVAILABLE",
     "NOT_SETTLED",
+    "TIDY_COLUMNS",
     "Row",
     "Table",
     "Win",
@@ -49,16 +57,20 @@ __all__ = [
     "status_text",
     "tables_for",
     "tex_escape",
+    "tidy_frame",
     "to_csv",
     "to_html",
     "to_latex",
     "to_markdown",
+    "read_tidy",
+    "wide_frame",
     "wins",
     "write_table",
+    "write_tidy",
 ]
 
 NOT_SETTLED = "did not settle"
-"""Marker of a settling time of ``None`` (CSV, Markdown, HTML)."""
+"""Marker of a settling time of ``None`` (Markdown, HTML)."""
 
 NOT_SETTLED_TEX = "n.s."
 """The same marker in LaTeX (explained in a table note)."""
@@ -306,28 +318,6 @@ def _cell(table: Table, row: Row, k: int, missing_settling: str) -> str:
     return _fmt(v, table.digits)
 
 
-def to_csv(table: Table) -> str:
-    """CSV text: ``controller,status,e_x1,…``; markers for missing values; 6 digits."""
-    lines = [",".join(["controller", "status", *table.columns])]
-    for r in table.rows:
-        cells = [_csv_quote(r.controller), _csv_quote(_row_status(r))]
-        for v in r.values:
-            if not r.ok:
-                cells.append(DIVERGED)
-            elif v is None:
-                cells.append(NOT_SETTLED if table.kind == "settling_time" else NOT_AVAILABLE)
-            else:
-                cells.append(f"{v:.6g}")
-        lines.append(",".join(cells))
-    return "\n".join(lines) + "\n"
-
-
-def _csv_quote(s: str) -> str:
-    if any(c in s for c in ',"\n'):
-        return '"' + s.replace('"', '""') + '"'
-    return s
-
-
 def _row_status(r: Row) -> str:
     return status_text({"status": r.status, "message": r.message})
 
@@ -336,29 +326,11 @@ def _md_escape(s: str) -> str:
     return s.replace("\\", "\\\\").replace("|", "\\|").replace("*", "\\*").replace("_", "\\_")
 
 
-def to_markdown(table: Table) -> str:
-    """A GitHub-flavoured Markdown table; best values bold, notes below."""
-    best = table.best()
-    head = ["controller", "status", *(_md_escape(c) for c in table.columns)]
-    lines = [f"**{_md_escape(table.title)}**", "",
-             "| " + " | ".join(head) + " |",
-             "|" + "|".join(["---", "---"] + ["---:"] * len(table.columns)) + "|"]
-    for i, r in enumerate(table.rows):
-        cells = [_md_escape(r.controller), _md_escape(_row_status(r))]
-        for k in range(len(table.columns)):
-            text = _cell(table, r, k, NOT_SETTLED)
-            cells.append(f"**{text}**" if i in best[k] else _md_escape(text))
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
-    lines.append("Bold: the lowest value of the column (among the runs that finished).")
-    lines += [_md_escape(n) for n in table.notes]
-    return "\n".join(lines) + "\n"
-
-
 _TEX_SPECIAL = {
     "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
     "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
     "≥": r"$\geq$", "≤": r"$\leq$", "|": r"$|$", "<": r"\textless{}", ">": r"\textgreater{}",
+    "−": "-", "—": "---", "–": "--", "×": r"$\times$", "√": r"$\surd$",
 }
 
 
@@ -367,55 +339,135 @@ def tex_escape(s: str) -> str:
     return "".join(_TEX_SPECIAL.get(c, c) for c in s)
 
 
-def _tex_column(agent: str, axis: str) -> str:
-    return f"$e_{{{axis}{tex_escape(agent)}}}$"
-
-
-def to_latex(table: Table) -> str:
-    """A booktabs ``tabular`` (needs ``\\usepackage{booktabs}``); best values in ``\\textbf``.
-
-    A diverged run's row spans the value columns with "diverged at $t = …$ s"; "n.s." (did not
-    settle) and "n/a" are explained in notes below the rule.
-    """
-    best = table.best()
-    n = len(table.columns)
-    lines = [
-        f"% {tex_escape(table.title)}",
-        r"\begin{tabular}{l" + "r" * n + "}",
-        r"\toprule",
-        "Controller & " + " & ".join(_tex_column(a, ax) for a, ax in table.agents_axes)
-        + r" \\",
-        r"\midrule",
-    ]
-    for i, r in enumerate(table.rows):
-        name = tex_escape(r.controller)
-        if not r.ok:
-            t = divergence_time({"status": r.status, "message": r.message})
-            text = f"diverged at $t = {t:.3f}$~s" if t is not None else tex_escape(r.status)
-            lines.append(f"{name} & \\multicolumn{{{n}}}{{c}}{{{text}}} \\\\")
-            continue
-        cells = []
-        for k in range(n):
-            text = _cell(table, r, k, NOT_SETTLED_TEX)
-            text = _tex_number(text)
-            cells.append(f"\\textbf{{{text}}}" if i in best[k] else text)
-        lines.append(f"{name} & " + " & ".join(cells) + r" \\")
-    lines.append(r"\bottomrule")
-    notes = ["Bold: the lowest value of the column (among the runs that finished)."]
-    notes += list(table.notes)
-    for note in notes:
-        lines.append(f"\\multicolumn{{{n + 1}}}{{@{{}}p{{0.95\\linewidth}}@{{}}}}"
-                     f"{{\\footnotesize {tex_escape(note)}}} \\\\")
-    lines.append(r"\end{tabular}")
-    return "\n".join(lines) + "\n"
-
-
 def _tex_number(text: str) -> str:
     m = re.fullmatch(r"(-?[0-9.]+)e([-+])0*([0-9]+)", text)
     if m:
         sign = "-" if m.group(2) == "-" else ""
         return f"${m.group(1)}\\times 10^{{{sign}{m.group(3)}}}$"
     return tex_escape(text)
+
+
+# --- pandas views ---------------------------------------------------------------------------
+
+TIDY_COLUMNS = {
+    "scenario": "string", "controller": "string", "status": "string",
+    "diverged_at_s": "float64", "agent": "int64", "axis": "string", "metric": "string",
+    "value": "float64", "unit": "string", "settled": "bool", "best": "bool",
+}
+"""Columns of the tidy table and their pandas dtypes: one row per (scenario, controller, agent,
+axis, metric). ``value`` is NaN where the wide views print a marker (did not settle, n/a, a
+diverged run); ``settled`` says whether that agent's error on that axis settled (the same on
+the rows of every metric); ``best`` marks the lowest value of the column among finished runs."""
+
+
+def tidy_frame(tables: Mapping[str, Table], scenario: str = "") -> pd.DataFrame:
+    """The tables of one comparison as one tidy :class:`pandas.DataFrame` (:data:`TIDY_COLUMNS`).
+
+    Parameters
+    ----------
+    tables : mapping
+        Kind → :class:`Table` (:func:`tables_for`); a ``settling_time`` table gives the
+        ``settled`` flags (all False without it).
+    scenario : str
+        Value of the ``scenario`` column.
+    """
+    settling = tables.get("settling_time")
+    records = []
+    for table in tables.values():
+        best = table.best()
+        for i, r in enumerate(table.rows):
+            s_row = next((x for x in settling.rows if x.controller == r.controller), None) \
+                if settling is not None else None
+            t_div = divergence_time({"status": r.status, "message": r.message})
+            for k, (agent, axis) in enumerate(table.agents_axes):
+                v = r.values[k] if r.ok else None
+                settled = bool(r.ok and s_row is not None and s_row.values[k] is not None)
+                records.append((scenario, r.controller, r.status,
+                                math.nan if r.ok or t_div is None else t_div, int(agent), axis,
+                                table.kind, math.nan if v is None else v, table.unit, settled,
+                                i in best[k]))
+    return pd.DataFrame.from_records(records, columns=list(TIDY_COLUMNS)).astype(TIDY_COLUMNS)
+
+
+def wide_frame(table: Table) -> pd.DataFrame:
+    """Numeric wide view: index ``controller``, a ``status`` column, then one float column per
+    agent and axis (``e_x1, e_y1, …``), NaN where a marker would be printed."""
+    tidy = tidy_frame({table.kind: table})
+    tidy["column"] = "e_" + tidy["axis"] + tidy["agent"].astype(str)
+    wide = tidy.pivot(index="controller", columns="column", values="value")
+    wide = wide.reindex(index=[r.controller for r in table.rows], columns=list(table.columns))
+    wide.insert(0, "status", [_row_status(r) for r in table.rows])
+    wide.columns.name = None
+    return wide
+
+
+def _display(table: Table, missing_settling: str, number: Callable[[str], str],
+             bold: Callable[[str], str]) -> list[list[str]]:
+    """Per row, the cell texts of the value columns: formatted, best in ``bold``, markers."""
+    best = table.best()
+    cells = []
+    for i, r in enumerate(table.rows):
+        row = []
+        for k in range(len(table.columns)):
+            text = _cell(table, r, k, missing_settling)
+            shown = number(text) if r.ok and r.values[k] is not None else text
+            row.append(bold(shown) if i in best[k] else shown)
+        cells.append(row)
+    return cells
+
+
+def to_csv(table: Table) -> str:
+    """CSV of :func:`wide_frame`: ``controller,status,e_x1,…``, empty cells where a value is
+    missing (did not settle, n/a, diverged: the ``status`` column says which run diverged)."""
+    return wide_frame(table).to_csv(na_rep="", lineterminator="\n")
+
+
+def to_markdown(table: Table) -> str:
+    """A Markdown pipe table (pandas/tabulate) of the wide view; best values bold, notes below."""
+    cells = _display(table, NOT_SETTLED, _md_escape, lambda x: f"**{x}**")
+    frame = pd.DataFrame(
+        [[_md_escape(r.controller), _md_escape(_row_status(r)), *c]
+         for r, c in zip(table.rows, cells, strict=True)],
+        columns=["controller", "status", *(_md_escape(c) for c in table.columns)])
+    body = frame.to_markdown(index=False, disable_numparse=True,
+                             colalign=["left", "left"] + ["right"] * len(table.columns))
+    lines = [f"**{_md_escape(table.title)}**", "", body, "",
+             "Bold: the lowest value of the column (among the runs that finished)."]
+    lines += [_md_escape(n) for n in table.notes]
+    return "\n".join(lines) + "\n"
+
+
+def to_latex(table: Table, label: str | None = None) -> str:
+    """A floating booktabs ``table`` (pandas Styler) with caption, label and units.
+
+    Rows are (controller, agent), columns the axes x, y, z, so that any number of agents fits a
+    portrait page; best values in ``\\textbf``; "n.s." (did not settle), "n/a" and a diverged
+    run's "--" are explained in the notes below the tabular. Needs ``\\usepackage{booktabs}``.
+    """
+    cells = _display(table, NOT_SETTLED_TEX, _tex_number, lambda x: f"\\textbf{{{x}}}")
+    agents = list(dict.fromkeys(a for a, _ in table.agents_axes))
+    axes = list(dict.fromkeys(ax for _, ax in table.agents_axes))
+    where = {aa: k for k, aa in enumerate(table.agents_axes)}
+    data = []
+    for r, row in zip(table.rows, cells, strict=True):
+        for n, a in enumerate(agents):
+            data.append([tex_escape(r.controller) if n == 0 else "", tex_escape(a)]
+                        + [row[where[(a, ax)]].replace(DIVERGED, "--") if (a, ax) in where
+                           else "" for ax in axes])
+    unit = f"[{tex_escape(table.unit)}]"
+    frame = pd.DataFrame(data, columns=["Controller", "Agent",
+                                        *(f"$e_{{{tex_escape(ax)}}}$ {unit}" for ax in axes)])
+    tex = frame.style.hide(axis="index").to_latex(
+        caption=tex_escape(table.title), label=f"tab:{label or table.kind.replace('_', '-')}",
+        hrules=True, position="htbp", position_float="centering",
+        column_format="ll" + "r" * len(axes))
+    notes = ["Bold: the lowest value of the column (among the runs that finished)."]
+    notes += list(table.notes)
+    if not all(r.ok for r in table.rows):
+        notes.append("--: not shown (diverged run).")
+    note_tex = ("\\par\\smallskip{\\footnotesize " + " ".join(tex_escape(n) for n in notes)
+                + "\\par}\n")
+    return tex.replace("\\end{table}", note_tex + "\\end{table}")
 
 
 def to_html(table: Table, *, caption: bool = True) -> str:
@@ -464,8 +516,29 @@ def write_table(table: Table, out_dir: str | Path, stem: str | None = None) -> l
     return [
         write_text(to_csv(table), out / f"{stem}.csv"),
         write_text(to_markdown(table), out / f"{stem}.md"),
-        write_text(to_latex(table), out / f"{stem}.tex"),
+        write_text(to_latex(table, label=stem.replace("_", "-")), out / f"{stem}.tex"),
     ]
+
+
+def write_tidy(frame: pd.DataFrame, out_dir: str | Path, stem: str = "tables") -> list[Path]:
+    """Write a tidy frame as ``<stem>.csv`` and ``<stem>.parquet`` atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = write_text(frame.to_csv(index=False, lineterminator="\n"), out / f"{stem}.csv")
+    with atomic_path(out / f"{stem}.parquet") as tmp:
+        frame.to_parquet(tmp, engine="pyarrow", index=False)
+    return [csv, out / f"{stem}.parquet"]
+
+
+def read_tidy(path: str | Path) -> pd.DataFrame:
+    """A tidy table written by :func:`write_tidy` (CSV or Parquet) with the dtypes of
+    :data:`TIDY_COLUMNS`."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        return pd.read_parquet(path).astype(TIDY_COLUMNS)
+    return pd.read_csv(path, keep_default_na=False, na_values={"value": [""],
+                                                              "diverged_at_s": [""]}
+                       ).astype(TIDY_COLUMNS)
 
 
 def tables_for(metrics: Mapping[str, Mapping[str, Any]], scenario: str = "") -> dict[str, Table]:
