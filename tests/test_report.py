@@ -26,7 +26,11 @@ def test_single_file_with_embedded_images(report):
     path, html, c = report
     assert path.is_file() and path.name == "report.html"
     srcs = re.findall(r"<img\b[^>]*\bsrc=\"([^\"]*)\"", html)
-    assert len(srcs) >= 4 + 2 * 8  # comparison figures, animation, every run's figures
+    histories = sum(len(f) for f in c.run_figures.values())  # 4 per run, wind for the first
+    assert histories in (2 * 4, 2 * 4 + 1)
+    # comparison figures, animation, run histories (+ images of the embedded docs)
+    assert html.count("<figure") == 4 + 1 + histories <= len(srcs)
+    assert html.count('class="thumb"') == histories == html.count('type="checkbox"')
     assert all(s.startswith(("data:image/png;base64,", "data:image/gif;base64,")) for s in srcs)
     assert any(s.startswith("data:image/gif;base64,") for s in srcs)  # the animation
 
@@ -60,15 +64,25 @@ def test_baselines_doc_rendered_escaped(report):
     assert "<li>PCFSMC</li>" in html
 
 
-def test_markdown_subset():
+def test_markdown_with_maths_rendered_by_markdown_it():
     md = ("## Title `x<y`\n\nSome **bold** and *it* text\ncontinued.\n\n1. one\n2. two\n\n"
           "```python\nif a < b:\n    pass\n```\n\n| a | b |\n|---|---|\n| `c\\|d` | <i> |\n\n"
-          "See [the docs](https://example.org/x).\n")
+          "See [the docs](https://example.org/x). Inline $e_1 = \\sum_j a_{ij}$ and\n\n"
+          "$$\\dot{\\hat k}_1 = \\gamma_1 |s|^2$$\n")
     h = markdown_to_html(md)
     assert "<h2>Title <code>x&lt;y</code></h2>" in h
-    assert "<p>Some <strong>bold</strong> and <em>it</em> text continued.</p>" in h
+    assert "<p>Some <strong>bold</strong> and <em>it</em> text\ncontinued.</p>" in h
     assert "<ol>\n<li>one</li>\n<li>two</li>\n</ol>" in h
-    assert '<pre><code class="language-python">if a &lt; b:\n    pass</code></pre>' in h
-    assert "<td><code>c|d</code></td><td>&lt;i&gt;</td>" in h
+    assert '<pre><code class="language-python">if a &lt; b:\n    pass\n</code></pre>' in h
+    assert "<td><code>c|d</code></td>" in h and "<td>&lt;i&gt;</td>" in h
     assert "href" not in h and "the docs (https://example.org/x)" in h
+    assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="inline">' in h
+    assert '<math xmlns="http://www.w3.org/1998/Math/MathML" display="block">' in h
+    assert "<msub><mi>a</mi>" in h and "$" not in h
     assert markdown_to_html("# A", heading_offset=2) == "<h3>A</h3>"
+
+
+def test_report_renders_the_docs_maths_as_mathml(report):
+    _, html, _ = report
+    assert html.count("<math ") > 5  # docs/abrinftsmc.md's equation table
+    assert "\\sum" not in html

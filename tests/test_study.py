@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from quadswarm.config import load_scenario
@@ -34,8 +35,10 @@ def test_compare_writes_runs_tables_and_figures(comparison):
     assert c.controllers == CONTROLLERS
     for name in CONTROLLERS:
         for f in ("timeseries.nc", "metrics.json", "scenario.yaml", "positions.png",
-                  "formation_errors.png", "distances.png"):
+                  "velocities.png", "attitudes.png", "controls.png"):
             assert (out / name / f).is_file(), f"{name}/{f}"
+        assert not (out / name / "formation_errors.png").exists()  # a column of compare_errors
+    assert (out / "tables.csv").is_file() and (out / "tables.parquet").is_file()
     for stem in ("settling_time", "rmse", "rmse_after_transient"):
         for ext in ("csv", "md", "tex"):
             assert (out / f"{stem}.{ext}").stat().st_size > 0
@@ -53,6 +56,15 @@ def test_diverged_run_is_an_explicit_row(comparison):
     lines = (c.out_dir / "settling_time.csv").read_text().splitlines()
     literal = next(line for line in lines if line.startswith("abrinftsmc-literal,"))
     assert literal.startswith("abrinftsmc-literal,diverged at t = 1.")
+    tidy = pd.read_csv(c.out_dir / "tables.csv")
+    lit = tidy[tidy.controller == "abrinftsmc-literal"]
+    assert (lit.status == "diverged").all() and lit.value.isna().all()
+    assert (lit.diverged_at_s > 1.0).all() and not lit.settled.any()
+    for path in c.out_dir.glob("*.csv"):
+        frame = pd.read_csv(path)
+        for col in frame.columns:
+            if col.startswith("e_") or col in ("value", "diverged_at_s"):
+                assert pd.api.types.is_float_dtype(frame[col]), (path.name, col)
     assert "diverged at t = " in (c.out_dir / "rmse.md").read_text()
     for f in c.out_dir.glob("*.*"):
         if f.suffix in (".csv", ".md", ".tex"):
@@ -81,6 +93,21 @@ def test_resolve_controllers():
         resolve_controllers(["abrinftsmc", "nope"])
     with pytest.raises(ValueError, match="no controllers"):
         resolve_controllers("")
+
+
+def test_figures_in_worker_processes_equal_those_drawn_here(comparison, tmp_path):
+    from quadswarm.study.compare import draw_figures, fly
+
+    c, _ = comparison
+    sc = c.scenario
+    here = fly(sc, ["abrinftsmc"], tmp_path / "here")
+    there = fly(sc, ["abrinftsmc"], tmp_path / "there")
+    draw_figures([here], animation=False, jobs=1)
+    draw_figures([there], animation=False, jobs=2)
+    assert set(here.figures) == set(there.figures) == {"formation", "errors", "distances",
+                                                         "overlay"}
+    for key, path in here.figures.items():
+        assert path.read_bytes() == there.figures[key].read_bytes(), key
 
 
 def test_compare_rejects_a_bad_zoom(tmp_path):
@@ -118,8 +145,23 @@ def test_cli_existing_out_needs_force(tmp_path):
 def test_cli_compare_runs_and_says_where(tmp_path):
     out = tmp_path / "cmp"
     r = cli("compare", "paper-s1", "--controllers", "abrinftsmc", "--out", str(out),
-            "--no-plots")
+            "--no-plots", "--duration", "1.5", "--seed", "11")
     assert r.returncode == 0, r.stderr
     assert str(out) in r.stdout and "settling_time" in r.stdout
     assert (out / "abrinftsmc" / "metrics.json").is_file()
     assert (out / "rmse.tex").is_file() and not list(out.glob("*.png"))
+    metrics = json.loads((out / "abrinftsmc" / "metrics.json").read_text())
+    assert metrics["seed"] == 11 and metrics["duration_s"] == pytest.approx(1.5)
+
+
+def test_cli_reproduce_selected_scenarios_without_plots(tmp_path):
+    out = tmp_path / "rep"
+    r = cli("reproduce", "--scenarios", "paper-s1-limited", "--no-plots", "--jobs", "1",
+            "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["paper-s1-limited"]
+    assert (out / "report.html").is_file() and not list(out.rglob("*.png"))
+    tidy = pd.read_parquet(out / "tables.parquet")
+    assert set(tidy.scenario) == {"paper-s1-limited"} and tidy.value.dtype == float
+    r = cli("reproduce", "--scenarios", "no-such", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "unknown scenario" in r.stderr

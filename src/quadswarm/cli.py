@@ -110,6 +110,10 @@ def compare_command(
              "registered (abrinftsmc, pcfsmc, drfc, pid)")] = None,
     out: Annotated[Path | None, typer.Option(
         help="output directory; default comparisons/<scenario>")] = None,
+    duration: Annotated[float | None, typer.Option(help="override duration [s]")] = None,
+    seed: Annotated[int | None, typer.Option(help="override the random seed")] = None,
+    jobs: Annotated[int | None, typer.Option(
+        min=1, help="processes drawing the figures; default one per CPU")] = None,
     force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
     plots: Annotated[bool, typer.Option(help="write PNG figures")] = True,
 ) -> None:
@@ -121,10 +125,13 @@ def compare_command(
 
     try:
         sc = load_scenario(scenario)
+        changes = {k: v for k, v in (("duration_s", duration), ("seed", seed)) if v is not None}
+        if changes:
+            sc = sc.with_changes(**changes)
         names = resolve_controllers(controllers)
         out_dir = out or Path("comparisons") / sc.name
         _prepare_out(out_dir, force)
-        result = compare(sc, names, out_dir, plots=plots, progress=True)
+        result = compare(sc, names, out_dir, plots=plots, progress=True, jobs=jobs)
     except (ScenarioError, UsageError, ValueError) as exc:
         _fail(str(exc))
     for name, r in result.runs.items():
@@ -140,22 +147,31 @@ def compare_command(
 @app.command("reproduce")
 def reproduce_command(
     out: Annotated[Path, typer.Option(help="output directory")] = Path("reproduction"),
+    scenarios: Annotated[str | None, typer.Option(
+        help="comma-separated scenarios; default paper-s1,paper-s1-limited,paper-s2")] = None,
+    jobs: Annotated[int | None, typer.Option(
+        min=1, help="processes drawing the figures; default one per CPU")] = None,
     force: Annotated[bool, typer.Option(help="overwrite files in an existing --out")] = False,
+    plots: Annotated[bool, typer.Option(help="write PNG figures and the animations")] = True,
 ) -> None:
     """Reproduce the paper's section VI: paper-s1, paper-s1-limited and paper-s2 with every
     study controller; all figures, tables, an animation and a self-contained report.html."""
+    from .config import load_scenario
     from .study import DEFAULT_SCENARIOS, reproduce
 
+    names = DEFAULT_SCENARIOS if scenarios is None else tuple(
+        s.strip() for s in scenarios.split(",") if s.strip())
     try:
         _prepare_out(out, force)
-        report = reproduce(out, scenarios=DEFAULT_SCENARIOS, progress=True,
+        report = reproduce(out, scenarios=names, progress=True, plots=plots, jobs=jobs,
                            command_line="quadswarm " + " ".join(sys.argv[1:]))
     except (ScenarioError, UsageError, ValueError) as exc:
         _fail(str(exc))
-    for name in DEFAULT_SCENARIOS:
+    names = [load_scenario(n).name for n in names]  # folder names
+    for name in names:
         typer.echo(f"{name}: runs, tables and figures in {out / name}")
     typer.echo(f"report: {report}")
-    for name in DEFAULT_SCENARIOS:
+    for name in names:
         summary = json.loads((out / name / "comparison.json").read_text())
         for ctrl, r in summary["runs"].items():
             if r["status"] != "ok":

@@ -822,13 +822,14 @@ def plot_run(
     *,
     zoom: tuple[float, float] | None = None,
     dpi: int = 120,
+    figures: Sequence[str] | None = None,
 ) -> list[Path]:
     """Write the figure set of a run as PNG files in ``out_dir`` (created if missing).
 
     Files: ``positions.png``, ``velocities.png``, ``attitudes.png``, ``controls.png``,
     ``formation_3d.png``, ``formation_top.png``, ``formation_errors.png``, ``distances.png``,
-    and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written atomically
-    (:func:`save_png`: palette PNG, atomic), so no half-written PNG is ever left.
+    and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written by
+    :func:`save_png` (palette PNG, atomic), so no half-written PNG is ever left.
 
     Parameters
     ----------
@@ -840,6 +841,8 @@ def plot_run(
         Inset window [s] of the formation-error figure.
     dpi : int
         Resolution of the PNG files.
+    figures : sequence of str, optional
+        Only these of the files above (names without ``.png``); default all.
 
     Returns
     -------
@@ -848,16 +851,20 @@ def plot_run(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figures: list[tuple[str, Callable[[], Figure]]] = [
-        ("positions.png", lambda: fig_positions(ds)),
-        ("velocities.png", lambda: fig_velocities(ds)),
-        ("attitudes.png", lambda: fig_attitudes(ds)),
-        ("controls.png", lambda: fig_controls(ds)),
-        ("formation_3d.png", lambda: fig_formation_3d(ds)),
-        ("formation_top.png", lambda: fig_formation_top(ds)),
-        ("formation_errors.png", lambda: fig_formation_errors(ds, zoom)),
-        ("distances.png", lambda: fig_distances(ds)),
-    ]
+    makers: dict[str, Callable[[], Figure]] = {
+        "positions": lambda: fig_positions(ds),
+        "velocities": lambda: fig_velocities(ds),
+        "attitudes": lambda: fig_attitudes(ds),
+        "controls": lambda: fig_controls(ds),
+        "formation_3d": lambda: fig_formation_3d(ds),
+        "formation_top": lambda: fig_formation_top(ds),
+        "formation_errors": lambda: fig_formation_errors(ds, zoom),
+        "distances": lambda: fig_distances(ds),
+    }
     if _has_wind(ds):
-        figures.append(("wind.png", lambda: fig_wind(ds)))
-    return [save_png(make(), out / name, dpi) for name, make in figures]
+        makers["wind"] = lambda: fig_wind(ds)
+    unknown = set(figures or ()) - set(makers) - {"wind"}
+    if unknown:
+        raise ValueError(f"unknown figures {sorted(unknown)}; known: {sorted(makers)}")
+    names = [n for n in makers if figures is None or n in figures]
+    return [save_png(makers[n](), out / f"{n}.png", dpi) for n in names]

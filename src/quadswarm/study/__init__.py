@@ -11,7 +11,7 @@ Built on the core (:mod:`quadswarm.api`, :mod:`quadswarm.plotting`, …), which 
 - :mod:`~quadswarm.study.claims`: the paper's claims and everything else specific to the paper.
 """
 
-from .claims import DEFAULT_SCENARIOS, PAPER_ZOOM, PROPOSED, STUDY_CONTROLLERS
+from .claims import DEFAULT_SCENARIOS, PROPOSED, STUDY_CONTROLLERS
 from .compare import ComparisonResult, compare, default_controllers, resolve_controllers
 from .figures import (
     fig_compare_distances,
@@ -23,7 +23,6 @@ from .reproduce import reproduce
 
 __all__ = [
     "DEFAULT_SCENARIOS",
-    "PAPER_ZOOM",
     "PROPOSED",
     "STUDY_CONTROLLERS",
     "ComparisonResult",

@@ -19,7 +19,6 @@ __all__ = [
     "DEFAULT_SCENARIOS",
     "PAPER_FIGURES",
     "PAPER_TABLES",
-    "PAPER_ZOOM",
     "PROPOSED",
     "STUDY_CONTROLLERS",
     "claims",
@@ -36,11 +35,6 @@ STUDY_CONTROLLERS = ("abrinftsmc", "pcfsmc", "drfc", "pid")
 
 DEFAULT_SCENARIOS = ("paper-s1", "paper-s1-limited", "paper-s2")
 """Paper scenario 1, the same with realistic F450 actuator limits, paper scenario 2."""
-
-PAPER_ZOOM = {"paper-s1": (30.0, 70.0), "paper-s1-limited": (30.0, 70.0),
-              "paper-s2": (20.0, 80.0)}
-"""The zoomed windows of the paper's formation-error figures (figs 10-12: [30, 70] s,
-figs 21-23: [20, 80] s)."""
 
 CLAIM_DISTANCE_TOL_M = 0.05
 """A distance "holds" its target when it stays within this many metres after the transient."""

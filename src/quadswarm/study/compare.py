@@ -6,7 +6,9 @@ sampling and duration (each run is :func:`quadswarm.run` of the same :class:`Sce
 the controller name differs). It writes::
 
     out_dir/
-      <controller>/                   one folder per run (quadswarm.write_run + its figures)
+      <controller>/                   one folder per run (quadswarm.write_run + its histories)
+      tables.{csv,parquet}            every table value, tidy: one row per controller, agent,
+                                      axis and metric, numeric, with a ``settled`` flag
       settling_time.{csv,md,tex}      paper Tables 2 / 4
       rmse.{csv,md,tex}               paper Tables 3 / 5, whole run
       rmse_after_transient.{csv,md,tex}
@@ -14,7 +16,7 @@ the controller name differs). It writes::
       compare_errors.png              formation errors with zoomed inset (figs 10a-12a, 21a-23a)
       compare_distances.png           adjacent / leader distances (figs 10b-12b, 21b-23b)
       compare_overlay.png             all controllers on one axis: |e_i| and e_z per agent
-      animation.gif                   (``animation=True``) formation flight of the first run
+      animation.gif                   (``animation=True``) every controller side by side, 3-D
       comparison.json                 statuses, timings, files, provenance
 
 A run that diverges is part of the result, not an error: its folder is written, its table rows
@@ -23,20 +25,22 @@ say "diverged at t = … s" and the figures show its truncated history.
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import xarray as xr
-from matplotlib.figure import Figure
 
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
-from ..plotting import plot_run
-from ..results import atomic_path, package_version, write_json
+from ..plotting import plot_run, save_png
+from ..results import package_version, write_json
 from .claims import STUDY_CONTROLLERS
 from .figures import (
     fig_compare_distances,
@@ -44,9 +48,19 @@ from .figures import (
     fig_compare_formation,
     fig_compare_overlay,
 )
-from .tables import Table, status_text, tables_for, write_table
+from .tables import Table, status_text, tables_for, tidy_frame, write_table, write_tidy
 
-__all__ = ["ComparisonResult", "Progress", "compare", "default_controllers", "resolve_controllers"]
+__all__ = [
+    "ComparisonResult",
+    "Progress",
+    "compare",
+    "default_controllers",
+    "draw_figures",
+    "figure_jobs",
+    "finish",
+    "fly",
+    "resolve_controllers",
+]
 
 FIGURE_DPI = 110
 """Resolution of the comparison figures."""
@@ -154,8 +168,109 @@ class _Bar:
 
 
 def _n_steps(n_controllers: int, plots: bool, animation: bool) -> int:
-    # per controller: simulate, write; then tables; comparison figures; animation
+    # per controller: simulate, write; then tables; figures; animation
     return 2 * n_controllers + 1 + int(plots) + int(plots and animation)
+
+
+def _reporter(progress: Progress, total: int, description: str):
+    """(callable, bar to close or None) for a ``progress`` argument."""
+    if progress is True:
+        bar = _Bar(total, description)
+        return bar, bar
+    if callable(progress):
+        return progress, None
+    return (lambda _text: None), None
+
+
+# --- figures in worker processes --------------------------------------------------------------
+
+RUN_FIGURES = ("positions", "velocities", "attitudes", "controls")
+"""The figures of every run in a comparison (the formation, error and distance views of each
+run are the columns of the comparison figures); ``wind`` is drawn for the first run only (every
+run flies the same wind realization)."""
+
+
+def _load(path: Path) -> xr.Dataset:
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def _draw_run(nc: Path, out: Path, zoom, figures: Sequence[str]) -> list[Path]:
+    return plot_run(_load(nc), out, zoom=zoom, dpi=RUN_FIGURE_DPI, figures=figures)
+
+
+def _draw_comparison(key: str, ncs: Mapping[str, Path], target: Path, zoom,
+                     title: str) -> Path:
+    datasets = {name: _load(nc) for name, nc in ncs.items()}
+    make = {
+        "formation": lambda: fig_compare_formation(datasets, title_prefix=title),
+        "errors": lambda: fig_compare_errors(datasets, zoom, title_prefix=title),
+        "distances": lambda: fig_compare_distances(datasets, title_prefix=title),
+        "overlay": lambda: fig_compare_overlay(datasets, zoom, title_prefix=title),
+    }[key]
+    return save_png(make(), target, FIGURE_DPI)
+
+
+def _draw_animation(ncs: Mapping[str, Path], out: Path) -> list[Path]:
+    from .animation import write_animation
+
+    return write_animation({name: _load(nc) for name, nc in ncs.items()}, out)
+
+
+def figure_jobs(c: ComparisonResult, animation: bool) -> list[tuple[str, Callable, tuple]]:
+    """The figure drawings of a comparison as ``(key, top-level function, arguments)``: each
+    one reads the runs' ``timeseries.nc`` and writes its files, so it can run in any process.
+    Keys: ``run:<controller>``, ``figure:<kind>``, ``animation``."""
+    ncs = {name: c.out_dir / name / "timeseries.nc" for name in c.runs}
+    jobs: list[tuple[str, Callable, tuple]] = []
+    for k, name in enumerate(c.runs):
+        figs = RUN_FIGURES + (("wind",) if k == 0 else ())
+        jobs.append((f"run:{name}", _draw_run,
+                     (ncs[name], c.out_dir / name, _clip(c.zoom, c.runs[name].dataset), figs)))
+    for key in ("formation", "errors", "distances", "overlay"):
+        jobs.append((f"figure:{key}", _draw_comparison,
+                     (key, ncs, c.out_dir / f"compare_{key}.png", c.zoom, c.scenario.name)))
+    if animation:
+        jobs.append(("animation", _draw_animation, (ncs, c.out_dir)))
+    return jobs
+
+
+def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
+                 jobs: int | None = None, report: Callable[[str], None] | None = None) -> None:
+    """Draw every figure of ``comparisons`` in ``jobs`` worker processes (default: one per
+    CPU; ``1``: in this process) and record the files in each result."""
+    tasks = [(c, *job) for c in comparisons for job in figure_jobs(c, animation)]
+    n = jobs or os.cpu_count() or 1
+    t0 = time.perf_counter()
+    if n == 1:
+        outputs = [fn(*args) for _, _, fn, args in tasks]
+    else:
+        ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+        with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=ctx) as pool:
+            outputs = list(pool.map(_call, [(fn, args) for _, _, fn, args in tasks]))
+    elapsed = time.perf_counter() - t0
+    for (c, key, _, _), out in zip(tasks, outputs, strict=True):
+        kind, _, name = key.partition(":")
+        if kind == "run":
+            c.run_figures[name] = list(out)
+            c.files += out
+        elif kind == "figure":
+            c.figures[name] = out
+            c.files.append(out)
+        else:
+            c.animation = out[0]
+            c.files += out
+    for c in comparisons:
+        c.timings_s["plots"] = elapsed / len(comparisons)
+        if report is not None:
+            report(f"{c.scenario.name}: figures written")
+            if animation:
+                report(f"{c.scenario.name}: animation written")
+
+
+def _call(job: tuple[Callable, tuple]):
+    fn, args = job
+    return fn(*args)
 
 
 # --- compare --------------------------------------------------------------------------------
@@ -170,6 +285,7 @@ def compare(
     progress: Progress = None,
     zoom: tuple[float, float] | None = None,
     animation: bool = False,
+    jobs: int | None = None,
 ) -> ComparisonResult:
     """Fly every controller on the identical scenario and write runs, tables and figures.
 
@@ -186,10 +302,13 @@ def compare(
     progress : bool or callable, optional
         See :data:`Progress`.
     zoom : (t0, t1), optional
-        Window [s] of the formation-error insets; default ``(transient_s, duration_s)``
-        (none when the run is not longer than the transient).
+        Window [s] of the formation-error insets; default ``(transient_s, duration_s)`` as in
+        ``quadswarm run`` (none when the run is not longer than the transient).
     animation : bool
-        Also write ``animation.gif`` (and ``.mp4`` where ffmpeg exists) of the first run.
+        Also write ``animation.gif`` (and ``.mp4`` where ffmpeg exists): every controller side
+        by side in 3-D.
+    jobs : int, optional
+        Worker processes drawing the figures (default one per CPU; 1: in this process).
 
     Returns
     -------
@@ -204,86 +323,54 @@ def compare(
     t_start = time.perf_counter()
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     names = resolve_controllers(controllers)
+    report, bar = _reporter(progress, _n_steps(len(names), plots, animation),
+                            f"{sc.name}: starting")
+    try:
+        result = fly(sc, names, out_dir, zoom=zoom, report=report)
+        if plots:
+            draw_figures([result], animation=animation, jobs=jobs, report=report)
+    finally:
+        if bar is not None:
+            bar.close()
+    return finish(result, t_start)
+
+
+def finish(c: ComparisonResult, t_start: float) -> ComparisonResult:
+    """Record the total wall time since ``t_start`` and write ``comparison.json``."""
+    c.timings_s["total"] = time.perf_counter() - t_start
+    c.files.append(write_json(_summary(c), c.out_dir / "comparison.json"))
+    return c
+
+
+def fly(sc: Scenario, names: Sequence[str], out_dir: str | Path, *,
+        zoom: tuple[float, float] | None = None,
+        report: Callable[[str], None] = lambda _text: None) -> ComparisonResult:
+    """The first half of :func:`compare`: simulate, write the runs and the tables (no figures,
+    no ``comparison.json``)."""
     zoom = _zoom(sc, zoom)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-
-    own_bar = None
-    if progress is True:
-        own_bar = _Bar(_n_steps(len(names), plots, animation), f"{sc.name}: starting")
-        report: Callable[[str], None] = own_bar
-    elif callable(progress):
-        report = progress
-    else:
-        def report(_text: str) -> None:
-            return None
-
-    timings = dict.fromkeys(("simulate", "write", "plots", "tables", "animation"), 0.0)
+    timings = dict.fromkeys(("simulate", "write", "plots", "tables"), 0.0)
     runs: dict[str, RunResult] = {}
-    run_figures: dict[str, list[Path]] = {}
     files: list[Path] = []
-    try:
-        for name in names:
-            t0 = time.perf_counter()
-            result = run(sc, controller=name)
-            timings["simulate"] += time.perf_counter() - t0
-            runs[name] = result
-            report(f"{sc.name} / {name}: simulated ({result.status})")
-            t0 = time.perf_counter()
-            files += write_run(result, out / name, plots=False)
-            timings["write"] += time.perf_counter() - t0
-            if plots:
-                t0 = time.perf_counter()
-                figs = plot_run(result.dataset, out / name, zoom=_clip(zoom, result.dataset),
-                                dpi=RUN_FIGURE_DPI)
-                timings["plots"] += time.perf_counter() - t0
-                run_figures[name] = figs
-                files += figs
-            report(f"{sc.name} / {name}: written")
-
+    for name in names:
         t0 = time.perf_counter()
-        metrics = {name: r.metrics for name, r in runs.items()}
-        tables = tables_for(metrics, sc.name)
-        for stem, table in tables.items():
-            files += write_table(table, out, stem)
-        timings["tables"] = time.perf_counter() - t0
-        report(f"{sc.name}: tables written")
-
-        figures: dict[str, Path] = {}
-        if plots:
-            t0 = time.perf_counter()
-            datasets = {name: r.dataset for name, r in runs.items()}
-            for key, make in (
-                ("formation", lambda: fig_compare_formation(datasets, title_prefix=sc.name)),
-                ("errors", lambda: fig_compare_errors(datasets, zoom, title_prefix=sc.name)),
-                ("distances", lambda: fig_compare_distances(datasets, title_prefix=sc.name)),
-                ("overlay", lambda: fig_compare_overlay(datasets, zoom, title_prefix=sc.name)),
-            ):
-                figures[key] = _save(make(), out / f"compare_{key}.png")
-                files.append(figures[key])
-            timings["plots"] += time.perf_counter() - t0
-            report(f"{sc.name}: comparison figures written")
-
-        anim_path = None
-        if plots and animation:
-            from .animation import write_animation
-
-            t0 = time.perf_counter()
-            first = names[0]
-            written = write_animation(runs[first].dataset, out, stem="animation")
-            anim_path = written[0]
-            files += written
-            timings["animation"] = time.perf_counter() - t0
-            report(f"{sc.name}: animation of {first} written")
-    finally:
-        if own_bar is not None:
-            own_bar.close()
-
-    timings["total"] = time.perf_counter() - t_start
-    result = ComparisonResult(sc, out, runs, tables, zoom, figures, run_figures, anim_path,
-                              files, timings)
-    files.append(write_json(_summary(result), out / "comparison.json"))
-    return result
+        result = run(sc, controller=name)
+        timings["simulate"] += time.perf_counter() - t0
+        runs[name] = result
+        report(f"{sc.name} / {name}: simulated ({result.status})")
+        t0 = time.perf_counter()
+        files += write_run(result, out / name, plots=False)
+        timings["write"] += time.perf_counter() - t0
+        report(f"{sc.name} / {name}: written")
+    t0 = time.perf_counter()
+    tables = tables_for({name: r.metrics for name, r in runs.items()}, sc.name)
+    for stem, table in tables.items():
+        files += write_table(table, out, stem)
+    files += write_tidy(tidy_frame(tables, sc.name), out)
+    timings["tables"] = time.perf_counter() - t0
+    report(f"{sc.name}: tables written")
+    return ComparisonResult(sc, out, runs, tables, zoom, files=files, timings_s=timings)
 
 
 def _zoom(sc: Scenario, zoom: tuple[float, float] | None) -> tuple[float, float] | None:
@@ -301,12 +388,6 @@ def _clip(zoom: tuple[float, float] | None, ds: xr.Dataset) -> tuple[float, floa
     if zoom is None or ds.sizes.get("time", 0) < 2:
         return None
     return zoom if float(ds.time[-1]) > zoom[0] else None
-
-
-def _save(fig: Figure, target: Path, dpi: int = FIGURE_DPI) -> Path:
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    return target
 
 
 def _summary(c: ComparisonResult) -> dict[str, Any]:

@@ -5,24 +5,26 @@ base64 ``data:`` URIs, the style sheet is inline, there is no script and no exte
 so the report opens offline and can be mailed as it is.
 
 Contents: the paper's claims against our numbers, the run statuses, per scenario the tables
-(best values highlighted, explicit markers), the comparison figures, the animation, every run's
-figure set, the resolved scenario YAML; the defaults chosen where the paper is silent (the
+(best values highlighted, explicit markers), the comparison figures, the 3-D animation of every
+controller, every run's time histories as thumbnails (a click shows the full image, no
+script), the resolved scenario YAML; the defaults chosen where the paper is silent (the
 :class:`~quadswarm.controllers.abrinftsmc.ABRINFTSMCOptions` with their descriptions, the
 baselines' options, the scenario choices); how the baselines were reconstructed and tuned
 (``docs/baselines.md`` when it exists); provenance (versions, seeds, date, command line).
 
-:func:`markdown_to_html` is a deliberately small Markdown subset (headings, paragraphs, lists,
-fenced code, pipe tables, inline code, bold, italics), all text HTML-escaped.
+The project's Markdown documents are rendered with markdown-it-py, their maths as MathML
+(:func:`markdown_to_html`). Images are palette PNGs (:func:`quadswarm.plotting.save_png`).
 """
 
 from __future__ import annotations
 
 import base64
+import functools
 import html
 import importlib.metadata
+import itertools
 import platform
 import re
-import subprocess
 import sys
 from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
@@ -32,7 +34,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ..results import package_version, write_text
+from ..results import package_version, source_revision, write_text
 from .claims import PAPER_FIGURES, PAPER_TABLES, PROPOSED, claims
 from .tables import (
     baseline_wins_text,
@@ -49,7 +51,7 @@ ROOT = Path(__file__).resolve().parents[3]
 _RUN_FIGURES = [
     ("positions.png", "Positions", "positions"),
     ("velocities.png", "Velocities", "velocities"),
-    ("attitudes.png", "Attitudes (desired dotted)", "attitudes"),
+    ("attitudes.png", "Attitudes (desired dotted, on top)", "attitudes"),
     ("controls.png", "Control inputs", "controls"),
     ("wind.png", "Wind speed at each follower (Dryden)", "wind"),
     ("formation_3d.png", "Formation, 3-D", "formation"),
@@ -80,6 +82,12 @@ code{background:#f2f2f4;padding:0 .2em}
 figure{margin:.8em 0 1.4em}
 figure img{max-width:100%;border:1px solid #e3e3e3}
 figcaption{font-size:.88em;color:#444}
+figure.thumb{display:inline-block;width:23.5%;margin:.3em .4% .8em;vertical-align:top}
+figure.thumb label{cursor:zoom-in}
+input.zoom{display:none}
+input.zoom:checked+label img{position:fixed;top:2vh;left:2vw;width:auto;max-width:96vw;
+max-height:96vh;z-index:10;background:#fff;box-shadow:0 0 0 100vmax rgba(0,0,0,.55);
+cursor:zoom-out}
 details{margin:.6em 0;border:1px solid #ddd;padding:.3em .8em;border-radius:4px}
 summary{cursor:pointer;font-weight:600}
 nav ul{columns:2}
@@ -102,11 +110,21 @@ def _data_uri(path: Path) -> str:
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
-def _figure(path: Path | None, caption: str) -> str:
+_IDS = itertools.count()
+
+
+def _figure(path: Path | None, caption: str, thumb: bool = False) -> str:
+    """An embedded image with its caption; ``thumb``: shown small, full size on a click (a
+    checkbox and CSS, no script)."""
     if path is None or not Path(path).is_file():
         return ""
-    return (f'<figure><img src="{_data_uri(Path(path))}" alt="{_e(caption)}">'
-            f"<figcaption>{_e(caption)}</figcaption></figure>")
+    img = f'<img src="{_data_uri(Path(path))}" alt="{_e(caption)}">'
+    if thumb:
+        uid = f"zoom{next(_IDS)}"
+        img = (f'<input type="checkbox" class="zoom" id="{uid}"><label for="{uid}" '
+               f'title="click to enlarge / shrink">{img}</label>')
+    cls = ' class="thumb"' if thumb else ""
+    return f"<figure{cls}>{img}<figcaption>{_e(caption)}</figcaption></figure>"
 
 
 def _slug(text: str) -> str:
@@ -120,146 +138,68 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
-def _git_revision() -> str | None:
-    if not (ROOT / ".git").exists():
-        return None
-    try:
-        rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return rev + (" (with uncommitted changes)" if dirty else "")
-
-
-# --- minimal Markdown -----------------------------------------------------------------------
-
-
-def _inline(text: str, base: Path | None) -> str:
-    """Inline Markdown of one (unescaped) line: code, images, links, bold, italics."""
-    out = []
-    for k, part in enumerate(re.split(r"(`[^`]*`)", text)):
-        if k % 2:
-            out.append(f"<code>{_e(part[1:-1])}</code>")
-            continue
-        s = _e(part)
-        s = re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", lambda m: _md_image(m, base), s)
-        s = re.sub(r"\[([^\]]+)\]\(([^)\s]+)\)", r"\1 (\2)", s)  # links as text: no hrefs
-        s = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
-        s = re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"<em>\1</em>", s)
-        out.append(s)
-    return "".join(out)
-
-
-def _md_image(m: re.Match, base: Path | None) -> str:
-    alt, src = html.unescape(m.group(1)), html.unescape(m.group(2))
-    if base is not None and not re.match(r"[a-z]+:", src):
-        path = (base / src).resolve()
-        if path.is_file() and path.suffix.lower() in (".png", ".gif", ".jpg", ".jpeg"):
-            return f'<img src="{_data_uri(path)}" alt="{_e(alt)}" style="max-width:100%">'
-    return f"[figure: {_e(alt)} ({_e(src)})]"
-
-
-def _md_cells(line: str) -> list[str]:
-    inner = line.strip().removeprefix("|").removesuffix("|")
-    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", inner)]
+# --- Markdown (markdown-it-py) with maths as MathML ------------------------------------------
 
 
 def markdown_to_html(text: str, base: Path | None = None, heading_offset: int = 0) -> str:
-    """A small Markdown subset as HTML; every piece of text is escaped.
+    """CommonMark with pipe tables (markdown-it-py) as HTML; ``$…$`` and ``$$…$$`` maths as
+    MathML (latex2mathml), which browsers render without any script or font download.
 
-    Supported: ATX headings (shifted down by ``heading_offset`` levels), paragraphs, ``-``/``*``
-    and numbered lists (one level), fenced code blocks, pipe tables, inline code, bold and
-    italics. Links become text ("label (target)"); images relative to ``base`` are embedded
-    as data URIs, others become text. No raw HTML passes through.
+    Raw HTML is escaped, never passed through. Headings are shifted down by
+    ``heading_offset`` levels; links become text ("label (target)"), so that the report has no
+    external reference; images relative to ``base`` are embedded as data URIs, others become
+    text.
     """
-    lines = text.splitlines()
-    out: list[str] = []
-    para: list[str] = []
-    list_tag: str | None = None
-    i = 0
+    md = _markdown()
+    env = {"base": base}
+    tokens = md.parse(text, env)
+    for tok in tokens:
+        if tok.type in ("heading_open", "heading_close") and heading_offset:
+            tok.tag = f"h{min(6, int(tok.tag[1]) + heading_offset)}"
+    return md.renderer.render(tokens, md.options, env).strip()
 
-    def flush_para() -> None:
-        if para:
-            out.append("<p>" + " ".join(_inline(p, base) for p in para) + "</p>")
-            para.clear()
 
-    def close_list() -> None:
-        nonlocal list_tag
-        if list_tag:
-            out.append(f"</{list_tag}>")
-            list_tag = None
+@functools.cache
+def _markdown():
+    from markdown_it import MarkdownIt
+    from mdit_py_plugins.dollarmath import dollarmath_plugin
 
-    while i < len(lines):
-        line = lines[i]
-        stripped = line.strip()
-        if stripped.startswith("```"):
-            flush_para()
-            close_list()
-            lang = stripped[3:].strip()
-            code = []
-            i += 1
-            while i < len(lines) and not lines[i].strip().startswith("```"):
-                code.append(lines[i])
-                i += 1
-            cls = f' class="language-{_e(lang)}"' if lang else ""
-            out.append(f"<pre><code{cls}>{_e(chr(10).join(code))}</code></pre>")
-            i += 1
-            continue
-        m = re.match(r"(#{1,6})\s+(.*)", stripped)
-        if m:
-            flush_para()
-            close_list()
-            level = min(6, len(m.group(1)) + heading_offset)
-            out.append(f"<h{level}>{_inline(m.group(2), base)}</h{level}>")
-            i += 1
-            continue
-        if (stripped.startswith("|") and i + 1 < len(lines)
-                and re.fullmatch(r"\|?(\s*:?-+:?\s*\|)+\s*:?-*:?\s*\|?", lines[i + 1].strip())):
-            flush_para()
-            close_list()
-            head = _md_cells(stripped)
-            rows = []
-            i += 2
-            while i < len(lines) and lines[i].strip().startswith("|"):
-                rows.append(_md_cells(lines[i]))
-                i += 1
-            out.append("<table><thead><tr>" + "".join(f"<th>{_inline(c, base)}</th>"
-                                                     for c in head) + "</tr></thead><tbody>")
-            for r in rows:
-                out.append("<tr>" + "".join(f"<td>{_inline(c, base)}</td>" for c in r)
-                           + "</tr>")
-            out.append("</tbody></table>")
-            continue
-        m = re.match(r"([-*+]|\d+[.)])\s+(.*)", stripped)
-        if m and not stripped.startswith("**"):
-            flush_para()
-            tag = "ol" if m.group(1)[0].isdigit() else "ul"
-            if list_tag != tag:
-                close_list()
-                out.append(f"<{tag}>")
-                list_tag = tag
-            item = [m.group(2)]
-            i += 1
-            while (i < len(lines) and lines[i].startswith((" ", "\t")) and lines[i].strip()
-                   and not re.match(r"([-*+]|\d+[.)])\s+", lines[i].strip())):
-                item.append(lines[i].strip())
-                i += 1
-            out.append("<li>" + " ".join(_inline(x, base) for x in item) + "</li>")
-            continue
-        if not stripped:
-            flush_para()
-            close_list()
-            i += 1
-            continue
-        if list_tag:
-            close_list()
-        para.append(stripped)
-        i += 1
-    flush_para()
-    close_list()
-    return "\n".join(out)
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    md.use(dollarmath_plugin, allow_space=True, allow_digits=False, double_inline=True)
+    rules = md.add_render_rule
+    rules("math_inline", lambda self, t, i, o, e: _mathml(t[i].content, "inline"))
+    rules("math_inline_double", lambda self, t, i, o, e: _mathml(t[i].content, "block"))
+    rules("math_block", lambda self, t, i, o, e: _mathml(t[i].content, "block") + "\n")
+    rules("link_open", lambda self, t, i, o, e: "")
+    rules("link_close", lambda self, t, i, o, e: f" ({_e(_link_target(t, i))})")
+    rules("image", _md_image)
+    return md
+
+
+def _mathml(tex: str, display: str) -> str:
+    from latex2mathml.converter import convert
+
+    try:
+        return convert(tex.strip(), display=display)
+    except Exception:  # noqa: BLE001 - any TeX it cannot read is shown as code
+        return f"<code>{_e(tex)}</code>"
+
+
+def _link_target(tokens, idx: int) -> str:
+    for k in range(idx - 1, -1, -1):
+        if tokens[k].type == "link_open":
+            return str(tokens[k].attrs.get("href", ""))
+    return ""
+
+
+def _md_image(self, tokens, idx, options, env) -> str:
+    tok = tokens[idx]
+    src, alt, base = str(tok.attrs.get("src", "")), tok.content, env.get("base")
+    if base is not None and not re.match(r"[a-z]+:", src):
+        path = (Path(base) / src).resolve()
+        if path.is_file() and path.suffix.lower() in (".png", ".gif", ".jpg", ".jpeg"):
+            return f'<img src="{_data_uri(path)}" alt="{_e(alt)}" style="max-width:100%">'
+    return f"[figure: {_e(alt)} ({_e(src)})]"
 
 
 # --- sections -------------------------------------------------------------------------------
@@ -356,25 +296,26 @@ def _scenario_section(c) -> str:
             out.append(_figure(path, caps.get(key, key)))
         if c.animation is not None:
             first = next(iter(c.runs))
-            out.append(_figure(c.animation, f"Animation of the formation flight, {first}: "
-                                            "top view and altitude"))
+            out.append(_figure(c.animation, "Animation of the formation flight, every "
+                                            "controller side by side (3-D; panels in the order "
+                                            f"of the tables, from {first})"))
     if c.run_figures:
-        out.append(f'<h3 id="{sid}-runs">Figures of every run</h3>')
+        out.append(f'<h3 id="{sid}-runs">Time histories of every run</h3>'
+                   "<p>Thumbnails: a click shows the full image, another click closes it. The "
+                   "formation, error and distance views of each run are the columns of the "
+                   "comparison figures above.</p>")
         for ctrl, figs in c.run_figures.items():
             r = c.runs[ctrl]
             by_name = {Path(p).name: Path(p) for p in figs}
             body = []
-            for fname, caption, kind in _RUN_FIGURES:
+            for fname, caption, _ in _RUN_FIGURES:
                 if fname not in by_name:
                     continue
-                key = ctrl if kind in ("formation", "errors") else (
-                    fname.removesuffix(".png") if ctrl == PROPOSED else "")
-                ref = _paper_ref(sc.name, "history" if kind not in ("formation", "errors")
-                                 else kind, key)
-                body.append(_figure(by_name[fname], f"{ctrl}: {caption}{ref}"))
+                key = fname.removesuffix(".png") if ctrl == PROPOSED else ""
+                ref = _paper_ref(sc.name, "history", key)
+                body.append(_figure(by_name[fname], f"{ctrl}: {caption}{ref}", thumb=True))
             status = "" if r.ok else f" — {status_text(r.metrics)}"
-            out.append(f"<details><summary>{_e(ctrl)}{_e(status)} ({len(body)} figures)"
-                       f"</summary>{''.join(body)}</details>")
+            out.append(f"<h4>{_e(ctrl)}{_e(status)}</h4><div>{''.join(body)}</div>")
     yaml_text = next(iter(c.runs.values())).dataset.attrs.get("scenario_yaml", sc.to_yaml())
     out.append(f'<h3 id="{sid}-definition">Definition</h3>'
                "<p>The fully resolved scenario (dataset attribute <code>scenario_yaml</code> of "
@@ -501,7 +442,7 @@ def _baselines_section(comparisons, baselines_doc: Path | None) -> str:
 def _provenance_section(comparisons, command_line: str | None, elapsed_s: float | None) -> str:
     rows = [
         ("quadswarm", package_version()),
-        ("source revision", _git_revision() or "unknown (not a git checkout)"),
+        ("source revision", source_revision()),
         ("date (UTC)", datetime.now(UTC).isoformat(timespec="seconds")),
         ("command line", command_line or " ".join(sys.argv)),
         ("python", f"{platform.python_version()} ({platform.python_implementation()})"),

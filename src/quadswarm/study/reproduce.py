@@ -7,9 +7,20 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import pandas as pd
+
 from ..config import Scenario, load_scenario
-from .claims import DEFAULT_SCENARIOS, PAPER_ZOOM
-from .compare import Progress, _Bar, _n_steps, compare, resolve_controllers
+from .claims import DEFAULT_SCENARIOS
+from .compare import (
+    Progress,
+    _n_steps,
+    _reporter,
+    draw_figures,
+    finish,
+    fly,
+    resolve_controllers,
+)
+from .tables import tidy_frame, write_tidy
 
 __all__ = ["reproduce"]
 
@@ -22,17 +33,22 @@ def reproduce(
     progress: Progress = True,
     command_line: str | None = None,
     animation: bool = True,
+    plots: bool = True,
+    jobs: int | None = None,
 ) -> Path:
     """Reproduce section VI: every scenario × controller, figures, tables, animation, report.
+
+    The runs are simulated one after another in this process; the figures of all scenarios
+    are then drawn in ``jobs`` worker processes at once.
 
     Parameters
     ----------
     out_dir : path
-        Output folder: one :func:`compare` folder per scenario and ``report.html``.
+        Output folder: one :func:`compare` folder per scenario, ``tables.{csv,parquet}`` (the
+        tidy tables of every scenario) and ``report.html``.
     scenarios : sequence
         Preset names (or Scenario objects); default paper scenario 1, the same with
-        realistic actuator limits, paper scenario 2. Paper presets get the paper's zoom
-        windows (:data:`PAPER_ZOOM`).
+        realistic actuator limits, paper scenario 2.
     controllers : sequence of str, str or None
         Default :func:`default_controllers` (the study controllers that are registered).
     progress : bool or callable
@@ -40,7 +56,11 @@ def reproduce(
     command_line : str, optional
         Recorded in the report's provenance; default ``sys.argv``.
     animation : bool
-        Write one animation per scenario (of the first controller).
+        Write one animation per scenario (every controller side by side, 3-D).
+    plots : bool
+        Draw the figures and the animations (without: tables and report only).
+    jobs : int, optional
+        Worker processes drawing the figures (default one per CPU; 1: in this process).
 
     Returns
     -------
@@ -54,19 +74,20 @@ def reproduce(
     loaded = [s if isinstance(s, Scenario) else load_scenario(s) for s in scenarios]
     if not loaded:
         raise ValueError("no scenarios to reproduce")
+    if len({sc.name for sc in loaded}) < len(loaded):
+        raise ValueError("each scenario can be reproduced only once")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    total = sum(_n_steps(len(names), True, animation) for _ in loaded) + 1
-    bar = _Bar(total, "reproduce: starting") if progress is True else None
-    report = bar if bar is not None else (progress if callable(progress) else None)
+    total = sum(_n_steps(len(names), plots, animation) for _ in loaded) + 1
+    report, bar = _reporter(progress, total, "reproduce: starting")
     try:
-        comparisons = []
-        for sc in loaded:
-            zoom = PAPER_ZOOM.get(sc.name)
-            if zoom is not None and not sc.duration_s > zoom[0]:
-                zoom = None  # a shortened paper scenario: default window
-            comparisons.append(compare(sc, names, out / sc.name, plots=True, progress=report,
-                                       zoom=zoom, animation=animation))
+        comparisons = [fly(sc, names, out / sc.name, report=report) for sc in loaded]
+        if plots:
+            draw_figures(comparisons, animation=animation, jobs=jobs, report=report)
+        for c in comparisons:
+            finish(c, t_start)
+        write_tidy(pd.concat([tidy_frame(c.tables, c.scenario.name) for c in comparisons],
+                             ignore_index=True), out)
         if command_line is None:
             command_line = " ".join(Path(sys.argv[0]).name if i == 0 else a
                                     for i, a in enumerate(sys.argv))
@@ -74,8 +95,7 @@ def reproduce(
             comparisons, out / "report.html", command_line=command_line,
             elapsed_s=time.perf_counter() - t_start,
         )
-        if report is not None:
-            report("report.html written")
+        report("report.html written")
     finally:
         if bar is not None:
             bar.close()
