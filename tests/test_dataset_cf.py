@@ -88,3 +88,12 @@ def test_large_graph_stores_edges_not_a_dense_matrix():
         controller_var_names=[], formation=f, attrs={})
     assert ds.sizes["edge"] == np.count_nonzero(f.adjacency) < n * n / 100
     assert all(ds[v].size < n * n / 10 for v in ds.data_vars if "time" not in ds[v].dims)
+
+
+def test_every_name_is_documented(written):
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "timeseries.md").read_text()
+    _, ds, _ = written
+    missing = [n for n in [*ds.variables, *ds.dims] if f"`{n}`" not in doc]
+    assert not missing, f"not in docs/timeseries.md: {missing}"
