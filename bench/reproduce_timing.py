@@ -61,8 +61,8 @@ def main() -> None:
         rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
                              capture_output=True, text=True).stdout.strip()
         rows += measure(ROOT / "src", tmp / "c", f"this tree ({rev})")
-    print(f"`python bench/reproduce_timing.py{' --baseline ' + args.baseline if args.baseline else ''}`"
-          f", {os.cpu_count()} CPUs\n")
+    option = f" --baseline {args.baseline}" if args.baseline else ""
+    print(f"`python bench/reproduce_timing.py{option}`, {os.cpu_count()} CPUs\n")
     print("| tree | run | wall time [s] | report.html [MB] | whole output [MB] |")
     print("|---|---|---|---|---|")
     print("\n".join(rows))
