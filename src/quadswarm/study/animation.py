@@ -6,7 +6,7 @@ path dashed light grey) and the formation polygon (adjacent pairs joined), all p
 instant and on the same axis limits, so the controllers can be compared frame by frame. It
 writes a GIF with Pillow, or an MP4 with :class:`~matplotlib.animation.FFMpegWriter` where
 ``ffmpeg`` is on the ``PATH``. The runs are subsampled to at most ``max_frames`` frames (default
-100) played at ``fps`` frames per second (default 10). Every file is written atomically
+60) played at ``fps`` frames per second (default 8). Every file is written atomically
 (:func:`quadswarm.results.atomic_path`).
 
 The static part (axes, panes, the leader's path) is drawn once; each frame redraws only the
@@ -34,10 +34,10 @@ from ..results import atomic_path
 
 __all__ = ["MAX_FRAMES", "animate", "frame_index", "has_ffmpeg", "write_animation"]
 
-MAX_FRAMES = 100
+MAX_FRAMES = 60
 """Default largest number of frames."""
 
-DEFAULT_FPS = 10
+DEFAULT_FPS = 8
 
 
 def has_ffmpeg() -> bool:
@@ -102,7 +102,7 @@ def animate(
     *,
     fps: int = DEFAULT_FPS,
     max_frames: int = MAX_FRAMES,
-    dpi: int = 64,
+    dpi: int = 56,
     trail_s: float = 10.0,
     title: str | None = None,
 ) -> Path:

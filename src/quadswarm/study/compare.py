@@ -62,10 +62,10 @@ __all__ = [
     "resolve_controllers",
 ]
 
-FIGURE_DPI = 110
+FIGURE_DPI = 90
 """Resolution of the comparison figures."""
 
-RUN_FIGURE_DPI = 95
+RUN_FIGURE_DPI = 72
 """Resolution of every run's figure set (there are many of them in the report)."""
 
 Progress = bool | Callable[[str], None] | None
