@@ -24,10 +24,9 @@ def _abrinftsmc(scenario, **options):
 def test_caps_are_reached_on_the_paper_s1_start(scenario):
     """paper-s1's start asks for about 71 N and 159 N m: a 30 N cap is reached, not only
     respected (so the contract's bound check is not vacuous for this controller)."""
-    u = _abrinftsmc(scenario, thrust_max_N=30.0).dataset["control"]
-    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)
-    free = _abrinftsmc(scenario).dataset["control"]
-    assert float(free.sel(input="thrust").max()) > 60.0
+    capped = _abrinftsmc(scenario, thrust_max_N=30.0).dataset["thrust"]
+    assert float(capped.max()) == pytest.approx(30.0)
+    assert float(_abrinftsmc(scenario).dataset["thrust"].max()) > 60.0
 
 
 def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
@@ -35,13 +34,13 @@ def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
     assert not o.anti_windup and o.thrust_max_N is None and o.torque_max_Nm is None
     default = _abrinftsmc(scenario).dataset
     off = _abrinftsmc(scenario, anti_windup=False, thrust_max_N=None, torque_max_Nm=None).dataset
-    for var in ("position", "control", "controller_state"):
+    for var in ("position", "thrust", "torque", "controller_state"):
         np.testing.assert_array_equal(default[var].values, off[var].values)
     # with every guard and cap off nothing is ever limited, so anti-windup changes nothing
     free = {"vertical_accel_floor_mps2": None, "tilt_max_deg": None}
     a = _abrinftsmc(scenario, **free).dataset
     b = _abrinftsmc(scenario, anti_windup=True, **free).dataset
-    for var in ("position", "control", "controller_state"):
+    for var in ("position", "thrust", "torque", "controller_state"):
         np.testing.assert_array_equal(a[var].values, b[var].values)
 
 

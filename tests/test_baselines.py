@@ -110,8 +110,8 @@ def test_caps_are_reached_on_the_paper_s1_start(name):
     contract test only checks that it is respected)."""
     sc = load_scenario("paper-s1").with_changes(
         duration_s=0.5, controller_options={name: {"thrust_max_N": 30.0}})
-    u = simulate(build_setup(sc, name)).dataset["control"]
-    assert float(u.sel(input="thrust").max()) == pytest.approx(30.0)
+    thrust = simulate(build_setup(sc, name)).dataset["thrust"]
+    assert float(thrust.max()) == pytest.approx(30.0)
 
 
 def _steady_z(run) -> tuple[np.ndarray, float]:

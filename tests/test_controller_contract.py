@@ -88,6 +88,11 @@ def test_step_fills_the_command_and_the_records(name, runs):
     ds = runs[name].dataset
     assert ds.attrs["controller"] == name
     assert ds.sizes["agent"] == N_AGENTS and ds.sizes["time"] >= 2
+    for var in ("position", "velocity", "formation_error", "consensus_error"):
+        assert ds[var].dims == ("time", "agent", "axis")
+    assert ds["thrust"].dims == ("time", "agent")
+    assert ds["torque"].dims == ("time", "agent", "angle")
+    assert ds["desired_attitude"].dims == ("time", "agent", "angle")
     cs = ds["controller_state"]
     assert cs.sizes["controller_var"] == len(spec.recorded)
     assert [str(v) for v in ds["controller_var"].values] == spec.recorded_names
@@ -116,11 +121,10 @@ def test_thrust_and_torque_caps_bound_the_commands(name, scenario):
     actuators: applied = commanded), whatever the controller."""
     caps = {"thrust_max_N": 30.0, "torque_max_Nm": [1.0, 1.5, 0.2]}
     r = simulate(build_setup(scenario.with_changes(controller_options={name: caps}), name))
-    u = r.dataset["control"]
-    assert float(u.sel(input="thrust").max()) <= 30.0
-    for axis, cap in zip(("tau_phi", "tau_theta", "tau_psi"), caps["torque_max_Nm"],
-                         strict=True):
-        assert float(abs(u.sel(input=axis)).max()) <= cap
+    thrust, torque = r.dataset["thrust"], r.dataset["torque"]
+    assert float(thrust.max()) <= 30.0
+    for angle, cap in zip(("phi", "theta", "psi"), caps["torque_max_Nm"], strict=True):
+        assert float(abs(torque.sel(angle=angle)).max()) <= cap
 
 
 # --- the contract's own checks fail loudly ---------------------------------------------------

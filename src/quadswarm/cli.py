@@ -198,6 +198,9 @@ ScenarioArg = Annotated[str, typer.Argument(
 ForceOpt = Annotated[bool, typer.Option(
     "--force", help="Replace an existing, non-empty --out as a whole.")]
 PlotsOpt = Annotated[bool, typer.Option(help="Write the PNG figures.")]
+JobsOpt = Annotated[int | None, typer.Option(
+    min=1, help="Processes drawing the figures; default one per CPU.", metavar="N",
+    show_default=False)]
 
 
 @app.command("run", short_help="Fly one scenario with one controller.")
@@ -229,8 +232,8 @@ def run_command(
 
     sc = _load(scenario, duration_s=duration, seed=seed)
     name = sc.controller if controller is None else controller
-    get_controller(name)  # before the output directory is named after it
-    out_dir = out or Path("runs") / f"{sc.name}-{name}"
+    spec = get_controller(name)  # before the output directory is named after it
+    out_dir = out or Path("runs") / f"{sc.name}-{spec.name}"
     with _staged(out_dir, force) as stage:
         result = run(sc, controller=name)
         write_run(result, stage, plots=plots)
@@ -255,6 +258,13 @@ def compare_command(
     out: Annotated[Path | None, typer.Option(
         help="Output directory; default comparisons/<scenario>.", metavar="DIR",
         show_default=False)] = None,
+    duration: Annotated[float | None, typer.Option(
+        help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",
+        show_default=False)] = None,
+    seed: Annotated[int | None, typer.Option(
+        help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
+        show_default=False)] = None,
+    jobs: JobsOpt = None,
     force: ForceOpt = False,
     plots: PlotsOpt = True,
 ) -> None:
@@ -263,11 +273,11 @@ def compare_command(
     figures."""
     from .study import compare, resolve_controllers
 
-    sc = _load(scenario)
+    sc = _load(scenario, duration_s=duration, seed=seed)
     names = resolve_controllers(controllers)
     out_dir = out or Path("comparisons") / sc.name
     with _staged(out_dir, force) as stage:
-        result = compare(sc, names, stage, plots=plots, progress=True)
+        result = compare(sc, names, stage, plots=plots, progress=True, jobs=jobs)
     for name, r in result.runs.items():
         typer.echo(f"{sc.name} / {name}: {r.status} ({r.message}); simulation wall time "
                    f"{r.wall_time_s:.3f} s; results in {out_dir / name}")
@@ -285,19 +295,28 @@ def compare_command(
 def reproduce_command(
     out: Annotated[Path, typer.Option(help="Output directory.", metavar="DIR")] = Path(
         "reproduction"),
+    scenarios: Annotated[str | None, typer.Option(
+        help="Comma-separated scenarios; default paper-s1,paper-s1-limited,paper-s2.",
+        metavar="A,B,...", show_default=False)] = None,
+    jobs: JobsOpt = None,
     force: ForceOpt = False,
+    plots: Annotated[bool, typer.Option(help="Write the PNG figures and the animations.")] = True,
 ) -> None:
     """Reproduce the paper's section VI: paper-s1, paper-s1-limited and paper-s2 with every
     study controller; all figures, tables, an animation and a self-contained report.html."""
+    from .config import load_scenario
     from .study import DEFAULT_SCENARIOS, reproduce
 
+    names = DEFAULT_SCENARIOS if scenarios is None else tuple(
+        s.strip() for s in scenarios.split(",") if s.strip())
     with _staged(out, force) as stage:
-        reproduce(stage, scenarios=DEFAULT_SCENARIOS, progress=True,
+        reproduce(stage, scenarios=names, progress=True, plots=plots, jobs=jobs,
                   command_line="quadswarm " + " ".join(sys.argv[1:]))
-    for name in DEFAULT_SCENARIOS:
+    names = [load_scenario(n).name for n in names]  # folder names
+    for name in names:
         typer.echo(f"{name}: runs, tables and figures in {out / name}")
     typer.echo(f"report: {out / 'report.html'}")
-    for name in DEFAULT_SCENARIOS:
+    for name in names:
         summary = json.loads((out / name / "comparison.json").read_text())
         for ctrl, r in summary["runs"].items():
             if r["status"] != "ok":

@@ -18,6 +18,7 @@ as gaps.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from collections.abc import Callable, Sequence
@@ -31,16 +32,24 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
+from PIL import Image
 
 from .graph import adjacent_pairs
-from .results import atomic_path
+from .results import ANGLES, atomic_path
 
 __all__ = [
+    "LEADER_STYLE",
     "LEGEND_MAX_AGENTS",
     "MAX_POINTS",
     "MIN_POINTS",
     "PANEL_POINT_BUDGET",
+    "POLYGON_COLOR",
+    "Agents",
+    "clip_spikes",
+    "coincide",
+    "error_inset",
     "fig_attitudes",
     "fig_controls",
     "fig_distances",
@@ -50,7 +59,15 @@ __all__ = [
     "fig_positions",
     "fig_velocities",
     "fig_wind",
+    "finite",
+    "formation_data",
+    "limits_3d",
+    "new_figure",
     "plot_run",
+    "save_png",
+    "snapshot_labels",
+    "subsample",
+    "time_index",
 ]
 
 MAX_POINTS = 2000
@@ -66,20 +83,22 @@ LEGEND_MAX_AGENTS = 10
 """Above this many followers: no per-agent legend, thin colormapped lines."""
 
 _TIME_LABEL = "time [s]"
-_LEADER_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
-_POLYGON_COLOR = "0.35"
+LEADER_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.2}
+"""Line style of the virtual leader (black dashed)."""
+POLYGON_COLOR = "0.35"
+"""Colour of the formation polygons of the snapshots."""
 
 
-# --- helpers --------------------------------------------------------------------------------
+# --- helpers (the public ones are shared with quadswarm.study) ---------------------------------
 
 
-def _finite(a: np.ndarray) -> np.ndarray:
+def finite(a: np.ndarray) -> np.ndarray:
     """Float copy of ``a`` with non-finite entries replaced by NaN (drawn as gaps)."""
     a = np.asarray(a, dtype=float)
     return np.where(np.isfinite(a), a, np.nan)
 
 
-def _time_index(n_time: int, max_points: int) -> np.ndarray:
+def time_index(n_time: int, max_points: int) -> np.ndarray:
     """Uniform-stride indices of at most ~``max_points`` instants, first and last included."""
     if n_time == 0:
         return np.zeros(0, dtype=int)
@@ -95,12 +114,14 @@ def _points_per_line(max_points: int, n_lines: int) -> int:
     return max(MIN_POINTS, min(int(max_points), PANEL_POINT_BUDGET // max(n_lines, 1)))
 
 
-def _subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
+def subsample(ds: xr.Dataset, max_points: int) -> xr.Dataset:
+    """``ds`` at uniformly strided instants: at most ``max_points`` per line, fewer with many
+    agents (the panel point budget); ``ds`` itself when it is short enough."""
     n = ds.sizes.get("time", 0)
     per_line = _points_per_line(max_points, ds.sizes.get("agent", 1))
     if n <= per_line:
         return ds
-    return ds.isel(time=_time_index(n, per_line))
+    return ds.isel(time=time_index(n, per_line))
 
 
 def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
@@ -114,7 +135,8 @@ def _title(ds: xr.Dataset, base: str, title: str | None) -> str:
     return text
 
 
-def _new_figure(figsize: tuple[float, float], title: str) -> Figure:
+def new_figure(figsize: tuple[float, float], title: str) -> Figure:
+    """A constrained-layout figure [inches] on its own Agg canvas (no pyplot state)."""
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     fig.suptitle(title)
@@ -122,7 +144,7 @@ def _new_figure(figsize: tuple[float, float], title: str) -> Figure:
 
 
 def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, list[Axes]]:
-    fig = _new_figure((8.5, 1.0 + row_height * nrows), title)
+    fig = new_figure((8.5, 1.0 + row_height * nrows), title)
     axes = list(fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0])
     for ax in axes:
         ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -130,8 +152,21 @@ def _stacked(nrows: int, title: str, row_height: float = 2.0) -> tuple[Figure, l
     return fig, axes
 
 
-class _Agents:
-    """Labels, colours and line drawing for the followers of a dataset."""
+COINCIDE_FRACTION = 0.005
+"""Curves of all followers closer than this fraction of the panel's range are noted as
+coinciding (they would hide each other)."""
+
+_LINESTYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "h")
+
+
+class Agents:
+    """Labels, colours, line styles, markers and line drawing for the followers of a dataset.
+
+    With at most :data:`LEGEND_MAX_AGENTS` followers each one has its own colour, line style and
+    open marker (markers staggered along the line), so that coinciding curves stay
+    distinguishable; a panel whose curves all coincide says so (:data:`COINCIDE_FRACTION`).
+    """
 
     def __init__(self, ds: xr.Dataset) -> None:
         names = [str(a) for a in ds["agent"].values]
@@ -146,34 +181,90 @@ class _Agents:
             self.range_label = ""
         self.lw = 0.5 if self.many else 1.2
 
-    def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str = "-") -> None:
-        """Draw one line per agent; ``y`` is (T, N)."""
-        y = _finite(y)
+    def style(self, i: int, linestyle: str | None = None, markers: bool = True) -> dict:
+        """Keyword arguments of ``Axes.plot`` for follower ``i`` (few followers)."""
+        kw = {"color": self.colors[i], "lw": self.lw,
+              "ls": linestyle or _LINESTYLES[i % len(_LINESTYLES)]}
+        if markers:
+            kw |= {"marker": _MARKERS[i % len(_MARKERS)], "ms": 4.5, "mfc": "none",
+                   "mew": 0.9, "markevery": (0.03 + 0.1 * i / max(self.n, 1), 0.1)}
+        return kw
+
+    def lines(self, ax: Axes, t: np.ndarray, y: np.ndarray, linestyle: str | None = None, *,
+              markers: bool = True, note: bool = True, **kw) -> None:
+        """Draw one line per agent; ``y`` is (T, N); ``kw`` override the style of every line.
+
+        With ``note`` a panel whose agents' curves all coincide gets the text "curves of all
+        followers coincide".
+        """
+        y = finite(y)
         if self.many:
             seg = np.empty((self.n, t.size, 2))
             seg[..., 0] = t
             seg[..., 1] = y.T
-            ax.add_collection(
-                LineCollection(seg, colors=self.colors, linewidths=self.lw, linestyles=linestyle)
-            )
+            ax.add_collection(LineCollection(seg, colors=self.colors, linewidths=self.lw,
+                                             linestyles=linestyle or "-"))
             ax.autoscale_view()
-        else:
-            for i in range(self.n):
-                ax.plot(t, y[:, i], color=self.colors[i], lw=self.lw, ls=linestyle)
+            return
+        for i in range(self.n):
+            ax.plot(t, y[:, i], **(self.style(i, linestyle, markers) | kw))
+        if note and coincide(y):
+            ax.text(0.01, 0.96, "curves of all followers coincide", transform=ax.transAxes,
+                    ha="left", va="top", fontsize="x-small", color="0.25",
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.85})
 
-    def handles(self) -> list[Line2D]:
+    def handles(self, linestyle: str | None = None, markers: bool = True) -> list[Line2D]:
         """Legend proxies: one per agent, or one for the whole colormapped range."""
         if self.many:
             mid = self.colors[self.n // 2]
             return [Line2D([], [], color=mid, lw=1.5, label=self.range_label)]
-        return [
-            Line2D([], [], color=c, lw=self.lw, label=lab)
-            for c, lab in zip(self.colors, self.labels, strict=True)
-        ]
+        return [Line2D([], [], label=lab, **(self.style(i, linestyle, markers)
+                                             | {"markevery": None}))
+                for i, lab in enumerate(self.labels)]
+
+
+def coincide(y: np.ndarray, fraction: float = COINCIDE_FRACTION) -> bool:
+    """True when the (T, N) curves of N ≥ 2 agents differ by less than ``fraction`` of their
+    range everywhere (they would be drawn on top of each other)."""
+    y = finite(y)
+    if y.ndim != 2 or y.shape[1] < 2 or not np.isfinite(y).any():
+        return False
+    span = float(np.nanmax(y) - np.nanmin(y))
+    spread = float(np.nanmax(np.nanmax(y, axis=1) - np.nanmin(y, axis=1)))
+    return spread <= fraction * span if span > 0 else True
+
+
+def clip_spikes(ax: Axes, t: np.ndarray, y: np.ndarray, unit: str, *,
+                quantile: float = 0.005, margin: float = 0.3) -> tuple[float, float] | None:
+    """Clip the y axis of ``ax`` to the bulk of ``y`` when a short spike would flatten it.
+
+    The bulk is the ``quantile`` … 1 − ``quantile`` range of all finite samples of ``y``
+    (T, N), widened by ``margin`` of its span. When the extreme samples lie beyond it by more
+    than half the span, the axis is clipped to the bulk and the peak is stated in the panel
+    ("peak 160 N m at t = 0.00 s, QUAV 2; axis clipped"). Returns the peak ``(t, value)`` or
+    ``None`` (nothing clipped).
+    """
+    y = finite(y)
+    if not np.isfinite(y).any():
+        return None
+    lo, hi = np.nanquantile(y, [quantile, 1.0 - quantile])
+    span = max(float(hi - lo), 1e-12)
+    lim = (lo - margin * span, hi + margin * span)
+    ymin, ymax = float(np.nanmin(y)), float(np.nanmax(y))
+    if ymax <= lim[1] + 0.5 * span and ymin >= lim[0] - 0.5 * span:
+        return None
+    k, i = np.unravel_index(np.nanargmax(np.abs(y)), y.shape)
+    peak = float(y[k, i])
+    ax.set_ylim(*lim)
+    agent = f", QUAV {i + 1}" if y.shape[1] > 1 else ""
+    ax.text(0.99, 0.96, f"peak {peak:.3g} {unit} at t = {t[k]:.2f} s{agent}; axis clipped",
+            transform=ax.transAxes, ha="right", va="top", fontsize="x-small", color="0.15",
+            bbox={"boxstyle": "round,pad=0.2", "fc": "#fff3d6", "ec": "0.6"})
+    return float(t[k]), peak
 
 
 def _leader_handle() -> Line2D:
-    return Line2D([], [], label="Leader", **_LEADER_STYLE)
+    return Line2D([], [], label="Leader", **LEADER_STYLE)
 
 
 def _axes_legend(ax: Axes, handles: Sequence[Line2D]) -> None:
@@ -203,24 +294,40 @@ def _series(
     panels: Sequence[tuple[str, np.ndarray, np.ndarray | None, np.ndarray | None]],
     extra_handles: Sequence[Line2D] = (),
     row_height: float = 2.0,
+    clip: Sequence[tuple[np.ndarray, np.ndarray, str]] | None = None,
 ) -> Figure:
     """Stacked time histories; each panel is ``(ylabel, agents (T, N), leader (T,), ref (T, N))``.
 
-    ``leader`` is drawn black dashed, ``ref`` (a per-agent reference) dotted in agent colours.
+    ``leader`` is drawn black dashed. A panel with a per-agent reference ``ref`` draws the
+    agents wide and translucent and the reference thin and dotted *on top*, so both show where
+    they coincide. ``clip`` gives per panel ``(time, full-resolution values, unit)``: the panel
+    is clipped to the bulk of the values when a spike would flatten it (:func:`clip_spikes`).
     """
-    agents = _Agents(ds)
+    agents = Agents(ds)
     t = np.asarray(ds["time"].values, dtype=float)
     fig, axes = _stacked(len(panels), _title(ds, base, title), row_height)
-    has_leader = False
-    for ax, (ylabel, y, leader, ref) in zip(axes, panels, strict=True):
-        agents.lines(ax, t, y)
-        if ref is not None:
-            agents.lines(ax, t, ref, linestyle=":")
+    has_leader = has_ref = False
+    for k, (ax, (ylabel, y, leader, ref)) in enumerate(zip(axes, panels, strict=True)):
+        if ref is None:
+            agents.lines(ax, t, y)
+        else:
+            agents.lines(ax, t, y, lw=2.6, alpha=0.45, markers=False, note=False)
+            agents.lines(ax, t, ref, linestyle=":", lw=1.1, zorder=3, note=False)
+            has_ref = True
+            if agents.n > 1 and coincide(y) and coincide(ref):
+                ax.text(0.01, 0.96, "curves of all followers coincide", transform=ax.transAxes,
+                        ha="left", va="top", fontsize="x-small", color="0.25")
         if leader is not None:
-            ax.plot(t, _finite(leader), **_LEADER_STYLE)
+            ax.plot(t, finite(leader), **LEADER_STYLE)
             has_leader = True
+        if clip is not None:
+            clip_spikes(ax, *clip[k])
         ax.set_ylabel(ylabel)
-    handles = agents.handles() + ([_leader_handle()] if has_leader else []) + list(extra_handles)
+    handles = agents.handles()
+    if has_ref:
+        handles += [Line2D([], [], color="0.45", lw=2.6, alpha=0.45, label="actual (wide)"),
+                    Line2D([], [], color="0.2", ls=":", lw=1.1, label="desired (dotted, on top)")]
+    handles += ([_leader_handle()] if has_leader else []) + list(extra_handles)
     _axes_legend(axes[0], handles)
     return fig
 
@@ -248,7 +355,7 @@ def fig_positions(
     matplotlib.figure.Figure
         Three stacked axes sharing the time axis.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     pos, lead = d["position"], d["leader_position"]
     panels = [(f"{a} [m]", pos.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"]
     return _series(d, base="Positions", title=title, panels=panels)
@@ -261,7 +368,7 @@ def fig_velocities(
 
     Parameters are those of :func:`fig_positions`; returns three stacked axes.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     vel, lead = d["velocity"], d["leader_velocity"]
     panels = [
         (f"$v_{a}$ [m/s]", vel.sel(axis=a).values, lead.sel(axis=a).values, None) for a in "xyz"
@@ -272,25 +379,19 @@ def fig_velocities(
 def fig_attitudes(
     ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
 ) -> Figure:
-    """Roll, pitch, yaw in degrees vs time, desired attitude η^d dotted (paper figs 5, 16).
+    """Roll, pitch, yaw in degrees vs time (wide) with the desired attitude η^d dotted on top
+    (paper figs 5, 16).
 
     Parameters are those of :func:`fig_positions`; returns three stacked axes.
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     att, des = np.rad2deg(d["attitude"]), np.rad2deg(d["desired_attitude"])
     symbols = {"phi": r"$\phi$", "theta": r"$\theta$", "psi": r"$\psi$"}
     panels = [
         (f"{symbols[a]} [deg]", att.sel(angle=a).values, None, des.sel(angle=a).values)
         for a in ("phi", "theta", "psi")
     ]
-    desired = Line2D([], [], color="0.3", ls=":", lw=1.2, label="desired (dotted)")
-    return _series(
-        d,
-        base="Attitudes",
-        title=title,
-        panels=panels,
-        extra_handles=[desired],
-    )
+    return _series(d, base="Attitudes", title=title, panels=panels)
 
 
 def fig_controls(
@@ -298,23 +399,25 @@ def fig_controls(
 ) -> Figure:
     """Thrust u_z [N] and torques u_φ, u_θ, u_ψ [N m] vs time (paper figs 6, 17).
 
+    A start-up spike that would flatten a panel is clipped, with its peak stated in the panel
+    (:func:`clip_spikes`, on the full-resolution data).
+
     Parameters are those of :func:`fig_positions`; returns four stacked axes.
     """
-    d = _subsample(ds, max_points)
-    u = d["control"]
-    labels = {
-        "thrust": "$u_z$ [N]",
-        "tau_phi": r"$u_\phi$ [N m]",
-        "tau_theta": r"$u_\theta$ [N m]",
-        "tau_psi": r"$u_\psi$ [N m]",
-    }
-    panels = [(lab, u.sel(input=k).values, None, None) for k, lab in labels.items()]
+    d = subsample(ds, max_points)
+    t_full = np.asarray(ds["time"].values, dtype=float)
+    thrust = ("$u_z$ [N]", d["thrust"].transpose("time", "agent").values,
+              ds["thrust"].transpose("time", "agent").values, "N")
+    symbols = {"phi": r"$u_\phi$", "theta": r"$u_\theta$", "psi": r"$u_\psi$"}
+    rows = [thrust] + [(f"{symbols[a]} [N m]", d["torque"].sel(angle=a).values,
+                        ds["torque"].sel(angle=a).values, "N m") for a in ANGLES]
     return _series(
         d,
         base="Control inputs",
         title=title,
-        panels=panels,
+        panels=[(label, y, None, None) for label, y, _, _ in rows],
         row_height=1.7,
+        clip=[(t_full, full, unit) for _, _, full, unit in rows],
     )
 
 
@@ -324,8 +427,8 @@ def fig_wind(ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_
     Only meaningful when the run has wind (otherwise every line is zero). Parameters are those
     of :func:`fig_positions`; returns four stacked axes.
     """
-    d = _subsample(ds, max_points)
-    w = _finite(d["wind"].transpose("time", "agent", "axis").values)
+    d = subsample(ds, max_points)
+    w = finite(d["wind"].transpose("time", "agent", "axis").values)
     panels = [("$|W|$ [m/s]", np.linalg.norm(w, axis=-1), None, None)]
     panels += [(f"$W_{a}$ [m/s]", w[:, :, k], None, None) for k, a in enumerate("xyz")]
     return _series(d, base="Wind speed", title=title, panels=panels, row_height=1.7)
@@ -360,20 +463,20 @@ def fig_formation_errors(
         t0, t1 = (float(v) for v in zoom)
         if not t1 > t0:
             raise ValueError(f"zoom must be (t0, t1) with t1 > t0, got {zoom!r}")
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     err = d["formation_error"]
     panels = [(f"$e_{a}$ [m]", err.sel(axis=a).values, None, None) for a in "xyz"]
     fig = _series(d, base="Formation errors", title=title, panels=panels)
     if zoom is None:
         return fig
-    agents = _Agents(ds)
+    agents = Agents(ds)
     for ax, a in zip(fig.axes, "xyz", strict=True):
         error_inset(ax, ds, a, (t0, t1), agents, max_points)
     return fig
 
 
 def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
-                agents: _Agents, max_points: int = MAX_POINTS) -> Axes:
+                agents: Agents, max_points: int = MAX_POINTS) -> Axes:
     """Inset of ``ax`` magnifying the formation error on ``axis`` over the window ``zoom``.
 
     Uses the full-resolution data inside the window (itself subsampled to ``max_points``),
@@ -386,7 +489,7 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
         t0, t1 = max(t0, t_full[0]), min(t1, t_full[-1])
     sel = np.flatnonzero((t_full >= t0) & (t_full <= t1)) if t1 > t0 else np.array([], int)
     lo, hi = ax.get_ylim()
-    level = _finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
+    level = finite(ds["formation_error"].sel(axis=axis).values[sel]) if sel.size else None
     high = (level is not None and np.isfinite(level).any()
             and np.nanmedian(level) > 0.5 * (lo + hi))
     inset = ax.inset_axes((0.5, 0.07 if high else 0.45, 0.47, 0.47))
@@ -397,9 +500,9 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
         inset.text(0.5, 0.5, "no data in the zoom window", transform=inset.transAxes,
                    ha="center", va="center", fontsize="x-small", color="0.4")
         return inset
-    window = _subsample(ds[["formation_error"]].isel(time=sel), max_points)
-    y = _finite(window["formation_error"].sel(axis=axis).values)
-    agents.lines(inset, np.asarray(window["time"].values, dtype=float), y)
+    window = subsample(ds[["formation_error"]].isel(time=sel), max_points)
+    y = finite(window["formation_error"].sel(axis=axis).values)
+    agents.lines(inset, np.asarray(window["time"].values, dtype=float), y, note=False)
     if np.isfinite(y).any():
         lo, hi = np.nanmin(y), np.nanmax(y)
         pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-6) * 0.1
@@ -419,13 +522,13 @@ def fig_distances(
     Parameters are those of :func:`fig_positions`; returns two stacked axes (the upper one
     says so when there are no adjacent pairs, e.g. a single follower).
     """
-    d = _subsample(ds, max_points)
+    d = subsample(ds, max_points)
     t = np.asarray(d["time"].values, dtype=float)
-    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
-    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    pos = finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = finite(d["leader_position"].transpose("time", "axis").values)
     off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
     names = [str(a) for a in d["agent"].values]
-    agents = _Agents(d)
+    agents = Agents(d)
     fig, (ax_adj, ax_lead) = _stacked(2, _title(d, "Inter-agent distances", title), 2.6)
     t_span = (t[0], t[-1]) if t.size else (0.0, 1.0)
 
@@ -485,17 +588,17 @@ def _snapshot_index(n_time: int, snapshots: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_time - 1, snapshots).round().astype(int))
 
 
-def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
+def formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
     """Trajectories (subsampled) and snapshot positions/segments (full resolution)."""
-    d = _subsample(ds, max_points)
-    pos = _finite(d["position"].transpose("time", "agent", "axis").values)
-    lead = _finite(d["leader_position"].transpose("time", "axis").values)
+    d = subsample(ds, max_points)
+    pos = finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = finite(d["leader_position"].transpose("time", "axis").values)
     off = np.asarray(ds["formation_offset"].transpose("agent", "axis").values, dtype=float)
     pairs = adjacent_pairs(off)
     idx = _snapshot_index(ds.sizes.get("time", 0), snapshots)
     snap = ds[["position", "leader_position"]].isel(time=idx)
-    snap_pos = _finite(snap["position"].transpose("time", "agent", "axis").values)
-    snap_lead = _finite(snap["leader_position"].transpose("time", "axis").values)
+    snap_pos = finite(snap["position"].transpose("time", "agent", "axis").values)
+    snap_lead = finite(snap["leader_position"].transpose("time", "axis").values)
     if pairs:
         i, j = (np.array(p) for p in zip(*pairs, strict=True))
         seg = np.stack([snap_pos[:, i], snap_pos[:, j]], axis=2)  # (S, P, 2, 3)
@@ -511,14 +614,14 @@ def _formation_data(ds: xr.Dataset, snapshots: int, max_points: int) -> dict:
     }
 
 
-def _formation_handles(agents: _Agents, n_snap: int) -> list[Line2D]:
+def _formation_handles(agents: Agents, n_snap: int) -> list[Line2D]:
     handles = agents.handles() + [_leader_handle()]
     if n_snap:
         handles.append(
             Line2D(
                 [],
                 [],
-                color=_POLYGON_COLOR,
+                color=POLYGON_COLOR,
                 marker="o",
                 ms=4,
                 lw=1.0,
@@ -528,7 +631,34 @@ def _formation_handles(agents: _Agents, n_snap: int) -> list[Line2D]:
     return handles
 
 
-def _limits(*arrays: np.ndarray) -> np.ndarray | None:
+LABEL_MIN_DISTANCE = 0.09
+"""Snapshot labels closer than this fraction of the plotted extent are merged into one."""
+
+
+def snapshot_labels(points: np.ndarray, times: np.ndarray,
+                    extent: np.ndarray | None) -> list[tuple[int, str]]:
+    """Labels ``"t = 0, 100 s"`` of the snapshot points (S, k), merged where they would overlap.
+
+    Points closer than :data:`LABEL_MIN_DISTANCE` of ``extent`` ((k, 2) axis limits) share one
+    label at the first of them; non-finite points get none.
+    """
+    if extent is None:
+        return []
+    scale = np.maximum(extent[: points.shape[1], 1] - extent[: points.shape[1], 0], 1e-12)
+    groups: list[list[int]] = []
+    for s, p in enumerate(points):
+        if not np.isfinite(p).all():
+            continue
+        for g in groups:
+            if np.linalg.norm((p - points[g[0]]) / scale) < LABEL_MIN_DISTANCE:
+                g.append(s)
+                break
+        else:
+            groups.append([s])
+    return [(g[0], "t = " + ", ".join(f"{times[s]:.3g}" for s in g) + " s") for g in groups]
+
+
+def limits_3d(*arrays: np.ndarray) -> np.ndarray | None:
     """(3, 2) min/max per axis over point arrays ``(..., 3)``, with a 5 % margin."""
     pts = np.concatenate([a.reshape(-1, 3) for a in arrays])
     pts = pts[np.isfinite(pts).all(axis=1)]
@@ -566,9 +696,9 @@ def fig_formation_3d(
     matplotlib.figure.Figure
         One 3-D axes.
     """
-    agents = _Agents(ds)
-    f = _formation_data(ds, snapshots, max_points)
-    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (3-D)", title))
+    agents = Agents(ds)
+    f = formation_data(ds, snapshots, max_points)
+    fig = new_figure((8.5, 6.5), _title(ds, "Formation trajectories (3-D)", title))
     ax = fig.add_subplot(projection="3d")
     pos, lead = f["pos"], f["lead"]
     if agents.many:
@@ -578,11 +708,11 @@ def fig_formation_3d(
     else:
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], pos[:, k, 2], color=agents.colors[k], lw=agents.lw)
-    ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **_LEADER_STYLE)
-    for s, t_s in enumerate(f["snap_t"]):
+    ax.plot(lead[:, 0], lead[:, 1], lead[:, 2], **LEADER_STYLE)
+    for s in range(f["snap_t"].size):
         if f["seg"].shape[1]:
             ax.add_collection3d(
-                Line3DCollection(f["seg"][s], colors=_POLYGON_COLOR, linewidths=1.0)
+                Line3DCollection(f["seg"][s], colors=POLYGON_COLOR, linewidths=1.0)
             )
         p = f["snap_pos"][s]
         ax.scatter(
@@ -590,9 +720,15 @@ def fig_formation_3d(
         )
         lx, ly, lz = f["snap_lead"][s]
         ax.scatter([lx], [ly], [lz], c="k", marker="*", s=50, depthshade=False)
-        if np.isfinite([lx, ly, lz]).all():
-            ax.text(lx, ly, lz, f"  t = {t_s:.3g} s", fontsize="x-small")
-    lim = _limits(pos, lead[:, None, :], f["snap_pos"])
+    lim = limits_3d(pos, lead[:, None, :], f["snap_pos"])
+    # snapshot times in a column at the top left, each joined to its leader star: in a 3-D
+    # view labels beside the stars overlap wherever the path runs towards the viewer
+    proj = ax.get_proj()
+    for k, (s, text) in enumerate(snapshot_labels(f["snap_lead"], f["snap_t"], lim)):
+        x2, y2, _ = proj3d.proj_transform(*f["snap_lead"][s], proj)
+        ax.annotate(text, xy=(x2, y2), xycoords="data", xytext=(0.01, 0.98 - 0.045 * k),
+                    textcoords="axes fraction", va="top", fontsize="x-small",
+                    arrowprops={"arrowstyle": "-", "color": "0.55", "lw": 0.6})
     if lim is not None:
         ax.set_xlim(*lim[0])
         ax.set_ylim(*lim[1])
@@ -621,9 +757,9 @@ def fig_formation_top(
     Same content and parameters as :func:`fig_formation_3d`, drawn with equal axis scales;
     returns one axes.
     """
-    agents = _Agents(ds)
-    f = _formation_data(ds, snapshots, max_points)
-    fig = _new_figure((8.5, 6.5), _title(ds, "Formation trajectories (top view)", title))
+    agents = Agents(ds)
+    f = formation_data(ds, snapshots, max_points)
+    fig = new_figure((8.5, 6.5), _title(ds, "Formation trajectories (top view)", title))
     ax = fig.add_subplot()
     pos, lead = f["pos"], f["lead"]
     if agents.many:
@@ -632,24 +768,20 @@ def fig_formation_top(
     else:
         for k in range(agents.n):
             ax.plot(pos[:, k, 0], pos[:, k, 1], color=agents.colors[k], lw=agents.lw)
-    ax.plot(lead[:, 0], lead[:, 1], **_LEADER_STYLE)
-    for s, t_s in enumerate(f["snap_t"]):
+    ax.plot(lead[:, 0], lead[:, 1], **LEADER_STYLE)
+    for s in range(f["snap_t"].size):
         if f["seg"].shape[1]:
             ax.add_collection(
-                LineCollection(f["seg"][s][..., :2], colors=_POLYGON_COLOR, linewidths=1.0)
+                LineCollection(f["seg"][s][..., :2], colors=POLYGON_COLOR, linewidths=1.0)
             )
         p = f["snap_pos"][s]
         ax.scatter(p[:, 0], p[:, 1], c=agents.colors, s=6 if agents.many else 18, zorder=3)
         lx, ly = f["snap_lead"][s][:2]
         ax.scatter([lx], [ly], c="k", marker="*", s=50, zorder=3)
-        if np.isfinite([lx, ly]).all():
-            ax.annotate(
-                f"t = {t_s:.3g} s",
-                (lx, ly),
-                xytext=(4, 4),
-                textcoords="offset points",
-                fontsize="x-small",
-            )
+    lim = limits_3d(pos, lead[:, None, :], f["snap_pos"])
+    for s, text in snapshot_labels(f["snap_lead"][:, :2], f["snap_t"], lim):
+        ax.annotate(text, tuple(f["snap_lead"][s][:2]), xytext=(4, 4),
+                    textcoords="offset points", fontsize="x-small")
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -662,6 +794,24 @@ def fig_formation_top(
 # --- the whole set --------------------------------------------------------------------------
 
 
+PNG_COLORS = 256
+"""Palette size of the written PNG files (quantized: a third of the size, no visible loss)."""
+
+
+def save_png(fig: Figure, target: str | os.PathLike[str], dpi: int = 120) -> Path:
+    """Write ``fig`` as a palette PNG (:data:`PNG_COLORS` colours, optimized) atomically."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        small = im.convert("RGB").quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT,
+                                           dither=Image.Dither.NONE)
+    target = Path(target)
+    with atomic_path(target) as tmp:
+        small.save(tmp, format="PNG", optimize=True)
+    return target
+
+
 def _has_wind(ds: xr.Dataset) -> bool:
     return "wind" in ds and bool(np.any(np.nan_to_num(ds["wind"].values) != 0))
 
@@ -672,13 +822,14 @@ def plot_run(
     *,
     zoom: tuple[float, float] | None = None,
     dpi: int = 120,
+    figures: Sequence[str] | None = None,
 ) -> list[Path]:
     """Write the figure set of a run as PNG files in ``out_dir`` (created if missing).
 
     Files: ``positions.png``, ``velocities.png``, ``attitudes.png``, ``controls.png``,
     ``formation_3d.png``, ``formation_top.png``, ``formation_errors.png``, ``distances.png``,
-    and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written atomically
-    (:func:`quadswarm.results.atomic_path`), so no half-written PNG is ever left.
+    and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written by
+    :func:`save_png` (palette PNG, atomic), so no half-written PNG is ever left.
 
     Parameters
     ----------
@@ -690,6 +841,8 @@ def plot_run(
         Inset window [s] of the formation-error figure.
     dpi : int
         Resolution of the PNG files.
+    figures : sequence of str, optional
+        Only these of the files above (names without ``.png``); default all.
 
     Returns
     -------
@@ -698,23 +851,20 @@ def plot_run(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figures: list[tuple[str, Callable[[], Figure]]] = [
-        ("positions.png", lambda: fig_positions(ds)),
-        ("velocities.png", lambda: fig_velocities(ds)),
-        ("attitudes.png", lambda: fig_attitudes(ds)),
-        ("controls.png", lambda: fig_controls(ds)),
-        ("formation_3d.png", lambda: fig_formation_3d(ds)),
-        ("formation_top.png", lambda: fig_formation_top(ds)),
-        ("formation_errors.png", lambda: fig_formation_errors(ds, zoom)),
-        ("distances.png", lambda: fig_distances(ds)),
-    ]
+    makers: dict[str, Callable[[], Figure]] = {
+        "positions": lambda: fig_positions(ds),
+        "velocities": lambda: fig_velocities(ds),
+        "attitudes": lambda: fig_attitudes(ds),
+        "controls": lambda: fig_controls(ds),
+        "formation_3d": lambda: fig_formation_3d(ds),
+        "formation_top": lambda: fig_formation_top(ds),
+        "formation_errors": lambda: fig_formation_errors(ds, zoom),
+        "distances": lambda: fig_distances(ds),
+    }
     if _has_wind(ds):
-        figures.append(("wind.png", lambda: fig_wind(ds)))
-    written = []
-    for name, make in figures:
-        fig = make()
-        target = out / name
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format="png", dpi=dpi)
-        written.append(target)
-    return written
+        makers["wind"] = lambda: fig_wind(ds)
+    unknown = set(figures or ()) - set(makers) - {"wind"}
+    if unknown:
+        raise ValueError(f"unknown figures {sorted(unknown)}; known: {sorted(makers)}")
+    names = [n for n in makers if figures is None or n in figures]
+    return [save_png(makers[n](), out / f"{n}.png", dpi) for n in names]
