@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .vehicle import POS, VEL
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "GraphError",
     "Network",
     "broadcast",
+    "compose_packet",
     "adjacent_pairs",
     "chain_graph",
     "grid_graph",
@@ -60,20 +61,25 @@ class Network(NamedTuple):
     rx: np.ndarray
 
 
+@jit_inline
+def compose_packet(packet, j, sensed, cmd):
+    """What agent ``j`` sends at a control instant, into ``packet`` (a :data:`PACKET`): its
+    position and velocity as it measures them (``sensed`` (N, 12)) and the acceleration it
+    commanded last (``cmd.accel``), age 0."""
+    for a in range(3):
+        packet.pos[a] = sensed[j, POS + a]
+        packet.vel[a] = sensed[j, VEL + a]
+        packet.accel[a] = cmd.accel[j, a]
+    packet.age = 0
+
+
 @jit
-def broadcast(network, sensed, accel):
-    """A perfect network: at this control instant every edge delivers the sender's current
-    position and velocity (from ``sensed`` (N, 12)) and the acceleration it last commanded
-    (``accel`` (N, 3)), age 0."""
+def broadcast(network, sensed, cmd):
+    """A perfect network: at this control instant every edge delivers what its sender sends
+    (:func:`compose_packet`)."""
     for i in range(network.ptr.shape[0] - 1):
         for k in range(network.ptr[i], network.ptr[i + 1]):
-            j = network.idx[k]
-            packet = network.rx[k]
-            for a in range(3):
-                packet.pos[a] = sensed[j, POS + a]
-                packet.vel[a] = sensed[j, VEL + a]
-                packet.accel[a] = accel[j, a]
-            packet.age = 0
+            compose_packet(network.rx[k], network.idx[k], sensed, cmd)
 
 
 class GraphError(ValueError):

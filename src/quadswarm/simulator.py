@@ -400,7 +400,7 @@ def run_loop(tag, inputs, live, records, b, stop):
         if due:  # controller states as they are at t, before this instant's update
             record_controller(rec, r, ctrl.state)
         if step % tm.control_every == 0 and step < tm.n_steps:
-            broadcast(network, x, s.accel)
+            broadcast(network, x, cmd)
             controller_step(tag, t, period, x, leader, network, ctrl.nominal, p, ctrl.state,
                             ctrl.work, cmd)
             for i in range(n):
