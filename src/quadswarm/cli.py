@@ -198,6 +198,12 @@ ScenarioArg = Annotated[str, typer.Argument(
 ForceOpt = Annotated[bool, typer.Option(
     "--force", help="Replace an existing, non-empty --out as a whole.")]
 PlotsOpt = Annotated[bool, typer.Option(help="Write the PNG figures.")]
+DurationOpt = Annotated[float | None, typer.Option(
+    help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",
+    show_default=False)]
+SeedOpt = Annotated[int | None, typer.Option(
+    help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
+    show_default=False)]
 JobsOpt = Annotated[int | None, typer.Option(
     min=1, help="Processes drawing the figures; default one per CPU.", metavar="N",
     show_default=False)]
@@ -208,17 +214,14 @@ JobsOpt = Annotated[int | None, typer.Option(
 def run_command(
     scenario: ScenarioArg,
     controller: Annotated[str | None, typer.Option(
-        help="Controller name (quadswarm controllers); default the scenario's.",
+        help="Controller name (quadswarm controllers), or path/to/file.py:NAME for your own "
+             "(docs/extending.md); default the scenario's.",
         metavar="NAME", show_default=False)] = None,
     out: Annotated[Path | None, typer.Option(
         help="Output directory; default runs/<scenario>-<controller>.",
         metavar="DIR", show_default=False)] = None,
-    duration: Annotated[float | None, typer.Option(
-        help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",
-        show_default=False)] = None,
-    seed: Annotated[int | None, typer.Option(
-        help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
-        show_default=False)] = None,
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
     force: ForceOpt = False,
     plots: PlotsOpt = True,
 ) -> None:
@@ -258,12 +261,8 @@ def compare_command(
     out: Annotated[Path | None, typer.Option(
         help="Output directory; default comparisons/<scenario>.", metavar="DIR",
         show_default=False)] = None,
-    duration: Annotated[float | None, typer.Option(
-        help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",
-        show_default=False)] = None,
-    seed: Annotated[int | None, typer.Option(
-        help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
-        show_default=False)] = None,
+    duration: DurationOpt = None,
+    seed: SeedOpt = None,
     jobs: JobsOpt = None,
     force: ForceOpt = False,
     plots: PlotsOpt = True,
