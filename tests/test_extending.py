@@ -149,3 +149,15 @@ def test_the_documented_seam_code_is_the_package_code():
     source = (ROOT / "src" / "quadswarm" / "disturbances.py").read_text()
     for block in PYTHON_BLOCKS[1:]:
         assert block in source, block.splitlines()[0]
+
+
+def test_compare_takes_your_controller_beside_the_built_in_ones(tmp_path):
+    from quadswarm.study import compare, resolve_controllers
+
+    names = resolve_controllers(f"pid,{EXAMPLE}:PD")
+    assert names == ("pid", "pd-position")
+    sc = load_scenario("paper-s1").with_changes(duration_s=1.0)
+    result = compare(sc, names, tmp_path / "cmp", plots=False)
+    assert sorted(p.name for p in (tmp_path / "cmp").iterdir() if p.is_dir()) == [
+        "pd-position", "pid"]
+    assert all(r.ok for r in result.runs.values())

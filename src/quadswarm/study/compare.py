@@ -83,9 +83,9 @@ def default_controllers() -> tuple[str, ...]:
 def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, ...]:
     """Validated controller names, in order, without duplicates.
 
-    ``None``: :func:`default_controllers`; a string is split at commas. Raises
-    :class:`ValueError` (one line, listing the known names) for an unknown name or an empty
-    list.
+    ``None``: :func:`default_controllers`; a string is split at commas. A controller from a
+    file (``path.py:NAME``) is loaded and named by its own name. Raises :class:`ValueError`
+    (one line, listing the known names) for an unknown name or an empty list.
     """
     from ..controllers import get_controller
 
@@ -99,7 +99,7 @@ def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, .
         raise ValueError("no controllers to compare")
     out: list[str] = []
     for name in names:
-        get_controller(name)  # ValueError for an unknown name
+        name = get_controller(name).name  # ValueError for an unknown name; a file: its name
         if name not in out:
             out.append(name)
     return tuple(out)

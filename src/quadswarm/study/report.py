@@ -460,7 +460,7 @@ def _provenance_section(comparisons, command_line: str | None, elapsed_s: float 
     for c in comparisons:
         stages = ", ".join(f"{k} {v:.1f}" for k, v in c.timings_s.items())
         out.append(f"<tr><td>{_e(c.scenario.name)}</td><td>{c.scenario.seed}</td>"
-                   f"<td>{_e(', '.join(c.runs))}</td><td><code>{_e(c.out_dir)}</code></td>"
+                   f"<td>{_e(', '.join(c.runs))}</td><td><code>{_e(c.out_dir.name)}/</code></td>"
                    f"<td>{_e(stages)}</td></tr>")
     out.append("</tbody></table><p>Each run folder holds <code>timeseries.nc</code>, "
                "<code>metrics.json</code> and <code>scenario.yaml</code> (which reproduces the "
