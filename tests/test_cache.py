@@ -67,16 +67,25 @@ def test_unusable_cache_says_so_and_never_serves_stale_code(tmp_path):
     assert not list(edited.rglob("*.nbi")), "numba wrote a cache beside the sources"
 
 
-def test_damaged_cache_entries_are_discarded_and_rebuilt(tmp_path):
+@pytest.mark.parametrize("damage", ["truncated entry", "overwritten entry", "garbled index"])
+def test_damaged_cache_files_are_discarded_and_rebuilt(tmp_path, damage):
     cache = tmp_path / "cache"
     good, err = _probe(cache)
     assert "compiling the simulation loop" not in err  # the API logs; nothing on stderr
-    data = sorted(cache.rglob("*.nbc"), key=lambda p: p.stat().st_size)[-1]
-    data.write_bytes(data.read_bytes()[: data.stat().st_size // 2])  # truncated
+    # the files of the entry point the next process loads (it holds the loop's code)
+    if damage == "garbled index":
+        target = next(cache.rglob("simulator.run_range-*.nbi"))
+        target.write_bytes(b"not a pickle")
+    else:
+        target = next(cache.rglob("simulator.run_range-*.nbc"))
+        data = target.read_bytes()
+        target.write_bytes(data[: len(data) // 2] if damage == "truncated entry"
+                           else data[:100] + bytes(200) + data[300:])
     again, err = _probe(cache)
-    assert "discarded 1 damaged compile-cache file(s)" in err
+    what = "index" if damage == "garbled index" else "entry"
+    assert f"discarded a damaged compile-cache {what} ({target.name})" in err, err
     assert again == good
-    clean, err = _probe(cache)  # rebuilt and sealed: nothing to discard any more
+    clean, err = _probe(cache)  # rebuilt: nothing to discard any more
     assert "discarded" not in err and clean == good
 
 

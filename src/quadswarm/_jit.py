@@ -19,10 +19,11 @@ Trust
       so in one line and compiles into a private temporary cache of its own; numba is never
       allowed to fall back to a cache inside the source tree (which would not see edits of
       other modules and could give stale results).
-    * Every cache file is recorded with its SHA-256 in ``manifest.json`` after it is written
-      (:func:`seal_cache`); at start-up (:func:`verify_cache`) a file whose checksum does not
-      match, or an unrecorded one that does not even unpickle (truncated), is discarded with a
-      one-line notice and rebuilt by the next compile.
+    * Every cache data file gets its SHA-256 written beside it when numba saves it, and is
+      loaded only if the checksum matches; an index that does not unpickle is treated as
+      empty. A damaged entry (truncated, overwritten) is discarded with a one-line notice and
+      compiled again; a process never crashes on a broken cache, and concurrent processes
+      sharing the cache never invalidate each other's entries.
     * A cache that cannot be written (full or read-only disk) is reported once; the compiled
       code is then kept in memory for the rest of the process (:func:`call_compiled`).
 
@@ -34,10 +35,8 @@ from __future__ import annotations
 import atexit
 import contextlib
 import hashlib
-import json
 import logging
 import os
-import pickle
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator
@@ -56,8 +55,6 @@ __all__ = [
     "compile_notices",
     "jit",
     "jit_inline",
-    "seal_cache",
-    "verify_cache",
 ]
 
 
@@ -113,94 +110,66 @@ def cache_dir() -> Path:
     return _CACHE_DIR
 
 
-# --- integrity of the cache files ---------------------------------------------------------
+# --- integrity of the cache entries --------------------------------------------------------
 
-_MANIFEST = "manifest.json"
-
-
-def _cache_files(root: Path) -> list[Path]:
-    return sorted(p for p in root.rglob("*") if p.suffix in (".nbi", ".nbc") and p.is_file())
+_CHECK = ".sha256"
+"""Suffix of the checksum written beside every cache data file (``<file>.nbc.sha256``)."""
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
 
 
-def _unpickles(path: Path) -> bool:
-    """Whether a numba cache file is whole: an index is two pickles, a data file one."""
+def _discard(path: Path, what: str) -> None:
+    log.warning("quadswarm: discarded a damaged compile-cache %s (%s); the code is compiled "
+                "again", what, path.name)
+    for damaged in (path, path.with_name(path.name + _CHECK)):
+        with contextlib.suppress(OSError):
+            damaged.unlink()
+
+
+_save_data = caching.IndexDataCacheFile._save_data
+_load_data = caching.IndexDataCacheFile._load_data
+_load_index = caching.IndexDataCacheFile._load_index
+
+
+def _save_data_checked(self, name, data):
+    """numba's data file, then its checksum beside it (both written atomically)."""
+    _save_data(self, name, data)
+    path = Path(self._data_path(name))
+    check = path.with_name(path.name + _CHECK)
+    with self._open_for_write(str(check)) as f:
+        f.write(_digest(path.read_bytes()).encode())
+
+
+def _load_data_checked(self, name):
+    """numba's data file if its checksum matches; a damaged or unchecked one is discarded
+    (numba then compiles again: it treats an unreadable entry as missing)."""
+    path = Path(self._data_path(name))
     try:
-        with path.open("rb") as f:
-            pickle.load(f)
-            if path.suffix == ".nbi":
-                pickle.loads(f.read())
-    except Exception:  # noqa: BLE001 - any failure to read means the file is damaged
-        return False
-    return True
+        expected = path.with_name(path.name + _CHECK).read_text().strip()
+        good = _digest(path.read_bytes()) == expected
+    except FileNotFoundError:
+        good = False
+    if not good:
+        if path.exists():
+            _discard(path, "entry")
+        raise OSError(f"cache entry {name} is missing or damaged")
+    return _load_data(self, name)
 
 
-def _read_manifest(root: Path) -> dict[str, str]:
+def _load_index_checked(self):
+    """numba's index of a cached function; an unreadable one is discarded (empty index)."""
     try:
-        data = json.loads((root / _MANIFEST).read_text())
-        return {str(k): str(v) for k, v in data.items()}
-    except (OSError, ValueError, AttributeError):
+        return _load_index(self)
+    except Exception:  # noqa: BLE001 - a truncated or garbled pickle raises anything
+        _discard(Path(self._index_path), "index")
         return {}
 
 
-def _write_manifest(root: Path, entries: dict[str, str]) -> None:
-    tmp = root / f".{_MANIFEST}.{os.getpid()}.tmp"
-    try:
-        tmp.write_text(json.dumps(entries, indent=0, sort_keys=True))
-        os.replace(tmp, root / _MANIFEST)
-    except OSError:  # a cache that cannot be written is reported by call_compiled
-        tmp.unlink(missing_ok=True)
-
-
-def verify_cache(root: Path | None = None) -> list[str]:
-    """Discard damaged cache files (checksum mismatch, or unrecorded and unreadable).
-
-    Returns the relative paths discarded; says so in one log line if there were any.
-    """
-    root = root or _CACHE_DIR
-    manifest = _read_manifest(root)
-    kept, dropped = {}, []
-    for path in _cache_files(root):
-        rel = path.relative_to(root).as_posix()
-        recorded = manifest.get(rel)
-        try:
-            good = _digest(path) == recorded if recorded else _unpickles(path)
-        except OSError:
-            good = False
-        if good:
-            kept[rel] = recorded or _digest(path)
-        else:
-            dropped.append(rel)
-            with contextlib.suppress(OSError):
-                path.unlink()
-    if dropped:
-        log.warning("quadswarm: discarded %d damaged compile-cache file(s) in %s; the code "
-                    "is compiled again", len(dropped), root)
-    if dropped or kept != manifest:
-        _write_manifest(root, kept)
-    return dropped
-
-
-def seal_cache(root: Path | None = None) -> None:
-    """Record the checksums of the cache files written since the last seal."""
-    root = root or _CACHE_DIR
-    manifest = _read_manifest(root)
-    entries = {}
-    for path in _cache_files(root):
-        rel = path.relative_to(root).as_posix()
-        try:
-            entries[rel] = _digest(path)
-        except OSError:
-            continue
-    if entries != manifest:
-        _write_manifest(root, entries)
-
-
-if not numba.config.DISABLE_JIT:
-    verify_cache()
+caching.IndexDataCacheFile._save_data = _save_data_checked
+caching.IndexDataCacheFile._load_data = _load_data_checked
+caching.IndexDataCacheFile._load_index = _load_index_checked
 
 
 # --- decorators -----------------------------------------------------------------------------
@@ -239,7 +208,6 @@ class _Notice(event.Listener):
 
     def __init__(self, watched: dict[Any, Callable[[tuple], str | None]]) -> None:
         self.watched = watched
-        self.compiled = False
 
     def on_start(self, ev: event.Event) -> None:
         data = ev.data or {}
@@ -248,7 +216,6 @@ class _Notice(event.Listener):
             return
         what = describe(tuple(data.get("args", ())))
         if what:
-            self.compiled = True
             log.info("quadswarm: compiling %s (once: the machine code is cached in %s)", what,
                      _CACHE_DIR)
 

@@ -546,7 +546,7 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
             types_) else None
 
     n_runs = live.x.shape[0]
-    with _jit.compile_notices({run_range: describe}) as notice:
+    with _jit.compile_notices({run_range: describe}):
         try:
             _jit.call_compiled(lambda: run_range(spec.tag, *args, 0, n_runs, 0))
         except Exception as exc:  # noqa: BLE001 - numba raises many kinds for code it cannot type
@@ -554,8 +554,6 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
                 raise
             raise ControllerError(f"{spec.source}: its step does not compile: "
                                   f"{_compile_reason(exc)}") from None
-    if notice.compiled:
-        _jit.seal_cache()
     compiled = _jit.specialization(run_range, spec.tag, *args, 0, n_runs, 0)
     threads = max(1, min(threads, n_runs))
     size = max(1, -(-n_runs // (4 * threads)))  # a few slices per thread balance the load

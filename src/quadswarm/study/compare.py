@@ -39,6 +39,7 @@ import xarray as xr
 
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
+from ..errors import Interrupted, last_signal
 from ..plotting import plot_run, save_png
 from ..results import package_version, write_json
 from .claims import STUDY_CONTROLLERS
@@ -360,9 +361,11 @@ def fly(sc: Scenario, names: Sequence[str], out_dir: str | Path, *,
         runs[name] = result
         report(f"{sc.name} / {name}: simulated ({result.status})")
         t0 = time.perf_counter()
-        files += write_run(result, out / name, plots=False)
+        files += write_run(result, out / name, plots=False, force=True)
         timings["write"] += time.perf_counter() - t0
         report(f"{sc.name} / {name}: written")
+        if result.status == "interrupted":  # its history is written; no tables, no figures
+            raise Interrupted(f"{sc.name} / {name}: {result.message}", last_signal())
     t0 = time.perf_counter()
     tables = tables_for({name: r.metrics for name, r in runs.items()}, sc.name)
     for stem, table in tables.items():
