@@ -9,7 +9,8 @@ The cache directory
     numba's cache of a function is invalidated only when *its own* source file changes, not
     when a function it calls (in another module) does. The cache therefore lives in a directory
     keyed by a hash of every compiled module of the package: any change to the numerical core
-    gets a fresh cache. The directory is ``$QUADSWARM_CACHE_DIR`` or
+    gets a fresh cache, and so does ``QUADSWARM_LIBM=1`` (:mod:`quadswarm.elementary` then
+    calls libm: same sources, other machine code). The directory is ``$QUADSWARM_CACHE_DIR`` or
     ``$XDG_CACHE_HOME/quadswarm`` (default ``~/.cache/quadswarm``), with one ``numba-<hash>``
     folder per version of the core. A controller from a user's file is compiled under a tag
     that carries the hash of that file (:mod:`quadswarm.controllers`), so an edit recompiles.
@@ -61,8 +62,21 @@ __all__ = [
 ]
 
 
+def _libm_switch() -> bool:
+    """``QUADSWARM_LIBM=1``: :mod:`quadswarm.elementary` calls libm (read once, at import)."""
+    value = os.environ.get("QUADSWARM_LIBM", "").strip()
+    if value not in ("", "0", "1"):
+        log.warning("quadswarm: QUADSWARM_LIBM=%r is neither 0 nor 1; the package's own "
+                    "elementary functions are used", value)
+    return value == "1"
+
+
+LIBM = _libm_switch()
+"""Whether the elementary functions call libm; part of the cache key (see below)."""
+
+
 def _core_hash() -> str:
-    digest = hashlib.sha256(numba.__version__.encode())
+    digest = hashlib.sha256(numba.__version__.encode() + (b" libm" if LIBM else b""))
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
         if b"@jit" in text:
@@ -199,10 +213,6 @@ def seal_cache(root: Path | None = None) -> None:
         _write_manifest(root, entries)
 
 
-if not numba.config.DISABLE_JIT:
-    verify_cache()
-
-
 # --- decorators -----------------------------------------------------------------------------
 
 _OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True}
@@ -315,3 +325,9 @@ def call_compiled(call: Callable[[], Any], extra: tuple = ()) -> Any:
             for dispatcher in (*_DISPATCHERS, *extra):
                 dispatcher._cache = caching.NullCache()
     raise AssertionError("unreachable")
+
+
+# last, so that unpickling a cache file that refers to objects of this package (which imports
+# the package) finds this module complete
+if not numba.config.DISABLE_JIT:
+    verify_cache()
