@@ -27,21 +27,24 @@ a Remez fit of each kernel's series remainder for minimal relative error, see th
   |u| ≤ tan(π/8); atan u = u + u³ P(u²); octant by exact subtractions from π/4, π/2, π.
   asin x = atan2(x, √((1−x)(1+x))).
 
-Accuracy (relative error, measured by ``tests/test_elementary.py`` against numpy/math on
-millions of random and edge points; the bound there is 1e-12, what is reached is ~1e-15)
+Accuracy: relative error against glibc's ``math`` on millions of random and edge points
+(``tests/test_elementary.py`` asserts 1e-15, the contract being 1e-12; u = 2^-53 ≈ 1.1e-16)
 
-=================  =========================================  ======================
-function           range covered by the bound                 outside
-=================  =========================================  ======================
-power(x, y)        x in [1e-300, 1e300] (also subnormal),     0 / inf where the
-                   y in [-1, 2]; error grows ~ |y|·1e-16      result under/overflows
-exp(x)             all x (subnormal results to 1 rounding)    0, inf
-log(x)             all x > 0 including subnormals             see specials
-sin, cos(x)        |x| ≤ 2^20 π/2 ≈ 1.6e6 rad (absolute       |x| ≥ 2^50: NaN
-                   error where the value is near 0)
-atan2(y, x)        all finite and infinite pairs              C99 special values
-asin(x)            [-1, 1]                                    |x| > 1: NaN
-=================  =========================================  ======================
+=============  ===================================================  ========
+function       range of the bound                                   measured
+=============  ===================================================  ========
+power(x, y)    x in [1e-300, 1e300] (subnormal x too), y in [-1, 2]  2.9 u
+sig(x, λ, ε)   the same bases and exponents, both forms              3.7 u
+exp(x)         [-708, 709.7]; subnormal results are rounded once     2.0 u
+log(x)         all x > 0, subnormal x included                       2.0 u
+sin, cos(x)    |x| ≤ 2^20 π/2 ≈ 1.6e6 rad, also next to their zeros  2.1 u
+atan2(y, x)    all pairs                                             2.6 u
+asin(x)        [-1, 1]                                               4.0 u
+=============  ===================================================  ========
+
+Outside: power's error grows with the exponent, about 0.7 |y| u (36 u for |y| ≤ 50); exp
+and power give 0 and inf where the result underflows or overflows; sin and cos see below.
+(measured = largest relative difference from glibc, whose own error is up to ~1 u.)
 
 Exact values: power(1, y) = 1, power(0, y > 0) = 0, power(x, 0) = 1, power(x, 1) = x,
 sig(±1, λ, 0) = ±1, sig(0) = 0, exp(0) = 1, log(1) = 0, sin(0) = 0, cos(0) = 1,
