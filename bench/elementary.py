@@ -3,13 +3,14 @@
 Usage::
 
     python bench/elementary.py            # about a minute (compiling included)
-    python bench/elementary.py --n 100000 --repeats 3   # a smoke run
+    python bench/elementary.py --n 10000 --repeats 3    # a smoke run
 
 Each function is called in a numba loop over an array (the loop the lane kernel will run),
 once through ``math.*`` (libm, what the compiled core calls today; for sig the present
 ``quadswarm.smc.sig``) and once through ``quadswarm.elementary``, both compiled the same way
 (``error_model="numpy"``, as ``quadswarm._jit.jit``). Arguments are drawn from the ranges the
-loop sees. The time is the best of ``--repeats`` passes over the array. Prints a Markdown
+loop sees, 100 000 of each (0.8 MB an array: in cache, as a lane kernel's arrays are). The time
+is the best of ``--repeats`` passes over the array, libm and ours timed in turn. Prints a Markdown
 table (paste it into docs/performance.md).
 """
 
@@ -64,7 +65,7 @@ def cases(n: int, rng: np.random.Generator) -> list[tuple]:
     angles = rng.uniform(-5000.0, 5000.0, n)  # trajectory and gust phases, w t + phase
     zeros = np.zeros(n)
     return [
-        ("power |x|^y", math.pow, el.power, 2, (np.abs(errors), lam + 0.8, zeros)),
+        ("power x^y", math.pow, el.power, 2, (np.abs(errors), lam + 0.8, zeros)),
         ("sig, literal (eps = 0)", smc.sig, el.sig, 3, (errors, lam, zeros)),
         ("sig, smooth (eps = 0.01)", smc.sig, el.sig, 3, (errors, lam, zeros + 0.01)),
         ("exp", math.exp, el.exp, 1, (rng.uniform(-20.0, 20.0, n), zeros, zeros)),
@@ -80,21 +81,25 @@ def cases(n: int, rng: np.random.Generator) -> list[tuple]:
     ]
 
 
-def ns_per_element(compiled, args, repeats: int) -> float:
+def ns_per_element(loops: list, args, repeats: int) -> list[float]:
+    """Best time per element of each loop, the loops timed in turn within every repeat (so
+    that a change of the machine's load affects them alike)."""
     out = np.empty_like(args[0])
-    compiled(*args, out)  # compile outside the timing
-    best = math.inf
+    for compiled in loops:
+        compiled(*args, out)  # compile outside the timing
+    best = [math.inf] * len(loops)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        compiled(*args, out)
-        best = min(best, time.perf_counter() - t0)
-    return best / args[0].size * 1e9
+        for j, compiled in enumerate(loops):
+            t0 = time.perf_counter()
+            compiled(*args, out)
+            best[j] = min(best[j], time.perf_counter() - t0)
+    return [b / args[0].size * 1e9 for b in best]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=1_000_000, help="elements per array")
-    ap.add_argument("--repeats", type=int, default=7, help="passes; the best is kept")
+    ap.add_argument("--n", type=int, default=100_000, help="elements per array")
+    ap.add_argument("--repeats", type=int, default=25, help="passes; the best is kept")
     args = ap.parse_args()
     if el.LIBM:
         raise SystemExit("QUADSWARM_LIBM=1 is set: both columns would be libm")
@@ -106,8 +111,8 @@ def main() -> None:
     print("|---|---|---|---|")
     rng = np.random.default_rng(1)
     for name, libm, ours, arity, data in cases(args.n, rng):
-        t_libm = ns_per_element(_loop(libm, arity), data, args.repeats)
-        t_ours = ns_per_element(_loop(ours, arity), data, args.repeats)
+        t_libm, t_ours = ns_per_element([_loop(libm, arity), _loop(ours, arity)], data,
+                                        args.repeats)
         print(f"| {name} | {t_libm:.2f} | {t_ours:.2f} | {t_libm / t_ours:.1f}x |", flush=True)
 
 

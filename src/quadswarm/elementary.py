@@ -9,7 +9,8 @@ that. ``math.sqrt`` and ``abs`` are LLVM intrinsics already and vectorize as the
 and give the same bits.
 
 Method (the classical table-free ones; coefficients by ``tools/elementary_coefficients.py``,
-a Remez fit of each kernel's series remainder for minimal relative error, see there):
+a Remez fit of each kernel's series remainder for minimal relative error, see there;
+polynomials evaluated by second-order Horner):
 
 * exp: x = n ln2 + r, |r| ≤ ln2/2, with ln2 split in two (Cody-Waite), so n ln2_hi is
   exact; e^r = 1 + r + r² P(r); the result is scaled by 2^n in two exact halves (so gradual
@@ -216,12 +217,19 @@ def _from_bits_compiled(i):
 # --- shared pieces ----------------------------------------------------------------------------
 
 @jit_inline
-def _poly(z, c):
-    """c[0] + c[1] z + ... by Horner's rule (c a tuple, unrolled by the compiler)."""
+def _horner(z, c):
     acc = c[len(c) - 1]
     for i in range(len(c) - 2, -1, -1):
         acc = acc * z + c[i]
     return acc
+
+
+@jit_inline
+def _poly(z, c):
+    """c[0] + c[1] z + ... (c a tuple, unrolled by the compiler) by second-order Horner:
+    even and odd coefficients as two independent chains in z², half the latency of one."""
+    z2 = z * z
+    return _horner(z2, c[0::2]) + z * _horner(z2, c[1::2])
 
 
 @jit_inline
