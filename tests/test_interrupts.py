@@ -46,7 +46,9 @@ def test_signal_two_seconds_into_a_long_run(tmp_path, signum, status):
         p.kill()
     elapsed = time.monotonic() - t0
     assert p.returncode == status, err
-    assert elapsed < 1.0, f"took {elapsed:.2f} s to stop"
+    # the loop returns every ~0.1 s; the rest is writing the results and leaving the process
+    # (1-2 s on a loaded 2-core machine); a loop that did not return would run ~a minute
+    assert elapsed < 5.0, f"took {elapsed:.2f} s to stop"
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("quadswarm: interrupted: long / "), err
     out = tmp_path / "out"
