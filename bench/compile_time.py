@@ -21,7 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
 
 CHILD = """
 import json, sys, time
@@ -65,14 +65,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         if args.baseline:
-            base = tmp / "baseline"
-            base.mkdir()
-            archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline],
-                                     capture_output=True, check=True).stdout
-            subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
-            rows += measure(base / "src", tmp / "b", f"baseline {args.baseline}", controllers)
-        rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
-                             capture_output=True, text=True).stdout.strip()
+            base = extract(args.baseline, tmp / "baseline")
+            rows += measure(base, tmp / "b", f"baseline {args.baseline}", controllers)
+        rev = describe()
         rows += measure(ROOT / "src", tmp / "c", f"this tree ({rev})", controllers)
     option = f" --baseline {args.baseline}" if args.baseline else ""
     print(f"`python bench/compile_time.py{option} --controllers {args.controllers}`, "

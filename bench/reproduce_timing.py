@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
 
 
 def _size(path: Path) -> int:
@@ -50,16 +50,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         if args.baseline:
-            base = tmp / "baseline"
-            base.mkdir()
-            archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.baseline],
-                                     capture_output=True, check=True).stdout
-            subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
+            base = extract(args.baseline, tmp / "baseline")
             (tmp / "b").mkdir()
-            rows += measure(base / "src", tmp / "b", f"baseline {args.baseline}")
+            rows += measure(base, tmp / "b", f"baseline {args.baseline}")
         (tmp / "c").mkdir()
-        rev = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
-                             capture_output=True, text=True).stdout.strip()
+        rev = describe()
         rows += measure(ROOT / "src", tmp / "c", f"this tree ({rev})")
     option = f" --baseline {args.baseline}" if args.baseline else ""
     print(f"`python bench/reproduce_timing.py{option}`, {os.cpu_count()} CPUs\n")

@@ -52,6 +52,7 @@ __all__ = [
     "error_inset",
     "fig_attitudes",
     "fig_controls",
+    "distance_data",
     "fig_distances",
     "fig_formation_3d",
     "fig_formation_errors",
@@ -511,6 +512,31 @@ def error_inset(ax: Axes, ds: xr.Dataset, axis: str, zoom: tuple[float, float],
     return inset
 
 
+def distance_data(ds: xr.Dataset, max_points: int = MAX_POINTS) -> tuple:
+    """What the distance figures draw, from the subsampled dataset ``d``.
+
+    Returns ``(d, t, span, pairs, adjacent, adjacent_target, leader, leader_target)``: time
+    [s] and its span, the adjacent follower pairs (:func:`quadswarm.graph.adjacent_pairs`),
+    their distances (time, pair) [m] (``None`` without pairs), the distinct target distances
+    |δ_i0 − δ_j0|, the follower-to-leader distances (time, agent) [m] and the distinct |δ_i0|.
+    """
+    d = subsample(ds, max_points)
+    t = np.asarray(d["time"].values, dtype=float)
+    pos = finite(d["position"].transpose("time", "agent", "axis").values)
+    lead = finite(d["leader_position"].transpose("time", "axis").values)
+    off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
+    span = (t[0], t[-1]) if t.size else (0.0, 1.0)
+    pairs = adjacent_pairs(off)
+    dist = target = None
+    if pairs:
+        i, j = (np.array(p) for p in zip(*pairs, strict=True))
+        dist = np.linalg.norm(pos[:, i] - pos[:, j], axis=-1)
+        target = np.unique(np.round(np.linalg.norm(off[i] - off[j], axis=-1), 9))
+    leader = np.linalg.norm(pos - lead[:, None, :], axis=-1)
+    leader_target = np.unique(np.round(np.linalg.norm(off, axis=-1), 9))
+    return d, t, span, pairs, dist, target, leader, leader_target
+
+
 def fig_distances(
     ds: xr.Dataset, *, title: str | None = None, max_points: int = MAX_POINTS
 ) -> Figure:
@@ -522,22 +548,13 @@ def fig_distances(
     Parameters are those of :func:`fig_positions`; returns two stacked axes (the upper one
     says so when there are no adjacent pairs, e.g. a single follower).
     """
-    d = subsample(ds, max_points)
-    t = np.asarray(d["time"].values, dtype=float)
-    pos = finite(d["position"].transpose("time", "agent", "axis").values)
-    lead = finite(d["leader_position"].transpose("time", "axis").values)
-    off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
+    d, t, t_span, pairs, dist, target, lead_dist, lead_target = distance_data(ds, max_points)
     names = [str(a) for a in d["agent"].values]
     agents = Agents(d)
     fig, (ax_adj, ax_lead) = _stacked(2, _title(d, "Inter-agent distances", title), 2.6)
-    t_span = (t[0], t[-1]) if t.size else (0.0, 1.0)
 
     target_handle = Line2D([], [], color="k", ls="--", lw=1.0, label="target")
-    pairs = adjacent_pairs(off)
     if pairs:
-        i, j = (np.array(p) for p in zip(*pairs, strict=True))
-        dist = np.linalg.norm(pos[:, i] - pos[:, j], axis=-1)
-        target = np.linalg.norm(off[i] - off[j], axis=-1)
         if len(pairs) > LEGEND_MAX_AGENTS:
             colors = colormaps["plasma"](np.linspace(0.0, 0.9, len(pairs)))
             seg = np.empty((len(pairs), t.size, 2))
@@ -554,7 +571,7 @@ def fig_distances(
                 label = f"QUAV {names[a]}–{names[b]}"
                 ax_adj.plot(t, dist[:, k], lw=1.2, color=f"C{k % 10}")
                 pair_handles.append(Line2D([], [], lw=1.2, color=f"C{k % 10}", label=label))
-        _targets(ax_adj, np.unique(np.round(target, 9)), t_span)
+        _targets(ax_adj, target, t_span)
         _axes_legend(ax_adj, pair_handles + [target_handle])
     else:
         ax_adj.text(
@@ -568,9 +585,8 @@ def fig_distances(
         )
     ax_adj.set_ylabel("adjacent distance [m]")
 
-    agents.lines(ax_lead, t, np.linalg.norm(pos - lead[:, None, :], axis=-1))
-    targets = np.unique(np.round(np.linalg.norm(off, axis=-1), 9))
-    _targets(ax_lead, targets, t_span)
+    agents.lines(ax_lead, t, lead_dist)
+    _targets(ax_lead, lead_target, t_span)
     ax_lead.set_ylabel("distance to leader [m]")
     _axes_legend(ax_lead, agents.handles() + [target_handle])
     return fig

@@ -11,7 +11,14 @@ import html
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from .tables import NOT_AVAILABLE, NOT_SETTLED, Table, format_value, status_text, wins
+from .tables import (
+    NOT_AVAILABLE,
+    Table,
+    format_value,
+    lost_column_text,
+    status_text,
+    wins,
+)
 
 __all__ = [
     "BASELINES_PAPER",
@@ -140,15 +147,8 @@ def claims(c) -> list[tuple[str, str, str, str]]:
                 detail += (f" ({len(t.columns) - len(verdict_ws)} columns without a comparable "
                            "value)")
             if lost:
-                parts = []
-                for w in lost:
-                    if w.reference_value is not None:
-                        ref = format_value(w.reference_value, t.digits)
-                    else:
-                        ref = NOT_SETTLED if t.kind == "settling_time" else NOT_AVAILABLE
-                    parts.append(f"{w.column}: {', '.join(w.best)} "
-                                 f"{format_value(w.best_value, t.digits)} vs {ref}")
-                detail += "; another controller wins in " + "; ".join(parts)
+                detail += ("; another controller wins in "
+                           + "; ".join(lost_column_text(w, t) for w in lost))
             elif ws:
                 detail += f"; best of all {len(runs)} controllers in every compared column"
             if not verdict_ws:

@@ -18,13 +18,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-from ..graph import adjacent_pairs
 from ..plotting import (
     LEADER_STYLE,
     LEGEND_MAX_AGENTS,
     MAX_POINTS,
     POLYGON_COLOR,
     Agents,
+    distance_data,
     error_inset,
     finite,
     formation_data,
@@ -175,19 +175,10 @@ def fig_compare_distances(datasets: Mapping[str, xr.Dataset], *, title_prefix: s
     fig, axes = _grid(2, n, title, (4.4, 3.0))
     pair_handles: list[Line2D] = []
     for col, (name, ds) in enumerate(datasets.items()):
-        d = subsample(ds, max_points)
-        t = np.asarray(d["time"].values, dtype=float)
-        pos = finite(d["position"].transpose("time", "agent", "axis").values)
-        lead = finite(d["leader_position"].transpose("time", "axis").values)
-        off = np.asarray(d["formation_offset"].transpose("agent", "axis").values, dtype=float)
+        d, t, span, pairs, dist, target, lead_dist, lead_target = distance_data(ds, max_points)
         names = [str(a) for a in d["agent"].values]
         ax_adj, ax_lead = axes[0][col], axes[1][col]
-        span = (t[0], t[-1]) if t.size else (0.0, 1.0)
-        pairs = adjacent_pairs(off)
         if pairs:
-            i, j = (np.array(p) for p in zip(*pairs, strict=True))
-            dist = np.linalg.norm(pos[:, i] - pos[:, j], axis=-1)
-            target = np.linalg.norm(off[i] - off[j], axis=-1)
             many = len(pairs) > LEGEND_MAX_AGENTS
             seg = np.empty((len(pairs), t.size, 2))
             seg[..., 0] = t
@@ -196,7 +187,7 @@ def fig_compare_distances(datasets: Mapping[str, xr.Dataset], *, title_prefix: s
             ax_adj.add_collection(LineCollection(seg, colors=colors,
                                                  linewidths=0.5 if many else 1.2))
             ax_adj.autoscale_view()
-            ax_adj.hlines(np.unique(np.round(target, 9)), *span, colors="k", linestyles="--",
+            ax_adj.hlines(target, *span, colors="k", linestyles="--",
                           linewidths=0.8)
             if col == 0 and not many:
                 pair_handles = [Line2D([], [], color=colors[k], lw=1.2,
@@ -206,8 +197,8 @@ def fig_compare_distances(datasets: Mapping[str, xr.Dataset], *, title_prefix: s
             ax_adj.text(0.5, 0.5, "no adjacent follower pairs", transform=ax_adj.transAxes,
                         ha="center", va="center", color="0.4")
         agents = Agents(d)
-        agents.lines(ax_lead, t, np.linalg.norm(pos - lead[:, None, :], axis=-1))
-        ax_lead.hlines(np.unique(np.round(np.linalg.norm(off, axis=-1), 9)), *span,
+        agents.lines(ax_lead, t, lead_dist)
+        ax_lead.hlines(lead_target, *span,
                        colors="k", linestyles="--", linewidths=0.8)
         for ax in (ax_adj, ax_lead):
             ax.grid(True, linewidth=0.4, alpha=0.5)

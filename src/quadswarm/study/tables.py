@@ -554,6 +554,19 @@ def tables_for(metrics: Mapping[str, Mapping[str, Any]], scenario: str = "") -> 
     }
 
 
+def lost_column_text(w, table: Table, label: str = "", reference: str | None = None) -> str:
+    """"column: winner value vs <label><reference value>" for a column the reference loses.
+
+    ``reference`` replaces the reference's value (e.g. its run status); by default it is the
+    value, or why there is none.
+    """
+    if reference is None:
+        reference = (_fmt(w.reference_value, table.digits) if w.reference_value is not None
+                     else NOT_SETTLED if table.kind == "settling_time" else NOT_AVAILABLE)
+    return (f"{w.column}: {', '.join(w.best)} {_fmt(w.best_value, table.digits)} "
+            f"vs {label}{reference}")
+
+
 def _retitle(table: Table, title: str) -> Table:
     from dataclasses import replace
 
@@ -568,18 +581,9 @@ def baseline_wins_text(tables: Mapping[str, Table], reference: str = "abrinftsmc
         if not lost:
             continue
         ref_row = next((r for r in table.rows if r.controller == reference), None)
-        parts = []
-        for w in lost:
-            if ref_row is None:
-                ref = "absent"
-            elif not ref_row.ok:
-                ref = _row_status(ref_row)
-            elif w.reference_value is not None:
-                ref = _fmt(w.reference_value, table.digits)
-            else:
-                ref = NOT_SETTLED if table.kind == "settling_time" else NOT_AVAILABLE
-            parts.append(f"{w.column}: {', '.join(w.best)} {_fmt(w.best_value, table.digits)} "
-                         f"vs {reference} {ref}")
+        missing = ("absent" if ref_row is None else None if ref_row.ok
+                   else _row_status(ref_row))
+        parts = [lost_column_text(w, table, f"{reference} ", missing) for w in lost]
         lines.append(f"{table.title}: a baseline wins in {len(lost)} of {len(table.columns)} "
                      f"columns ({'; '.join(parts)}).")
     return lines

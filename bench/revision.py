@@ -1,0 +1,23 @@
+"""The source tree of another git revision, for benchmarks that compare against it."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def extract(revision: str, dest: Path) -> Path:
+    """Write the files of ``revision`` of this repository into ``dest``; returns its ``src``."""
+    dest.mkdir(parents=True, exist_ok=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision],
+                             capture_output=True, check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest / "src"
+
+
+def describe() -> str:
+    """This checkout's revision (``git describe --always --dirty``)."""
+    return subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
+                          capture_output=True, text=True).stdout.strip()
