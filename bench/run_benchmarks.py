@@ -72,8 +72,8 @@ def main() -> None:
     t0 = time.perf_counter()
     out = qs.run_batch(mc, range(n_runs), keep_datasets=False)
     wall = time.perf_counter() - t0
-    ok = sum(r.ok for r in out)
-    sim_only = sum(r.wall_time_s for r in out)
+    ok = int(out.ok.sum())
+    sim_only = float(out.metrics["wall_time_s"].sum())
     rows.append((f"{n_runs} runs of paper-s2 (100 s each, +-30 % draws, 10 Hz record), batched",
                  f"{wall:.1f} s total", f"{sim_only:.1f} s in the compiled loop; {ok} ok"))
 

@@ -19,13 +19,28 @@ def test_batch_equals_single_runs_run_for_run():
     sc = load_scenario("paper-s2").with_changes(duration_s=4.0, **VARIED)
     seeds = [3, 4, 5]
     batch = qs.run_batch(sc, seeds, chunk_size=2)
-    for seed, b in zip(seeds, batch, strict=True):
+    ds = batch.dataset
+    assert list(ds["run"].values) == [0, 1, 2] and list(ds["seed"].values) == seeds
+    for k, seed in enumerate(seeds):
         single = qs.run(sc, seed=seed)
-        assert b.status == single.status and b.dataset.attrs["seed"] == seed
+        assert batch.metrics.loc[k, "status"] == single.status
+        assert batch.metrics.loc[k, "seed"] == seed
         for var in ("position", "attitude", "control", "wind", "controller_state"):
-            np.testing.assert_array_equal(b.dataset[var].values, single.dataset[var].values)
+            np.testing.assert_array_equal(ds[var].sel(run=k).values, single.dataset[var].values)
+        assert batch.metrics.loc[k, "rmse_m.2.y"] == single.metrics["rmse_m"]["2"]["y"]
     # the draws really differ between seeds
-    assert not np.array_equal(batch[0].dataset.position.values, batch[1].dataset.position.values)
+    assert not np.array_equal(ds.position.sel(run=0).values, ds.position.sel(run=1).values)
+
+
+def test_batch_with_a_diverged_run_pads_its_time_series_with_nan():
+    sc = load_scenario("paper-s1").with_changes(duration_s=2.0)
+    # a tilt limit of 1 degree stops the climbing formation early; 90 degrees does not
+    strict = qs.run_batch(sc.with_changes({"safety.tilt_limit_deg": 1.0}), [0])
+    loose = qs.run_batch(sc, [0])
+    assert strict.metrics.loc[0, "status"] == "diverged" and loose.ok.all()
+    stopped_at = strict.metrics.loc[0, "diverged_at_s"]
+    assert 0 < stopped_at < 2.0 and strict.metrics.loc[0, "diverged_agent"] in (1, 2, 3)
+    assert strict.dataset.time.values[-1] <= stopped_at
 
 
 def test_batch_rejects_mixed_structures():
@@ -37,7 +52,8 @@ def test_batch_rejects_mixed_structures():
 
 def test_metrics_only_batch_keeps_no_dataset():
     out = qs.run_batch("paper-s1", [1, 2], duration_s=2.0, keep_datasets=False)
-    assert all(r.dataset is None and r.metrics["status"] == "ok" for r in out)
+    assert out.dataset is None and out.ok.all() and len(out.metrics) == 2
+    assert np.isfinite(out.metrics["rmse_m"]).all()
 
 
 SCRIPT = """

@@ -7,14 +7,16 @@ Python API::
     result.metrics, result.dataset
 """
 
-from .api import RunResult, run, run_batch, write_run
+from .api import BatchResult, RunResult, run, run_batch, write_run
 from .config import Scenario, ScenarioError, build_setup, list_presets, load_scenario
 from .metrics import compute_metrics
 from .simulator import SimulationSetup, simulate, simulate_batch
+from .sweep import sweep  # binds the function over the subpackage name: qs.sweep(...)
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchResult",
     "RunResult",
     "Scenario",
     "ScenarioError",
@@ -27,5 +29,6 @@ __all__ = [
     "run_batch",
     "simulate",
     "simulate_batch",
+    "sweep",
     "write_run",
 ]

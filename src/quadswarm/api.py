@@ -16,14 +16,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import xarray as xr
 
 from .config import Scenario, build_setup, load_scenario
 from .metrics import compute_metrics
 from .results import write_json, write_netcdf, write_text
 from .simulator import SimulationResult, simulate, simulate_batch
+from .tidy import run_row
 
-__all__ = ["RunResult", "run", "run_batch", "write_run"]
+__all__ = ["BatchResult", "RunResult", "run", "run_batch", "write_run"]
 
 
 @dataclass
@@ -68,29 +70,74 @@ def run(scenario: Scenario | str | Path, controller: str | None = None,
     return _finish(sc, setup.controller.name, simulate(setup))
 
 
+@dataclass
+class BatchResult:
+    """Runs of one scenario over many seeds.
+
+    Attributes
+    ----------
+    dataset : xarray.Dataset or None
+        The runs' time series (``docs/timeseries.md``) stacked along a ``run`` dimension with
+        coordinates ``run`` (0, 1, … in the order of the seeds) and ``seed``, and the per-run
+        variables ``status`` and ``message``; a diverged run's samples after its end are NaN.
+        ``None`` with ``keep_datasets=False``.
+    metrics : pandas.DataFrame
+        One row per run, indexed by ``run``: ``seed``, ``controller``, ``status``,
+        ``message``, ``diverged_at_s``, ``diverged_agent``, the per-run summaries and every
+        scalar metric (columns of :func:`quadswarm.tidy.run_row`), and ``wall_time_s``.
+    """
+
+    dataset: xr.Dataset | None
+    metrics: pd.DataFrame
+
+    @property
+    def ok(self) -> pd.Series:
+        """True for the runs that reached their end without diverging."""
+        return self.metrics["status"] == "ok"
+
+
 def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
               controller: str | None = None, *, chunk_size: int = 64,
-              keep_datasets: bool = True, **changes: Any) -> list[RunResult]:
+              keep_datasets: bool = True, **changes: Any) -> BatchResult:
     """Simulate one scenario for many seeds as compiled batches on all cores.
 
     Each seed gives its own parametric-uncertainty draws, initial spread and wind (see the
     scenario's randomness contract); run for run the results equal :func:`run` with that
     seed. Runs are processed ``chunk_size`` at a time, so memory stays bounded; with
-    ``keep_datasets=False`` only the metrics are kept (``dataset`` is ``None``), for large
-    Monte Carlo studies.
+    ``keep_datasets=False`` only the metrics table is kept, for large Monte Carlo studies
+    (``quadswarm sweep`` varies any field, on a Dask cluster).
     """
     sc = _scenario(scenario, changes)
-    seeds = list(seeds)
-    out: list[RunResult] = []
+    seeds = [int(s) for s in seeds]
+    rows: list[dict[str, Any]] = []
+    datasets: list[xr.Dataset] = []
     for start in range(0, len(seeds), chunk_size):
         chunk = [sc.with_changes(seed=s) for s in seeds[start : start + chunk_size]]
         setups = [build_setup(c, controller) for c in chunk]
         for c, setup, sim in zip(chunk, setups, simulate_batch(setups), strict=True):
-            result = _finish(c, setup.controller.name, sim)
-            if not keep_datasets:
-                result.dataset = None
-            out.append(result)
-    return out
+            r = _finish(c, setup.controller.name, sim)
+            rows.append({"seed": c.seed, "controller": r.controller,
+                         **run_row(r.metrics, r.status, r.message),
+                         "wall_time_s": r.wall_time_s})
+            if keep_datasets:
+                datasets.append(r.dataset)
+    table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="run"))
+    return BatchResult(_stack(datasets, table) if keep_datasets and rows else None, table)
+
+
+def _stack(datasets: list[xr.Dataset], table: pd.DataFrame) -> xr.Dataset:
+    """Datasets along a new ``run`` dimension: every time series, and whatever else differs
+    between runs; what all runs share is kept once, and so are the attributes they share."""
+    first = datasets[0]
+    stacked = [name for name, var in first.data_vars.items() if "time" in var.dims
+               or any(not var.equals(d[name]) for d in datasets[1:])]
+    ds = xr.concat(datasets, dim=pd.Index(table.index, name="run"), data_vars=stacked,
+                   coords="minimal", compat="equals", join="outer",
+                   combine_attrs="drop_conflicts")
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k not in ("seed", "status", "message")}
+    return ds.assign_coords(seed=("run", table["seed"].to_numpy())).assign(
+        status=("run", table["status"].to_numpy(dtype=str)),
+        message=("run", table["message"].to_numpy(dtype=str)))
 
 
 def _scenario(scenario: Scenario | str | Path, changes: dict[str, Any]) -> Scenario:

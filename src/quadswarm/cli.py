@@ -1,5 +1,5 @@
 """Command-line interface: ``quadswarm scenarios``, ``controllers``, ``run``, ``compare``,
-``reproduce``.
+``reproduce``, ``sweep``.
 
 Bad input (unknown scenario or controller, malformed YAML, an invalid value, an existing
 output directory without ``--force``) gives one line on stderr and exit status 2. A run that
@@ -160,6 +160,30 @@ def reproduce_command(
         for ctrl, r in summary["runs"].items():
             if r["status"] != "ok":
                 typer.echo(f"quadswarm: note: {name} / {ctrl}: {r['message']}", err=True)
+
+
+@app.command("sweep")
+def sweep_command(
+    spec: Annotated[str, typer.Argument(help="shipped study name or path to a sweep spec YAML")],
+    out: Annotated[Path | None, typer.Option(
+        help="output directory; default sweeps/<study name>")] = None,
+    runs: Annotated[int | None, typer.Option(
+        help="runs per controller and grid cell (overrides the spec)")] = None,
+    workers: Annotated[int | None, typer.Option(
+        help="worker processes of the embedded Dask LocalCluster; default one per core")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="address of an existing Dask scheduler (tcp://host:port) to run on")] = None,
+    chunk_size: Annotated[int | None, typer.Option(
+        help="runs per chunk (one batched call each; overrides the spec)")] = None,
+    resume: Annotated[bool, typer.Option(
+        help="continue the sweep in --out: compute only its missing chunks")] = False,
+) -> None:
+    """Run a robustness sweep (docs/sweeps.md) on Dask and write its Parquet table, summary,
+    figures and sweep.html; --resume continues an interrupted one."""
+    from .sweep.command import main
+
+    raise typer.Exit(main(spec, out, runs=runs, workers=workers, scheduler=scheduler,
+                          chunk_size=chunk_size, resume=resume))
 
 
 def _note_diverged(result) -> None:

@@ -23,6 +23,7 @@ from . import trajectory
 from .controllers import get_controller
 from .controllers.common import check_solve_converges, nominal_vector
 from .disturbances import no_gusts, paper_gusts
+from .dotted import apply_changes
 from .simulator import SimulationSetup
 from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
@@ -191,9 +192,14 @@ class Scenario(_Model):
             spec.options(self.controller_options.get(name))
         return self
 
-    def with_changes(self, **changes: Any) -> Scenario:
-        """Validated copy with top-level fields replaced (e.g. ``duration_s``, ``seed``)."""
-        return _validate(self.model_dump() | changes, self.name)
+    def with_changes(self, changes: dict[str, Any] | None = None, /, **fields: Any) -> Scenario:
+        """Validated copy with fields replaced, named by top-level name (``seed=3``) or dotted
+        path (``{"disturbances.wind.dryden.w20_mps": 12.0}``, see :mod:`quadswarm.dotted`)."""
+        try:
+            data = apply_changes(self.model_dump(), {**(changes or {}), **fields})
+        except ValueError as exc:
+            raise ScenarioError(f"{self.name}: {exc}") from None
+        return _validate(data, self.name)
 
     def to_yaml(self) -> str:
         """The fully resolved scenario as YAML (stored with every result)."""

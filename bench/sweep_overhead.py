@@ -1,0 +1,80 @@
+"""Overhead of ``quadswarm sweep`` on Dask against the same runs through the in-process batched
+core, measured side by side in this one invocation.
+
+Usage::
+
+    python bench/sweep_overhead.py            # 1000 runs of paper-s2 (about 5 minutes on 2 cores)
+    python bench/sweep_overhead.py --runs 64  # a smoke check
+
+The study is ``paper-s2-robustness`` with ABRINFTSMC only (100 s flights, random W20, wind
+direction, per-agent mass and inertia, initial positions). "In-process" computes its chunks
+one after the other in this process (:func:`quadswarm.sweep.compute_runs`: one call of the
+batched compiled core per chunk, numba's threads on all cores); "Dask" is the whole
+``qs.sweep`` call: LocalCluster start (one worker process per core, one numba thread each),
+every chunk as a task, each chunk written to Parquet, the table read back. Both compute the
+same rows (checked). Prints a Markdown table for docs/sweeps.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+from importlib import resources
+from pathlib import Path
+
+import numba
+import pandas as pd
+import yaml
+
+import quadswarm as qs
+from quadswarm.sweep import compute_runs, load_spec
+
+
+def study_file(runs: int, folder: Path) -> Path:
+    text = (resources.files("quadswarm.sweep") / "studies" / "paper-s2-robustness.yaml").read_text()
+    spec = yaml.safe_load(text) | {"name": "bench-paper-s2", "controllers": ["abrinftsmc"],
+                                   "runs": runs, "keep": []}
+    path = folder / "bench-paper-s2.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=1000, help="runs (default 1000)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        study = load_spec(study_file(args.runs, Path(tmp)))
+        compute_runs(study, [0, 1])  # load the compiled core outside the timings
+
+        t0 = time.perf_counter()
+        rows = [row for k in range(study.n_chunks) for row in compute_runs(study,
+                                                                           study.chunk(k))[0]]
+        in_process = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        table = qs.sweep(study)
+        dask_wall = time.perf_counter() - t0
+
+    reference = pd.DataFrame(rows)
+    reference["diverged_agent"] = reference["diverged_agent"].astype("Int64")
+    same = reference[table.columns].equals(table)
+    ok = int((table["status"] == "ok").sum())
+    cores = os.cpu_count()
+    print(f"\nquadswarm {qs.__version__}, Python {platform.python_version()}, numba "
+          f"{numba.__version__}, {platform.machine()}, {cores} cores; {study.n_runs} runs of "
+          f"paper-s2 (100 s each), chunks of {study.spec.chunk_size}; {ok} ok; tables "
+          f"identical: {same}\n")
+    print("| path | wall time | runs/s |\n|---|---|---|")
+    print(f"| in-process batched core (numba on {numba.get_num_threads()} threads) | "
+          f"{in_process:.1f} s | {study.n_runs / in_process:.2f} |")
+    print(f"| Dask LocalCluster ({cores} workers x 1 numba thread), whole qs.sweep call | "
+          f"{dask_wall:.1f} s | {study.n_runs / dask_wall:.2f} |")
+    print(f"\nDask / in-process: {dask_wall / in_process:.3f}x (target <= 1.15x)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""``qs.sweep(spec, out)``: validate, run the missing chunks on Dask, write the outputs, and
+return the table (one row per run)."""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    ProgressColumn,
+    TextColumn,
+    TimeRemainingColumn,
+)
+from rich.text import Text
+
+from .runs import check_study
+from .spec import Study, SweepError, load_spec
+
+__all__ = ["sweep"]
+
+
+def sweep(spec: str | Path | Study, out: str | Path | None = None, *, runs: int | None = None,
+          workers: int | None = None, scheduler: str | None = None, resume: bool = False,
+          chunk_size: int | None = None, progress: bool = False) -> pd.DataFrame:
+    """Run a sweep study and return its table (one row per run, sorted by run index).
+
+    Parameters
+    ----------
+    spec : str, Path or Study
+        A shipped study name (``paper-s2-robustness``, ``wind-mass-map``), a spec file, or a
+        :class:`~quadswarm.sweep.spec.Study` from :func:`~quadswarm.sweep.load_spec`.
+    out : path, optional
+        Output directory (``runs/`` Parquet dataset, ``manifest.json``, ``summary.csv``/``.md``,
+        ``figures/``, ``kept/``, ``sweep.html``); must be empty or absent unless ``resume``.
+        Without it the table is computed in a temporary directory and only returned.
+    runs, chunk_size : int, optional
+        Override the spec's runs per controller and grid cell, and its chunk size.
+    workers : int, optional
+        Worker processes of the embedded LocalCluster (default: one per core).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:port``) instead of a LocalCluster.
+    resume : bool
+        Continue the sweep in ``out``: compute only its missing chunks; refuses a changed spec.
+    progress : bool
+        Show a progress bar on stderr (runs done, runs/s, ETA, diverged runs).
+
+    Raises
+    ------
+    SweepError
+        Bad spec or output directory (one line), before any run starts.
+    SweepFailed
+        Some chunks failed; every other chunk is saved.
+    """
+    if isinstance(spec, Study):
+        if runs is not None or chunk_size is not None:
+            raise SweepError("give runs and chunk_size to load_spec, not with a Study")
+        study = spec
+    else:
+        study = load_spec(spec, runs, chunk_size)
+    if workers is not None and workers < 1:
+        raise SweepError(f"workers must be at least 1, got {workers}")
+    check_study(study)
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="quadswarm-sweep-") as tmp:
+            return _sweep(study, Path(tmp), workers, scheduler, False, progress, outputs=False)
+    return _sweep(study, Path(out), workers, scheduler, resume, progress, outputs=True)
+
+
+def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, resume: bool,
+           progress: bool, outputs: bool) -> pd.DataFrame:
+    from .outputs import write_outputs  # matplotlib, pyarrow and dask: only when sweeping
+    from .runner import run_chunks
+    from .store import Store
+
+    store = Store(out)
+    study, done = store.open(study, resume)
+    todo = [k for k in range(study.n_chunks) if k not in done]
+    with _progress_bar(progress, study, store, done) as advance:
+        session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
+                             progress=advance)
+    store.add_session(session)
+    table = store.read(study)
+    if outputs:
+        write_outputs(study, store, table, store.manifest()["sessions"])
+    return table
+
+
+class _Rate(ProgressColumn):
+    def render(self, task) -> Text:
+        return Text(f"{task.speed:.2f} runs/s" if task.speed else "… runs/s")
+
+
+@contextlib.contextmanager
+def _progress_bar(enabled: bool, study: Study, store: Any,
+                  done: set[int]) -> Iterator[Callable[[int, int], None] | None]:
+    if not enabled:
+        yield None
+        return
+    before = store.read(study) if done else None
+    diverged = int((before["status"] == "diverged").sum()) if before is not None else 0
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("runs"), _Rate(), TimeRemainingColumn(),
+               TextColumn("{task.fields[diverged]} diverged"))
+    with Progress(*columns, console=Console(stderr=True)) as bar:
+        task = bar.add_task(study.spec.name, total=study.n_runs,
+                            completed=0 if before is None else len(before), diverged=diverged)
+
+        def advance(n: int, n_diverged: int) -> None:
+            count = bar.tasks[task].fields["diverged"] + n_diverged
+            bar.update(task, advance=n, diverged=count)
+
+        yield advance

@@ -1,0 +1,257 @@
+"""The runs of a study: each one defined by (study, run index) alone, computed in batches.
+
+Randomness: run ``r`` (controller ``c``, cell ``g``, sample ``s``) has one
+``numpy.random.Generator``, seeded with ``SeedSequence(spec.seed, spawn_key=(s,))`` when the
+spec is ``paired`` (every controller and grid cell sees the same draws for sample ``s``: common
+random numbers) or ``spawn_key=(r,)`` otherwise. It draws, in this order, the run's scenario
+seed (an integer in ``[0, 2**63)``, so it fits a NetCDF int64 attribute) and then each ``vary``
+entry in spec order. Nothing depends on chunking, worker count or order of execution.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from ..config import Scenario, ScenarioError, build_setup
+from ..dotted import apply_changes, get_path, set_path
+from ..metrics import compute_metrics
+from ..simulator import SimulationSetup, simulate_batch
+from ..tidy import run_row
+from .spec import Distribution, Study, SweepError
+
+__all__ = ["RunPlan", "check_study", "compute_runs", "plan_run"]
+
+SEED_BOUND = 2**63
+
+# SimulationSetup fields that may differ between the runs of one batch (their shapes may not)
+_PER_RUN = {"name", "controller_options", "plant", "nominal", "x0", "gust_gain", "wind",
+            "wind_stream", "wind_drag_per_m", "seed", "attrs"}
+
+
+@dataclasses.dataclass
+class RunPlan:
+    """One run: its place in the study, its seed, the values it sets and its scenario (or
+    why it has none)."""
+
+    run: int
+    sample: int
+    cell: int
+    controller: str
+    seed: int
+    values: dict[str, Any]
+    scenario: Scenario | None
+    error: str = ""
+
+    def columns(self) -> dict[str, Any]:
+        """The identifying columns of its table row."""
+        out = {"run": self.run, "sample": self.sample, "seed": self.seed,
+               "controller": self.controller, "cell": self.cell}
+        for path, value in self.values.items():
+            out |= value_columns(path, value)
+        return out
+
+
+def generator(study: Study, run: int) -> np.random.Generator:
+    """The run's one random generator (see the module docstring)."""
+    _, _, sample = study.locate(run)
+    key = sample if study.spec.paired else run
+    return np.random.default_rng(np.random.SeedSequence(study.spec.seed, spawn_key=(key,)))
+
+
+def plan_run(study: Study, run: int, n_agents: dict[int, int] | None = None) -> RunPlan:
+    """The run's seed, draws and scenario; a value the scenario refuses gives a plan with
+    ``error`` set (the run becomes an ``invalid`` row, the sweep goes on).
+
+    ``n_agents`` caches the number of followers per grid cell (for ``per_agent`` draws).
+    """
+    controller, cell, sample = study.locate(run)
+    rng = generator(study, run)
+    seed = int(rng.integers(SEED_BOUND))
+    grid = study.cells[cell]
+    values = dict(grid)
+    try:
+        data = apply_changes(study.base.model_dump(), grid)
+        n = _agents(study, cell, data, n_agents)
+        for path, dist in study.spec.vary.items():
+            drawn = dist.draw(rng, n)
+            values[path] = drawn
+            set_path(data, path, _applied(dist, drawn, data, path))
+        data["seed"] = seed
+        sc = Scenario.model_validate(data)
+    except (ValueError, TypeError) as exc:  # pydantic's ValidationError is a ValueError
+        return RunPlan(run, sample, cell, controller, seed, values, None, _one_line(exc))
+    return RunPlan(run, sample, cell, controller, seed, values, sc)
+
+
+def _agents(study: Study, cell: int, data: dict[str, Any], cache: dict[int, int] | None) -> int:
+    if cache is not None and cell in cache:
+        return cache[cell]
+    if not any(d.per_agent for d in study.spec.vary.values()):
+        return 0
+    n = build_setup(Scenario.model_validate(data)).formation.n_agents
+    if cache is not None:
+        cache[cell] = n
+    return n
+
+
+def _applied(dist: Distribution, drawn: Any, data: dict[str, Any], path: str) -> Any:
+    """The field's new value: the draw itself, or the base value shifted, scaled or rotated."""
+    if dist.apply == "set":
+        return drawn
+    base = get_path(data, path)
+    if base is None:
+        raise ValueError(f"{path}: apply {dist.apply} needs a value in the base scenario")
+    b, d = np.asarray(base, dtype=float), np.asarray(drawn, dtype=float)
+    if dist.apply == "add":
+        return _broadcast(b, b + d, path)
+    if dist.apply == "scale":
+        return _broadcast(b, b * d, path)
+    if b.ndim == 0 or b.shape[-1] < 2:
+        raise ValueError(f"{path}: rotate_z_deg needs vectors (x, y, ...)")
+    c, s = np.cos(np.radians(d)), np.sin(np.radians(d))
+    out = b.copy()
+    out[..., 0] = c * b[..., 0] - s * b[..., 1]
+    out[..., 1] = s * b[..., 0] + c * b[..., 1]
+    return out.tolist()
+
+
+def _broadcast(base: np.ndarray, value: np.ndarray, path: str) -> list | float:
+    if value.shape != base.shape:
+        raise ValueError(f"{path}: a draw of shape {value.shape[len(base.shape):] or ()} does "
+                         f"not fit the base value of shape {base.shape}")
+    return value.tolist()
+
+
+def value_columns(path: str, value: Any) -> dict[str, Any]:
+    """Table columns of a varied value: ``path`` for a scalar, ``path[i]``/``path[i,j]`` for
+    the entries of a list; other values (strings, mappings) as they are."""
+    if isinstance(value, list):
+        arr = np.asarray(value, dtype=object)
+        if arr.dtype == object and all(isinstance(v, int | float) for v in arr.flat):
+            return {f"{path}[{','.join(map(str, i))}]": float(arr[i])
+                    for i in np.ndindex(arr.shape)}
+        return {path: str(value)}
+    if isinstance(value, bool | str) or value is None:
+        return {path: value}
+    if isinstance(value, int | float):
+        return {path: float(value)}
+    return {path: str(value)}
+
+
+def _one_line(exc: Exception) -> str:
+    errors = getattr(exc, "errors", None)
+    if callable(errors):  # pydantic
+        err = errors()[0]
+        return f"{'.'.join(map(str, err['loc']))}: {err['msg'].removeprefix('Value error, ')}"
+    return str(exc).splitlines()[0]
+
+
+# --- computing -----------------------------------------------------------------------------
+
+
+def compute_runs(study: Study, runs: Sequence[int], keep_datasets: bool = False,
+                 ) -> tuple[list[dict[str, Any]], dict[int, xr.Dataset], float]:
+    """Simulate ``runs`` of ``study``: one call of the batched compiled core per group of runs
+    of one structure (controller, formation, timing, ...).
+
+    Returns
+    -------
+    rows : list of dict
+        One table row per run, in the order of ``runs``.
+    datasets : dict
+        Run index → dataset, only with ``keep_datasets``.
+    wall_s : float
+        Wall-clock time of the whole call [s].
+    """
+    t0 = time.perf_counter()
+    cache: dict[int, int] = {}
+    plans = [plan_run(study, r, cache) for r in runs]
+    rows: dict[int, dict[str, Any]] = {}
+    groups: dict[Any, list[tuple[RunPlan, SimulationSetup]]] = {}
+    for p in plans:
+        try:
+            setup = build_setup(p.scenario, p.controller) if p.scenario else None
+        except ScenarioError as exc:
+            p.error, setup = str(exc), None
+        if setup is None:
+            rows[p.run] = p.columns() | run_row(None, "invalid", p.error)
+        else:
+            groups.setdefault(structure(setup), []).append((p, setup))
+    datasets: dict[int, xr.Dataset] = {}
+    for group in groups.values():
+        for (p, _), sim in zip(group, _simulate([s for _, s in group]), strict=True):
+            rows[p.run] = p.columns() | run_row(_metrics(p.scenario, sim.dataset), sim.status,
+                                                sim.message)
+            if keep_datasets:
+                datasets[p.run] = sim.dataset
+    return [rows[r] for r in runs], datasets, time.perf_counter() - t0
+
+
+def _simulate(setups: list[SimulationSetup]):
+    """One batched call; runs the core refuses to batch together go one by one (the grouping
+    key is conservative, so this is only a safety net)."""
+    try:
+        return simulate_batch(setups)
+    except ValueError:
+        if len(setups) == 1:
+            raise
+        return [r for s in setups for r in simulate_batch([s])]
+
+
+def _metrics(sc: Scenario, ds: xr.Dataset) -> dict[str, Any] | None:
+    mc = sc.metrics
+    try:
+        return compute_metrics(ds, transient_s=mc.transient_s, band_fraction=mc.settling_band,
+                               abs_floor_m=mc.settling_floor_m, reference=mc.settling_reference)
+    except ValueError:  # e.g. no recorded sample
+        return None
+
+
+def structure(setup: SimulationSetup) -> tuple:
+    """A key equal for setups that one batched call can run together: everything but the
+    per-run arrays (of which only the shapes count)."""
+    key = []
+    for f in dataclasses.fields(setup):
+        value = getattr(setup, f.name)
+        if f.name == "controller":
+            key.append(value.name)
+        elif f.name in _PER_RUN:
+            key.append(np.shape(value) if isinstance(value, np.ndarray) else None)
+        else:
+            key.append(_fingerprint(value))
+    return tuple(key)
+
+
+def _fingerprint(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return (value.shape, value.dtype.str, value.tobytes())
+    if dataclasses.is_dataclass(value):
+        return tuple(_fingerprint(getattr(value, f.name)) for f in dataclasses.fields(value))
+    if isinstance(value, list | tuple):
+        return tuple(_fingerprint(v) for v in value)
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    return repr(value)
+
+
+def check_study(study: Study) -> None:
+    """Plan and build the first run of every controller and grid cell, so that a value the
+    scenario refuses is one :class:`SweepError` line before any run starts."""
+    for c, controller in enumerate(study.controllers):
+        for cell in range(study.n_cells):
+            run = (c * study.n_cells + cell) * study.spec.runs
+            plan = plan_run(study, run)
+            where = f"{study.source}: run {run} ({controller}, grid cell {cell})"
+            if plan.error:
+                raise SweepError(f"{where}: {plan.error}")
+            try:
+                build_setup(plan.scenario, controller)
+            except ScenarioError as exc:
+                raise SweepError(f"{where}: {exc}") from None
