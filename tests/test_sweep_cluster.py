@@ -188,6 +188,43 @@ def test_sigkill_mid_sweep_then_resume_gives_exactly_the_uninterrupted_table(
     assert [s["chunks"] for s in sessions] == [study.n_chunks - len(done)]
 
 
+def test_sigterm_stops_the_sweep_keeping_every_finished_chunk(spec_file, tmp_path):
+    out = tmp_path / "terminated"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "quadswarm.cli", "sweep", str(spec_file), "--out", str(out),
+         "--workers", "2", "--chunk-size", "2"], env=ENV, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if list((out / "runs").glob("chunk-*.parquet")):
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)  # the command only, as a job scheduler would
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    study = load_spec(spec_file, chunk_size=2)
+    done = Store(out).done(study)
+    assert 1 <= len(done) < study.n_chunks
+    assert f"{len(done)} of {study.n_chunks} chunks are saved" in stderr.strip().splitlines()[-1]
+    assert not list((out / "runs").glob(".*"))  # no temporary file left behind
+    rows = Store(out).read(study)
+    assert len(rows) == 2 * len(done) and rows["run"].is_unique
+    assert not _group_alive(proc.pid, wait_s=30), "worker processes outlived the command"
+
+
+def _group_alive(pgid: int, wait_s: float) -> bool:
+    """Whether processes of group ``pgid`` are still there after ``wait_s`` (then: killed)."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return False
+        time.sleep(0.2)
+    os.killpg(pgid, signal.SIGKILL)
+    return True
+
+
 def test_resume_refuses_a_changed_spec_and_a_plain_rerun_refuses_to_overwrite(
         reference, spec_file, tmp_path):
     _, out = reference

@@ -95,7 +95,8 @@ def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, 
 
 class _Rate(ProgressColumn):
     def render(self, task) -> Text:
-        return Text(f"{task.speed:.2f} runs/s" if task.speed else "… runs/s")
+        speed = task.finished_speed or task.speed
+        return Text(f"{speed:.2f} runs/s" if speed else "… runs/s")
 
 
 @contextlib.contextmanager

@@ -19,7 +19,7 @@ def _say(text: str) -> None:
 def main(spec: str, out: Path | None, *, runs: int | None, workers: int | None,
          scheduler: str | None, chunk_size: int | None, resume: bool) -> int:
     """Run the sweep; print one line per outcome; return the exit status (0 done, 1 some
-    chunks failed, 2 bad input, 130 interrupted)."""
+    chunks failed or a file could not be written, 2 bad input, 130 interrupted)."""
     from .runner import SweepFailed
     from .store import Store
 
@@ -37,6 +37,9 @@ def main(spec: str, out: Path | None, *, runs: int | None, workers: int | None,
         return 2
     except SweepFailed as exc:
         _say(f"quadswarm: sweep incomplete: {exc}")
+        return 1
+    except OSError as exc:  # a read-only or full disk: the chunks written so far stay
+        _say(f"quadswarm: error: cannot write the sweep's files: {exc}")
         return 1
     except KeyboardInterrupt:
         if study is None or out is None or not Store(out).manifest_path.is_file():

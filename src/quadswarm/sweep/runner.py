@@ -74,9 +74,14 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         return
     cores = os.cpu_count() or 1
     n = workers or cores
-    cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-        silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(max(1, cores // n))})
+    try:
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(max(1, cores // n))})
+    except RuntimeError as exc:  # typically a script without a __main__ guard
+        raise SweepError(f"cannot start a Dask LocalCluster ({exc}); in a script, call "
+                         "qs.sweep under 'if __name__ == \"__main__\":' (its worker "
+                         "processes import the main module)") from None
     try:
         with Client(cluster) as client:
             yield client
