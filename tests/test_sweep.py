@@ -15,7 +15,7 @@ import yaml
 
 from quadswarm.sweep import SweepError, compute_runs, list_studies, load_spec, plan_run
 from quadswarm.sweep.outputs import kept_runs
-from quadswarm.sweep.runs import SEED_BOUND
+from quadswarm.sweep.runs import SEED_BOUND, check_study
 from quadswarm.sweep.stats import quantile, summarize, wilson_interval
 
 BASE = {
@@ -36,8 +36,14 @@ def write_spec(tmp_path: Path, **fields) -> Path:
 # --- specs ------------------------------------------------------------------------------------
 
 
-def test_shipped_studies_load_and_build():
-    assert {"paper-s2-robustness", "wind-mass-map"} <= set(list_studies())
+@pytest.mark.parametrize("name", ["paper-s2-robustness", "wind-mass-map-limited"])
+def test_shipped_studies_pass_the_checks_before_running(name):
+    # (wind-mass-map has the grid of wind-mass-map-limited without its controller options)
+    assert name in list_studies() and list_studies()[name]
+    check_study(load_spec(name))  # the first run of every controller and grid cell builds
+
+
+def test_shipped_studies_are_the_issue_s_studies():
     s2 = load_spec("paper-s2-robustness")
     assert s2.spec.runs == 1000 and len(s2.controllers) >= 3 and s2.n_cells == 1
     grid = load_spec("wind-mass-map")

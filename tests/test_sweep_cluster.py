@@ -19,7 +19,7 @@ import xarray as xr
 import yaml
 
 import quadswarm as qs
-from quadswarm.sweep import SweepError, load_spec
+from quadswarm.sweep import SweepError, load_spec, read_table
 from quadswarm.sweep.store import Store
 
 # 40 runs per controller (2 x 2 grid cells x 10 samples), 2 s flights; a 2-degree tilt limit
@@ -64,8 +64,6 @@ def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, env=ENV, timeout=600, **kwargs)
 
 
-def table_of(spec_file: Path, out: Path) -> pd.DataFrame:
-    return Store(out).read(load_spec(spec_file))
 
 
 def test_local_cluster_table_has_every_run_once(reference):
@@ -148,7 +146,7 @@ def test_external_scheduler_and_workers_give_the_identical_table(reference, spec
         for p in reversed(procs):
             os.killpg(p.pid, signal.SIGTERM)
             p.wait(timeout=60)
-    external = table_of(spec_file, tmp_path / "ext")
+    external = read_table(tmp_path / "ext")
     pd.testing.assert_frame_equal(external, reference[0])
     manifest = json.loads((tmp_path / "ext" / "manifest.json").read_text())
     assert manifest["sessions"][0]["scheduler"] == address
@@ -174,12 +172,12 @@ def test_sigkill_mid_sweep_then_resume_gives_exactly_the_uninterrupted_table(
     os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the CLI and its Dask workers
     proc.wait(timeout=60)
     study = load_spec(spec_file, chunk_size=2)
-    done = Store(out).done(study)
+    done = Store(out).done()
     assert 2 <= len(done) < study.n_chunks, "the kill came too late to test resuming"
     before = {k: Store(out).chunk_path(k).stat().st_mtime_ns for k in done}
     r = cli(*args, "--resume")
     assert r.returncode == 0, r.stderr
-    resumed = table_of(spec_file, out)
+    resumed = read_table(out)
     assert resumed["run"].is_unique and set(resumed["run"]) == set(range(80))
     pd.testing.assert_frame_equal(resumed, reference[0])
     # the finished chunks were kept, not computed again
@@ -203,11 +201,11 @@ def test_sigterm_stops_the_sweep_keeping_every_finished_chunk(spec_file, tmp_pat
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     study = load_spec(spec_file, chunk_size=2)
-    done = Store(out).done(study)
+    done = Store(out).done()
     assert 1 <= len(done) < study.n_chunks
     assert f"{len(done)} of {study.n_chunks} chunks are saved" in stderr.strip().splitlines()[-1]
     assert not list((out / "runs").glob(".*"))  # no temporary file left behind
-    rows = Store(out).read(study)
+    rows = read_table(out)
     assert len(rows) == 2 * len(done) and rows["run"].is_unique
     assert not _group_alive(proc.pid, wait_s=30), "worker processes outlived the command"
 

@@ -15,6 +15,8 @@ chunks), :mod:`.stats`, :mod:`.figures`, :mod:`.outputs` (summary, kept runs, ``
 from .api import sweep
 from .runs import compute_runs, plan_run
 from .spec import Study, SweepError, SweepSpec, list_studies, load_spec
+from .store import read_table
+
 
 __all__ = ["Study", "SweepError", "SweepSpec", "compute_runs", "list_studies", "load_spec",
-           "plan_run", "sweep"]
+           "plan_run", "read_table", "sweep"]

@@ -87,7 +87,7 @@ def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, 
         session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
                              progress=advance)
     store.add_session(session)
-    table = store.read(study)
+    table = store.read()
     if outputs:
         write_outputs(study, store, table, store.manifest()["sessions"])
     return table
@@ -105,7 +105,7 @@ def _progress_bar(enabled: bool, study: Study, store: Any,
     if not enabled:
         yield None
         return
-    before = store.read(study) if done else None
+    before = store.read() if done else None
     diverged = int((before["status"] == "diverged").sum()) if before is not None else 0
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("runs"), _Rate(), TimeRemainingColumn(),

@@ -45,7 +45,7 @@ def main(spec: str, out: Path | None, *, runs: int | None, workers: int | None,
         if study is None or out is None or not Store(out).manifest_path.is_file():
             _say("quadswarm: interrupted before the sweep started")
         else:
-            done = len(Store(out).done(study))
+            done = len(Store(out).done())
             _say(f"quadswarm: interrupted: {done} of {study.n_chunks} chunks are saved in "
                  f"{out}; rerun with --resume to compute the rest")
         return 130

@@ -85,8 +85,12 @@ def _cell_values(study: Study, table: pd.DataFrame, pair: tuple[str, str]) -> pd
     cells = study.cells
     out = table[["controller", "cell", "status", "rmse_after_transient_m"]].copy()
     for p in pair:
-        out[p] = [str(cells[c][p]) for c in out["cell"]]
+        out[p] = [_tick(cells[c][p]) for c in out["cell"]]
     return out[out["status"] != "invalid"]
+
+
+def _tick(value: object) -> str:
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
@@ -97,7 +101,7 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
     if pair is None:
         raise ValueError("heat maps need two grid axes")
     rows = _cell_values(study, table, pair)
-    values = {p: [str(v) for v in dict(study.axes)[p]] for p in pair}
+    values = {p: [_tick(v) for v in dict(study.axes)[p]] for p in pair}
     n = len(study.controllers)
     fig = _figure((4.2 * n + 1.0, 3.8))
     axes = fig.subplots(1, n, squeeze=False)[0]

@@ -107,10 +107,10 @@ def _e(text: Any) -> str:
     return html.escape(str(text))
 
 
-def _table(head: list[str], rows: list[list[str]]) -> str:
-    th = "".join(f"<th>{_e(h)}</th>" for h in head)
+def _table(head: list[str] | None, rows: list[list[str]]) -> str:
+    th = "<tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr>" if head else ""
     body = "".join("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><tr>{th}</tr>{body}</table>"
+    return f"<table>{th}{body}</table>"
 
 
 def _img(path: Path, caption: str) -> str:
@@ -142,8 +142,8 @@ def render_html(study: Study, summary: pd.DataFrame, figures: dict[str, Path],
     parts = [
         f"<!doctype html><html><head><meta charset='utf-8'><title>{_e(spec.name)}</title>"
         f"<style>{_CSS}</style></head><body><h1>Sweep {_e(spec.name)}</h1>",
-        f"<p>{_e(spec.description.strip())}</p><h2>Study</h2>",
-        _table(["", ""], facts),
+        f"<p>{_e(spec.description.strip())}</p>" if spec.description.strip() else "",
+        "<h2>Study</h2>", _table(None, facts),
         "<h2>Summary</h2><p>Divergence rate with its Wilson 95 % confidence interval; median, "
         "95th percentile and worst over the runs that did not diverge (a settling time that "
         "never came counts as not settled). All columns: <code>summary.csv</code>; every run: "

@@ -24,7 +24,7 @@ from ..results import atomic_path, package_version, write_json
 from ..tidy import SUMMARY_METRICS
 from .spec import Study, SweepError
 
-__all__ = ["MANIFEST", "Store"]
+__all__ = ["MANIFEST", "Store", "read_table"]
 
 MANIFEST = "manifest.json"
 FORMAT = "quadswarm-sweep/1"
@@ -70,7 +70,7 @@ class Store:
         self.runs_dir.mkdir(parents=True, exist_ok=True)
         for stale in self.runs_dir.glob(".chunk-*.tmp"):  # left by a killed writer
             stale.unlink(missing_ok=True)
-        return study, self.done(study)
+        return study, self.done()
 
     def _new_manifest(self, study: Study) -> dict[str, Any]:
         return {
@@ -102,18 +102,18 @@ class Store:
         """The file of chunk ``k``."""
         return self.runs_dir / f"chunk-{k:06d}.parquet"
 
-    def done(self, study: Study) -> set[int]:
+    def done(self) -> set[int]:
         """Chunks whose file is there, readable and complete (in the manifest's chunking)."""
-        size = self.manifest()["chunk_size"]
+        manifest = self.manifest()
+        size, n_runs = manifest["chunk_size"], manifest["n_runs"]
         out = set()
         for path in self.runs_dir.glob("chunk-*.parquet"):
             m = _CHUNK.fullmatch(path.name)
             k = int(m.group(1)) if m else -1
-            if not 0 <= k * size < study.n_runs:
+            if not 0 <= k * size < n_runs:
                 continue
             try:
-                rows = min(size, study.n_runs - k * size)
-                complete = pq.read_metadata(path).num_rows == rows
+                complete = pq.read_metadata(path).num_rows == min(size, n_runs - k * size)
             except (OSError, pa.ArrowException):
                 complete = False
             if complete:
@@ -137,13 +137,15 @@ class Store:
         meta = pq.read_schema(self.chunk_path(k)).metadata or {}
         return json.loads(meta.get(b"quadswarm", b"{}"))
 
-    def read(self, study: Study) -> pd.DataFrame:
-        """The table of every finished chunk, one row per run, sorted by run index."""
-        frames = [pd.read_parquet(self.chunk_path(k)) for k in sorted(self.done(study))]
+    def read(self) -> pd.DataFrame:
+        """The table of every finished chunk, one row per run, sorted by run index (columns
+        of different chunks are united: a column one chunk lacks is missing there)."""
+        frames = [pd.read_parquet(self.chunk_path(k)) for k in sorted(self.done())]
         if not frames:
             return pd.DataFrame(columns=_LEADING + _STATUS)
         table = pd.concat(frames, ignore_index=True).sort_values("run", ignore_index=True)
-        paths = [*study.spec.grid, *study.spec.vary]
+        spec = self.manifest()["spec"]
+        paths = [*spec["grid"], *spec["vary"]]
         varied = [c for p in paths for c in sorted(table.columns, key=_natural)
                   if c == p or c.startswith(p + "[")]
         first = [*_LEADING, *varied, *_STATUS]
@@ -151,6 +153,11 @@ class Store:
         rest = sorted((c for c in table.columns if c not in first and c not in summaries),
                       key=_natural)
         return table[first + summaries + rest]
+
+
+def read_table(out: str | Path) -> pd.DataFrame:
+    """The table of the sweep in ``out`` (finished chunks only), one row per run."""
+    return Store(out).read()
 
 
 def _natural(name: str) -> list[Any]:
