@@ -168,6 +168,8 @@ def write_figures(study: Study, table: pd.DataFrame, out: Path,
     for controller, (run, ds) in worst.items():
         status = table.loc[table["run"] == run, "status"].iloc[0]
         title = f"Worst run of {controller}: run {run} ({status})"
-        figs[title] = save_figure(fig_formation_errors(ds, title=title),
+        end, transient = float(ds["time"][-1]), study.base.metrics.transient_s
+        zoom = (transient, end) if end > transient else None  # the inset: after the transient
+        figs[title] = save_figure(fig_formation_errors(ds, zoom, title=title),
                                   out / f"worst_{controller}_formation_errors.png")
     return figs
