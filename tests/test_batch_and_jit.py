@@ -25,14 +25,15 @@ def test_batch_equals_single_runs_run_for_run():
         single = qs.run(sc, seed=seed)
         assert batch.metrics.loc[k, "status"] == single.status
         assert batch.metrics.loc[k, "seed"] == seed
-        for var in ("position", "attitude", "control", "wind", "controller_state"):
+        for var in ("position", "attitude", "thrust", "torque", "wind",
+                    "controller_state"):
             np.testing.assert_array_equal(ds[var].sel(run=k).values, single.dataset[var].values)
         assert batch.metrics.loc[k, "rmse_m.2.y"] == single.metrics["rmse_m"]["2"]["y"]
     # the draws really differ between seeds
     assert not np.array_equal(ds.position.sel(run=0).values, ds.position.sel(run=1).values)
 
 
-def test_batch_with_a_diverged_run_pads_its_time_series_with_nan():
+def test_batch_reports_a_diverged_run_with_its_time_and_agent():
     sc = load_scenario("paper-s1").with_changes(duration_s=2.0)
     # a tilt limit of 1 degree stops the climbing formation early; 90 degrees does not
     strict = qs.run_batch(sc.with_changes({"safety.tilt_limit_deg": 1.0}), [0])
@@ -58,13 +59,18 @@ def test_metrics_only_batch_keeps_no_dataset():
 
 SCRIPT = """
 import json, sys, numpy as np, quadswarm as qs
+from numba.core import types
 r = qs.run(sys.argv[1], duration_s=float(sys.argv[2]))
-from quadswarm.simulator import run_loop
-stats = run_loop.stats if hasattr(run_loop, "stats") else None
+from quadswarm.simulator import run_range
+stats = run_range.stats if hasattr(run_range, "stats") else None
+
+def count(table):  # the loop's compilations for a literal tag (the others are typing passes)
+    return sum(n for sig, n in table.items() if isinstance(sig[0], types.StringLiteral))
+
 print(json.dumps({"x": r.dataset.position.values.tolist(),
                   "att": r.dataset.attitude.values.tolist(),
-                  "misses": sum(stats.cache_misses.values()) if stats else -1,
-                  "hits": sum(stats.cache_hits.values()) if stats else -1}))
+                  "misses": count(stats.cache_misses) if stats else -1,
+                  "hits": count(stats.cache_hits) if stats else -1}))
 """
 
 

@@ -17,6 +17,5 @@ from .runs import compute_runs, plan_run
 from .spec import Study, SweepError, SweepSpec, list_studies, load_spec
 from .store import read_table
 
-
 __all__ = ["Study", "SweepError", "SweepSpec", "compute_runs", "list_studies", "load_spec",
            "plan_run", "read_table", "sweep"]
