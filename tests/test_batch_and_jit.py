@@ -51,6 +51,19 @@ def test_batch_rejects_mixed_structures():
         qs.simulate_batch([a, b])
 
 
+def test_an_interrupt_ends_the_batch(monkeypatch):
+    from quadswarm import api, simulator
+
+    def interrupt(_fraction):  # Ctrl-C while the first chunk's loop runs
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(api, "simulate_batch", lambda setups, threads=None: (
+        simulator.simulate_batch(setups, threads=threads, progress=interrupt)))
+    out = qs.run_batch("paper-s1", [1, 2, 3, 4], duration_s=2.0, chunk_size=2)
+    assert list(out.metrics["status"]) == ["interrupted", "interrupted"]
+    assert list(out.metrics["seed"]) == [1, 2] and 0 < out.dataset.time.values[-1] < 2.0
+
+
 def test_metrics_only_batch_keeps_no_dataset():
     out = qs.run_batch("paper-s1", [1, 2], duration_s=2.0, keep_datasets=False)
     assert out.dataset is None and out.ok.all() and len(out.metrics) == 2

@@ -40,7 +40,8 @@ from .results import mark_incomplete, staged_directory, write_json, write_netcdf
 from .simulator import SimulationResult, simulate, simulate_batch
 from .tidy import run_row
 
-__all__ = ["BatchResult", "RunResult", "run", "run_batch", "stop_after_interrupt", "write_run"]
+__all__ = ["BatchResult", "RunResult", "run", "run_batch", "run_metrics", "stop_after_interrupt",
+           "write_run"]
 
 
 @dataclass
@@ -154,14 +155,18 @@ def _controller(sc: Scenario, controller: str | None) -> str:
 
 def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
               controller: str | None = None, *, chunk_size: int = 64,
-              keep_datasets: bool = True, **changes: Any) -> BatchResult:
-    """Simulate one scenario for many seeds as compiled batches on all cores.
+              keep_datasets: bool = True, threads: int | None = None,
+              **changes: Any) -> BatchResult:
+    """Simulate one scenario for many seeds as compiled batches on ``threads`` threads
+    (default: the cores this process may use).
 
     Each seed gives its own parametric-uncertainty draws, initial spread and wind (see the
     scenario's randomness contract); run for run the results equal :func:`run` with that
     seed. Runs are processed ``chunk_size`` at a time, so memory stays bounded; with
     ``keep_datasets=False`` only the metrics table is kept, for large Monte Carlo studies
-    (``quadswarm sweep`` varies any field, on a Dask cluster).
+    (``quadswarm sweep`` varies any field, on a Dask cluster). An interrupt (Ctrl-C) ends the
+    batch: the runs of the chunk it stopped have status ``interrupted`` and keep what they
+    computed, later seeds are not run.
     """
     _refuse_after_interrupt()
     sc = _scenario(scenario, changes)
@@ -173,13 +178,16 @@ def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
     for start in range(0, len(seeds), chunk_size):
         chunk = [sc.with_changes(seed=s) for s in seeds[start : start + chunk_size]]
         setups = [build_setup(c, controller) for c in chunk]
-        for c, setup, sim in zip(chunk, setups, simulate_batch(setups), strict=True):
+        for c, setup, sim in zip(chunk, setups, simulate_batch(setups, threads=threads),
+                                  strict=True):
             r = _finish(c, setup.controller.name, sim)
             rows.append({"seed": c.seed, "controller": r.controller,
                          **run_row(r.metrics, r.status, r.message),
                          "wall_time_s": r.wall_time_s})
             if keep_datasets:
                 datasets.append(r.dataset)
+        if rows[-1]["status"] == "interrupted":  # Ctrl-C: no further chunk starts
+            break
     table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="run"))
     return BatchResult(_stack(datasets, table) if keep_datasets and rows else None, table)
 
@@ -204,14 +212,22 @@ def _scenario(scenario: Scenario | str | Path, changes: dict[str, Any]) -> Scena
     return sc.with_changes(**changes) if changes else sc
 
 
-def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
+def run_metrics(sc: Scenario, sim: SimulationResult) -> dict[str, Any]:
+    """The metrics of a simulated run with its scenario's settings (``metrics`` section) and
+    its provenance (``quadswarm_version``); ``ValueError`` when none can be computed (no
+    recorded sample)."""
     mc = sc.metrics
     metrics = compute_metrics(
         sim.dataset, transient_s=mc.transient_s, wall_time_s=sim.wall_time_s,
         band_fraction=mc.settling_band, abs_floor_m=mc.settling_floor_m,
         reference=mc.settling_reference,
     )
-    metrics["quadswarm_version"] = sim.dataset.attrs["quadswarm_version"]  # provenance
+    metrics["quadswarm_version"] = sim.dataset.attrs["quadswarm_version"]
+    return metrics
+
+
+def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
+    metrics = run_metrics(sc, sim)
     if sim.status == "interrupted" and _interrupted:
         _interrupted[-1].append(f"{sc.name} / {controller}: {sim.message}")
     return RunResult(sc, controller, sim.dataset, metrics, sim.status, sim.message,
