@@ -3,23 +3,22 @@ core, measured side by side in this one invocation.
 
 Usage::
 
-    python bench/sweep_overhead.py            # 1000 runs of paper-s2 (about 5 minutes on 2 cores)
+    python bench/sweep_overhead.py            # 1000 runs of paper-s2 (5 to 25 minutes on 2 cores)
     python bench/sweep_overhead.py --runs 64  # a smoke check
 
 The study is ``paper-s2-robustness`` with ABRINFTSMC only (100 s flights, random W20, wind
 direction, per-agent mass and inertia, initial positions). "In-process" computes its chunks
 one after the other in this process (:func:`quadswarm.sweep.compute_runs`: one call of the
-batched compiled core per chunk, numba's threads on all cores), half of them before the Dask
-run and half after (the machine is shared: a drift of its load weighs on both paths alike).
-"Dask" is the whole ``qs.sweep`` call: LocalCluster start (one worker process per core, one
-numba thread each), every chunk as a task, each chunk written to Parquet, the table read
-back. Both compute the same rows (checked). Prints a Markdown table for docs/sweeps.md.
+batched compiled core per chunk, on a thread per core), half of them before the Dask run and
+half after (the machine is shared: a drift of its load weighs on both paths alike). "Dask" is
+the whole ``qs.sweep`` call: LocalCluster start (one worker process per core, each task's batch
+on one thread), every chunk as a task, each chunk written to Parquet, the table read back.
+Both compute the same rows (checked). Prints a Markdown table for docs/sweeps.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import tempfile
 import time
@@ -31,6 +30,7 @@ import pandas as pd
 import yaml
 
 import quadswarm as qs
+from quadswarm.simulator import available_cores
 from quadswarm.sweep import compute_runs, load_spec
 
 
@@ -73,16 +73,16 @@ def main() -> None:
     reference["diverged_agent"] = reference["diverged_agent"].astype("Int64")
     same = reference[table.columns].equals(table)
     ok = int((table["status"] == "ok").sum())
-    cores = os.cpu_count()
+    cores = available_cores()
     print(f"\nquadswarm {qs.__version__}, Python {platform.python_version()}, numba "
           f"{numba.__version__}, {platform.machine()}, {cores} cores; {study.n_runs} runs of "
           f"paper-s2 (100 s each), chunks of {study.spec.chunk_size}; {ok} ok; tables "
           f"identical: {same}\n")
     print("| path | wall time | runs/s |\n|---|---|---|")
-    print(f"| in-process batched core (numba on {numba.get_num_threads()} threads) | "
+    print(f"| in-process batched core ({cores} threads) | "
           f"{in_process_wall:.1f} s ({first:.1f} s before, {second:.1f} s after the Dask run) | "
           f"{study.n_runs / in_process_wall:.2f} |")
-    print(f"| Dask LocalCluster ({cores} workers x 1 numba thread), whole qs.sweep call | "
+    print(f"| Dask LocalCluster ({cores} workers x 1 thread), whole qs.sweep call | "
           f"{dask_wall:.1f} s | {study.n_runs / dask_wall:.2f} |")
     print(f"\nDask / in-process: {dask_wall / in_process_wall:.3f}x (target <= 1.15x)")
 

@@ -42,7 +42,7 @@ SPEC = {
     },
     "keep": [{"worst": 1, "by": "rmse_after_transient_m"}, {"runs": [3]}],
 }
-ENV = {**os.environ, "MPLBACKEND": "Agg", "NUMBA_NUM_THREADS": "1"}
+ENV = {**os.environ, "MPLBACKEND": "Agg"}
 
 
 @pytest.fixture(scope="module")
@@ -199,11 +199,13 @@ def test_sigterm_stops_the_sweep_keeping_every_finished_chunk(spec_file, tmp_pat
         time.sleep(0.02)
     proc.send_signal(signal.SIGTERM)  # the command only, as a job scheduler would
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
     study = load_spec(spec_file, chunk_size=2)
     done = Store(out).done()
     assert 1 <= len(done) < study.n_chunks
-    assert f"{len(done)} of {study.n_chunks} chunks are saved" in stderr.strip().splitlines()[-1]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("quadswarm: interrupted: ") and "Traceback" not in stderr
+    assert f"{len(done)} of {study.n_chunks} chunks are saved" in last
     assert not list((out / "runs").glob(".*"))  # no temporary file left behind
     rows = read_table(out)
     assert len(rows) == 2 * len(done) and rows["run"].is_unique

@@ -1,11 +1,11 @@
 """Running a study on Dask: chunks of runs out to the workers, finished chunks into the store.
 
 By default a ``dask.distributed.LocalCluster`` is started on this machine: one worker process
-per core (``workers`` to choose), one task thread each, and numba's parallel loop limited to
-``cores // workers`` threads per worker (``NUMBA_NUM_THREADS``), so that worker processes and
-numba threads together never oversubscribe the cores. With ``scheduler="tcp://host:port"`` the
-same study goes to an existing cluster; each task then limits numba to
-``cores // (task threads of all workers on its host)`` threads.
+per core (``workers`` to choose) with one task thread each. A task runs its batch on
+``cores // (task threads of all workers on its host)`` threads of the compiled core (at least
+one; :func:`quadswarm.simulator.simulate_batch`), so that worker processes and batch threads
+together never oversubscribe a host's cores. With ``scheduler="tcp://host:port"`` the same
+study goes to an existing cluster, with the same rule on each of its hosts.
 
 Every task is one chunk: its runs are planned from (study, run index), grouped by structure and
 simulated with one call of :func:`quadswarm.simulator.simulate_batch` per group; the rows come
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import signal
 import threading
 import time
@@ -25,6 +24,8 @@ from collections.abc import Iterator
 from typing import Any
 from urllib.parse import urlsplit
 
+from ..errors import QuadswarmError, on_signal
+from ..simulator import available_cores
 from .runs import compute_runs
 from .spec import Study, SweepError
 from .store import Store
@@ -32,31 +33,32 @@ from .store import Store
 __all__ = ["SweepFailed", "run_chunks"]
 
 
-class SweepFailed(RuntimeError):
-    """Some chunks could not be computed (their runs raised, or killed their workers)."""
+class SweepFailed(QuadswarmError):
+    """Some chunks could not be computed (their runs raised, or killed their workers); every
+    other chunk is saved (exit status 1)."""
+
+    exit_status = 1
 
 
 def chunk_task(study: Study, k: int, host_threads: dict[str, int]) -> tuple[list, dict]:
-    """One chunk on a worker: (rows, info with wall time and worker address)."""
-    address = _limit_numba(host_threads)
-    rows, _, wall = compute_runs(study, study.chunk(k))
-    return rows, {"wall_s": wall, "worker": address, "runs": len(rows)}
+    """One chunk on a worker: (rows, info with wall time, worker address and threads)."""
+    address, threads = _share(host_threads)
+    rows, _, wall = compute_runs(study, study.chunk(k), threads=threads)
+    return rows, {"wall_s": wall, "worker": address, "threads": threads, "runs": len(rows)}
 
 
-def _limit_numba(host_threads: dict[str, int]) -> str:
-    """Limit numba's threads in this task to this host's share of the cores."""
-    import numba
+def _share(host_threads: dict[str, int]) -> tuple[str, int | None]:
+    """(this worker's address, the batch threads of one task: this host's share of its
+    cores); ``("in-process", None)`` outside a worker (all cores)."""
     from distributed import get_worker
 
     try:
         worker = get_worker()
     except ValueError:  # not on a worker
-        return "in-process"
+        return "in-process", None
     host = urlsplit(worker.address).hostname or ""
     sharing = host_threads.get(host, worker.state.nthreads)
-    n = max(1, min(numba.config.NUMBA_NUM_THREADS, (os.cpu_count() or 1) // max(sharing, 1)))
-    numba.set_num_threads(n)
-    return worker.address
+    return worker.address, max(1, available_cores() // max(sharing, 1))
 
 
 @contextlib.contextmanager
@@ -72,12 +74,10 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         with client:
             yield client
         return
-    cores = os.cpu_count() or 1
-    n = workers or cores
     try:
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-            silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": str(max(1, cores // n))})
+            n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
+            dashboard_address=None, silence_logs=logging.ERROR)
     except RuntimeError as exc:  # typically a script without a __main__ guard
         raise SweepError(f"cannot start a Dask LocalCluster ({exc}); in a script, call "
                          "qs.sweep under 'if __name__ == \"__main__\":' (its worker "
@@ -98,20 +98,19 @@ def _host_threads(client: Any) -> dict[str, int]:
 
 
 @contextlib.contextmanager
-def _sigterm_interrupts() -> Iterator[None]:
-    """Within the block, SIGTERM stops the sweep like Ctrl-C (main thread only)."""
+def _interruptible() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM stop the sweep with
+    :class:`~quadswarm.errors.Interrupted` (main thread only; the handlers before are restored
+    after)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-
-    def handler(signum, frame):  # noqa: ARG001 - signal handler signature
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | None = None,
@@ -120,7 +119,7 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
 
     ``progress(runs, diverged)`` is called after each chunk. Returns the session record for
     the manifest; raises :class:`SweepFailed` (after writing every chunk that finished) when
-    some chunks failed, and ``KeyboardInterrupt`` on Ctrl-C or SIGTERM.
+    some chunks failed, and :class:`~quadswarm.errors.Interrupted` on Ctrl-C or SIGTERM.
     """
     from distributed import as_completed
 
@@ -129,7 +128,7 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
     session: dict[str, Any] = {"chunks": len(todo), "scheduler": scheduler or "LocalCluster"}
     if not todo:
         return session | {"wall_s": 0.0}
-    with _sigterm_interrupts(), _client(workers, scheduler) as client:
+    with _interruptible(), _client(workers, scheduler) as client:
         threads = _host_threads(client)
         session |= {"workers": len(client.scheduler_info(n_workers=-1)["workers"]),
                     "worker_threads": sum(threads.values())}

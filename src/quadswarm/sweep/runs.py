@@ -11,28 +11,23 @@ entry in spec order. Nothing depends on chunking, worker count or order of execu
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
+from ..api import run_metrics
 from ..config import Scenario, ScenarioError, build_setup
 from ..dotted import apply_changes, get_path, set_path
-from ..metrics import compute_metrics
-from ..simulator import SimulationSetup, simulate_batch
+from ..simulator import SimulationResult, SimulationSetup, simulate_batch
 from ..tidy import run_row
 from .spec import Distribution, Study, SweepError
 
 __all__ = ["RunPlan", "check_study", "compute_runs", "plan_run"]
 
 SEED_BOUND = 2**63
-
-# SimulationSetup fields that may differ between the runs of one batch (their shapes may not)
-_PER_RUN = {"name", "controller_options", "plant", "nominal", "x0", "gust_gain", "wind",
-            "wind_stream", "wind_drag_per_m", "seed", "attrs"}
 
 
 @dataclasses.dataclass
@@ -76,26 +71,27 @@ def plan_run(study: Study, run: int, n_agents: dict[int, int] | None = None) -> 
     seed = int(rng.integers(SEED_BOUND))
     grid = study.cells[cell]
     values = dict(grid)
+    changes = dict(grid)
     try:
         data = apply_changes(study.base.model_dump(), grid)
-        n = _agents(study, cell, data, n_agents)
+        n = _agents(study, cell, changes, n_agents)
         for path, dist in study.spec.vary.items():
             drawn = dist.draw(rng, n)
             values[path] = drawn
-            set_path(data, path, _applied(dist, drawn, data, path))
-        data["seed"] = seed
-        sc = Scenario.model_validate(data)
-    except (ValueError, TypeError) as exc:  # pydantic's ValidationError is a ValueError
+            changes[path] = _applied(dist, drawn, data, path)
+            set_path(data, path, changes[path])
+        sc = study.base.with_changes(changes, seed=seed)  # strict, as a scenario file
+    except ValueError as exc:  # ScenarioError included
         return RunPlan(run, sample, cell, controller, seed, values, None, _one_line(exc))
     return RunPlan(run, sample, cell, controller, seed, values, sc)
 
 
-def _agents(study: Study, cell: int, data: dict[str, Any], cache: dict[int, int] | None) -> int:
+def _agents(study: Study, cell: int, grid: dict[str, Any], cache: dict[int, int] | None) -> int:
     if cache is not None and cell in cache:
         return cache[cell]
     if not any(d.per_agent for d in study.spec.vary.values()):
         return 0
-    n = build_setup(Scenario.model_validate(data)).formation.n_agents
+    n = build_setup(study.base.with_changes(grid)).formation.n_agents
     if cache is not None:
         cache[cell] = n
     return n
@@ -146,20 +142,18 @@ def value_columns(path: str, value: Any) -> dict[str, Any]:
 
 
 def _one_line(exc: Exception) -> str:
-    errors = getattr(exc, "errors", None)
-    if callable(errors):  # pydantic
-        err = errors()[0]
-        return f"{'.'.join(map(str, err['loc']))}: {err['msg'].removeprefix('Value error, ')}"
-    return str(exc).splitlines()[0]
+    return " ".join(str(exc).split())
 
 
 # --- computing -----------------------------------------------------------------------------
 
 
 def compute_runs(study: Study, runs: Sequence[int], keep_datasets: bool = False,
+                 threads: int | None = None,
                  ) -> tuple[list[dict[str, Any]], dict[int, xr.Dataset], float]:
     """Simulate ``runs`` of ``study``: one call of the batched compiled core per group of runs
-    of one structure (controller, formation, timing, ...).
+    of one structure (controller, formation, timing, ...), on ``threads`` threads (default:
+    the cores this process may use).
 
     Returns
     -------
@@ -186,59 +180,49 @@ def compute_runs(study: Study, runs: Sequence[int], keep_datasets: bool = False,
             groups.setdefault(structure(setup), []).append((p, setup))
     datasets: dict[int, xr.Dataset] = {}
     for group in groups.values():
-        for (p, _), sim in zip(group, _simulate([s for _, s in group]), strict=True):
-            rows[p.run] = p.columns() | run_row(_metrics(p.scenario, sim.dataset), sim.status,
+        for (p, _), sim in zip(group, _simulate([s for _, s in group], threads), strict=True):
+            rows[p.run] = p.columns() | run_row(_metrics(p.scenario, sim), sim.status,
                                                 sim.message)
             if keep_datasets:
                 datasets[p.run] = sim.dataset
     return [rows[r] for r in runs], datasets, time.perf_counter() - t0
 
 
-def _simulate(setups: list[SimulationSetup]):
+def _simulate(setups: list[SimulationSetup], threads: int | None) -> list[SimulationResult]:
     """One batched call; runs the core refuses to batch together go one by one (the grouping
-    key is conservative, so this is only a safety net)."""
+    key is what :func:`quadswarm.simulator.stack` checks, so this is only a safety net)."""
     try:
-        return simulate_batch(setups)
+        return simulate_batch(setups, threads=threads)
     except ValueError:
         if len(setups) == 1:
             raise
-        return [r for s in setups for r in simulate_batch([s])]
+        return [r for s in setups for r in simulate_batch([s], threads=threads)]
 
 
-def _metrics(sc: Scenario, ds: xr.Dataset) -> dict[str, Any] | None:
-    mc = sc.metrics
+def _metrics(sc: Scenario, sim: SimulationResult) -> dict[str, Any] | None:
     try:
-        return compute_metrics(ds, transient_s=mc.transient_s, band_fraction=mc.settling_band,
-                               abs_floor_m=mc.settling_floor_m, reference=mc.settling_reference)
+        return run_metrics(sc, sim)
     except ValueError:  # e.g. no recorded sample
         return None
 
 
 def structure(setup: SimulationSetup) -> tuple:
-    """A key equal for setups that one batched call can run together: everything but the
-    per-run arrays (of which only the shapes count)."""
-    key = []
-    for f in dataclasses.fields(setup):
-        value = getattr(setup, f.name)
-        if f.name == "controller":
-            key.append(value.name)
-        elif f.name in _PER_RUN:
-            key.append(np.shape(value) if isinstance(value, np.ndarray) else None)
+    """A key equal for setups that one batched call can run together: the controller
+    implementation, the timing, and the shape and dtype of every input array (their values
+    may differ from run to run)."""
+    return (setup.controller.tag, setup.inputs.timing, setup.x0.shape,
+            tuple(_layout(setup.inputs)))
+
+
+def _layout(bundle: tuple) -> Iterator[tuple]:
+    for name, value in zip(bundle._fields, bundle, strict=True):
+        if name == "timing":
+            continue
+        if isinstance(value, tuple):
+            yield from _layout(value)
         else:
-            key.append(_fingerprint(value))
-    return tuple(key)
-
-
-def _fingerprint(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return (value.shape, value.dtype.str, value.tobytes())
-    if dataclasses.is_dataclass(value):
-        return tuple(_fingerprint(getattr(value, f.name)) for f in dataclasses.fields(value))
-    if isinstance(value, list | tuple):
-        return tuple(_fingerprint(v) for v in value)
-    if isinstance(value, float) and math.isnan(value):
-        return "nan"
-    return repr(value)
+            array = np.asarray(value)
+            yield array.shape, array.dtype
 
 
 def check_study(study: Study) -> None:
