@@ -62,6 +62,14 @@ def yaml_case(key: str, what: str, text: str | bytes, *extra: str, shown: str | 
                 shown)
 
 
+SWEEP = "base: paper-s2\nchanges: {duration_s: 1}\nruns: 2\n"
+
+
+def sweep_case(key: str, what: str, text: str) -> Case:
+    return Case(key, what, ("sweep", "spec.yaml", "--out", "out"), 2,
+                {"spec.yaml": SWEEP + text})
+
+
 CASES = [
     # --- scenario files ---
     Case("unknown-scenario", "a preset that does not exist and no such file",
@@ -183,6 +191,26 @@ CASES = [
     yaml_case("collision", "two followers with the same offset (a warning; the run goes on)",
               CUSTOM3.replace("[2, 0, 0]", "[0, 2, 0]") + "graph: chain}\n",
               "--duration", "1", "--no-plots", status=0),
+    # --- sweeps (all refused before any run starts) ---
+    Case("sweep-unknown", "a sweep that is neither a shipped study nor a file",
+         ("sweep", "paper-s3-robustness"), 2),
+    sweep_case("sweep-unknown-path", "a misspelt path to vary",
+               "vary: {vehicle.mass_factr: {uniform: [0.7, 1.3]}}\n"),
+    sweep_case("sweep-negative-width", "a uniform distribution with a negative width",
+               "vary: {disturbances.wind.dryden.w20_mps: {uniform: [10, 2]}}\n"),
+    sweep_case("sweep-empty-grid", "an empty grid axis",
+               "grid: {disturbances.wind.dryden.w20_mps: []}\n"),
+    sweep_case("sweep-cannot-vary", "a field that cannot vary (the seed)",
+               "vary: {seed: {choice: [1, 2]}}\n"),
+    sweep_case("sweep-refused-value", "a grid value the scenario refuses",
+               "grid: {disturbances.wind.dryden.w20_mps: [5, -1]}\n"),
+    sweep_case("sweep-quoted-number", "a quoted master seed", "seed: '5'\n"),
+    Case("sweep-out-occupied", "a sweep into a folder that holds something else",
+         ("sweep", "spec.yaml", "--out", "taken"), 2,
+         {"spec.yaml": SWEEP, "taken/keep.txt": "precious"}, shown="`taken/keep.txt` exists"),
+    Case("sweep-workers-scheduler", "--workers with --scheduler",
+         ("sweep", "spec.yaml", "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"), 2,
+         {"spec.yaml": SWEEP}),
 ]
 
 
@@ -353,6 +381,12 @@ The output directory then holds what was computed (`timeseries.nc`, `metrics.jso
 before anything was computed leaves `--out` as it was
 (`quadswarm: interrupted: interrupted (Ctrl-C); runs/x: left as it was`). Temporary files and
 folders are removed on the way out, SIGTERM included. `tests/test_interrupts.py` checks this.
+
+`quadswarm sweep` writes its `--out` chunk by chunk instead, each file atomically, so that an
+interrupted sweep can be resumed: it exits with 130 or 143 after one line such as
+`quadswarm: interrupted: 3 of 10 chunks are saved in sweeps/mine; rerun with --resume to
+compute the rest`, and with 1 when some chunks failed (the others are saved;
+`tests/test_sweep_cluster.py` checks SIGTERM and SIGKILL, [sweeps.md](sweeps.md)).
 """
 
 

@@ -322,6 +322,44 @@ def reproduce_command(
                 typer.echo(f"quadswarm: note: {name} / {ctrl}: {r['message']}", err=True)
 
 
+@app.command("sweep", short_help="A robustness sweep on Dask: many runs, statistics.")
+@_guarded
+def sweep_command(
+    spec: Annotated[str, typer.Argument(
+        help="Shipped study name (paper-s2-robustness, wind-mass-map, ...) or path to a sweep "
+             "spec YAML file (docs/sweeps.md).", metavar="SPEC", show_default=False)],
+    out: Annotated[Path | None, typer.Option(
+        help="Output directory; default sweeps/<study name>.", metavar="DIR",
+        show_default=False)] = None,
+    runs: Annotated[int | None, typer.Option(
+        min=1, help="Runs per controller and grid cell; default the spec's.", metavar="N",
+        show_default=False)] = None,
+    workers: Annotated[int | None, typer.Option(
+        min=1, help="Worker processes of the embedded Dask LocalCluster; default one per CPU.",
+        metavar="N", show_default=False)] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        help="Address of an existing Dask scheduler to run on instead.",
+        metavar="tcp://HOST:PORT", show_default=False)] = None,
+    chunk_size: Annotated[int | None, typer.Option(
+        min=1, help="Runs per chunk (one batched call and one file each); default the spec's.",
+        metavar="N", show_default=False)] = None,
+    resume: Annotated[bool, typer.Option(
+        "--resume", help="Continue the sweep in --out: compute only its missing chunks.")] = False,
+) -> None:
+    """Run the sweep SPEC on Dask and write its Parquet table (one row per run), summary,
+    figures and sweep.html.
+
+    Every finished chunk is a file written atomically: an interrupted sweep (Ctrl-C: exit
+    status 130, SIGTERM: 143) keeps them, and --resume computes only what is missing
+    (refusing a spec that changed). Exit status 1 when some chunks failed (the others are
+    saved).
+    """
+    from .sweep.command import main
+
+    typer.echo(main(spec, out, runs=runs, workers=workers, scheduler=scheduler,
+                    chunk_size=chunk_size, resume=resume))
+
+
 def _load(scenario: str, **changes: Any):
     """The scenario with the given top-level fields replaced (``None``: kept)."""
     from .config import load_scenario

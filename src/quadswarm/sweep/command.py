@@ -1,57 +1,52 @@
-"""The ``quadswarm sweep`` command's work (``quadswarm.cli`` only parses the options)."""
+"""The ``quadswarm sweep`` command's work (``quadswarm.cli`` parses the options and reports
+what goes wrong as one line, :mod:`quadswarm.errors`)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-from ..config import ScenarioError
+from ..errors import Interrupted, last_signal
 from .api import sweep
-from .spec import load_spec
+from .spec import SweepError, load_spec
+from .store import Store
 
 __all__ = ["main"]
 
 
-def _say(text: str) -> None:
-    print(text, file=sys.stderr)
-
-
 def main(spec: str, out: Path | None, *, runs: int | None, workers: int | None,
-         scheduler: str | None, chunk_size: int | None, resume: bool) -> int:
-    """Run the sweep; print one line per outcome; return the exit status (0 done, 1 some
-    chunks failed or a file could not be written, 2 bad input, 130 interrupted)."""
-    from .runner import SweepFailed
-    from .store import Store
+         scheduler: str | None, chunk_size: int | None, resume: bool) -> str:
+    """Run the sweep; returns the line that says what was done.
 
-    study = None
+    Raises
+    ------
+    SweepError
+        Bad spec, option or output directory, before any run starts (exit status 2).
+    SweepFailed
+        Some chunks failed; the others are saved (exit status 1).
+    StorageError, OSError
+        The file system refuses; the chunks written so far stay (exit status 74).
+    Interrupted
+        Ctrl-C or SIGTERM: says how many chunks are saved (exit status 130 or 143).
+    """
+    if workers is not None and scheduler:
+        raise SweepError("--workers sizes the embedded LocalCluster; with --scheduler the "
+                         "cluster's own workers run the sweep")
+    study = load_spec(spec, runs, chunk_size)
+    out = out or Path("sweeps") / study.spec.name
+    store = Store(out)
     try:
-        if workers is not None and scheduler:
-            raise ScenarioError("--workers sizes the embedded LocalCluster; with --scheduler "
-                                "the cluster's own workers run the sweep")
-        study = load_spec(spec, runs, chunk_size)
-        out = out or Path("sweeps") / study.spec.name
         table = sweep(study, out, workers=workers, scheduler=scheduler, resume=resume,
                       progress=True)
-    except ScenarioError as exc:  # SweepError included
-        _say(f"quadswarm: error: {exc}")
-        return 2
-    except SweepFailed as exc:
-        _say(f"quadswarm: sweep incomplete: {exc}")
-        return 1
-    except OSError as exc:  # a read-only or full disk: the chunks written so far stay
-        _say(f"quadswarm: error: cannot write the sweep's files: {exc}")
-        return 1
-    except KeyboardInterrupt:
-        if study is None or out is None or not Store(out).manifest_path.is_file():
-            _say("quadswarm: interrupted before the sweep started")
-        else:
-            done = len(Store(out).done())
-            _say(f"quadswarm: interrupted: {done} of {study.n_chunks} chunks are saved in "
-                 f"{out}; rerun with --resume to compute the rest")
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", last_signal())
+        if not store.manifest_path.is_file():
+            raise Interrupted(f"before the sweep started; {out}: left as it was",
+                              signum) from None
+        raise Interrupted(f"{len(store.done())} of {store.manifest()['n_chunks']} chunks are "
+                          f"saved in {out}; rerun with --resume to compute the rest",
+                          signum) from None
     counts = table["status"].value_counts()
-    wall = sum(s.get("wall_s", 0.0) for s in Store(out).manifest()["sessions"])
-    print(f"{study.spec.name}: {len(table)} runs ({counts.get('diverged', 0)} diverged, "
-          f"{counts.get('invalid', 0)} invalid) in {wall:.1f} s of sweeping; table in "
-          f"{out / 'runs'}, summary in {out / 'summary.md'}, page {out / 'sweep.html'}")
-    return 0
+    wall = sum(s.get("wall_s", 0.0) for s in store.manifest()["sessions"])
+    return (f"{study.spec.name}: {len(table)} runs ({counts.get('diverged', 0)} diverged, "
+            f"{counts.get('invalid', 0)} invalid) in {wall:.1f} s of sweeping; table in "
+            f"{out / 'runs'}, summary in {out / 'summary.md'}, page {out / 'sweep.html'}")
