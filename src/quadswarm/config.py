@@ -19,6 +19,7 @@ import math
 import re
 import warnings
 from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -49,7 +50,8 @@ from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
 
 __all__ = ["MAX_ALIAS_EXPANSION", "MAX_SEED", "MAX_YAML_DEPTH", "Scenario", "ScenarioError",
-           "build_setup", "list_presets", "load_scenario"]
+           "build_setup", "describe_errors", "list_presets", "load_scenario", "parse_yaml",
+           "yaml_descriptions"]
 
 Vec3 = tuple[float, float, float]
 Positive = Annotated[float, Field(gt=0)]
@@ -324,7 +326,7 @@ class Scenario(_Model):
             try:
                 spec.options_model.model_validate_json(_json(values), strict=True)
             except ValidationError as exc:
-                problems.append(_describe(exc, f"controller_options.{name}"))
+                problems.append(describe_errors(exc, f"controller_options.{name}"))
             except TypeError as exc:
                 problems.append(f"controller_options.{name}: {exc}")
         if problems:
@@ -356,8 +358,13 @@ class Scenario(_Model):
 
 def list_presets() -> dict[str, str]:
     """Preset name → one-line description."""
+    return yaml_descriptions(resources.files("quadswarm.presets"))
+
+
+def yaml_descriptions(folder: Traversable) -> dict[str, str]:
+    """Name → first line of the ``description`` of every ``NAME.yaml`` in a package folder."""
     out = {}
-    for entry in sorted(resources.files("quadswarm.presets").iterdir(), key=lambda p: p.name):
+    for entry in sorted(folder.iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".yaml"):
             data = yaml.safe_load(entry.read_text()) or {}
             lines = str(data.get("description", "")).strip().splitlines()
@@ -365,9 +372,9 @@ def list_presets() -> dict[str, str]:
     return out
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a preset by name or a YAML file by path; :class:`ScenarioError` on bad input."""
-    text, source = _read_source(str(name_or_path))
+def parse_yaml(text: str, source: str, what: str = "a scenario") -> dict[str, Any]:
+    """The mapping of a YAML document, read strictly (no key twice, bounded nesting and alias
+    expansion); :class:`ScenarioError` naming ``source`` when it is malformed or no mapping."""
     try:
         data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader, stricter
     except _Refused as exc:
@@ -379,7 +386,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{source}: malformed YAML{where}"
                             + (f": {problem}" if problem else "")) from None
     if not isinstance(data, dict):
-        raise ScenarioError(f"{source}: a scenario must be a YAML mapping of fields")
+        raise ScenarioError(f"{source}: {what} must be a YAML mapping of fields")
+    return data
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a preset by name or a YAML file by path; :class:`ScenarioError` on bad input."""
+    text, source = _read_source(str(name_or_path))
+    data = parse_yaml(text, source)
     data.setdefault("name", Path(source).stem)
     controller = data.get("controller")
     if isinstance(controller, str) and is_file_reference(controller) and Path(source).is_file():
@@ -413,7 +427,7 @@ def _validate(data: dict[str, Any], source: str) -> Scenario:
     try:
         return Scenario.model_validate_json(_json(data), strict=True)
     except ValidationError as exc:
-        raise ScenarioError(f"{source}: {_describe(exc)}") from None
+        raise ScenarioError(f"{source}: {describe_errors(exc)}") from None
     except TypeError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
 
@@ -436,7 +450,7 @@ def _json_default(obj: Any) -> Any:
 _UNION_TAG = re.compile(r"[a-z-]+\[.*\]|float|int|str|bool|none|constrained-\w+|function-\w+")
 
 
-def _describe(exc: ValidationError, prefix: str = "") -> str:
+def describe_errors(exc: ValidationError, prefix: str = "") -> str:
     """Every error of ``exc`` on one line: ``where: what; where: what``.
 
     Of the alternatives of a union (``1.5`` or ``[1, 2, 3]``) the one that got furthest is

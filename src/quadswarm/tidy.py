@@ -42,7 +42,7 @@ SUMMARY_METRICS = (
 
 _SKIPPED = {"scenario", "controller", "status", "message", "seed", "wall_time_s",
             "quadswarm_version"}
-_DIVERGED = re.compile(r"diverged at t = ([-+0-9.eE]+) s: agent (\d+)")
+_DIVERGED = re.compile(r"diverged at t = ([-+0-9.eE]+) s(?:: agent (\d+))?")
 
 
 def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, float]:
@@ -64,10 +64,16 @@ def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, f
 
 
 def divergence(message: str) -> tuple[float, int | None]:
-    """(time [s], 1-based agent) of a divergence from the simulator's message; (NaN, None)
-    for a run that did not diverge."""
+    """(time [s], 1-based agent) of a divergence from the simulator's message (``diverged at
+    t = 1.5980 s: agent 2: ...``); NaN for a time and None for an agent it does not give."""
     m = _DIVERGED.search(message or "")
-    return (float(m.group(1)), int(m.group(2))) if m else (math.nan, None)
+    if m is None:
+        return math.nan, None
+    try:
+        at = float(m.group(1))
+    except ValueError:
+        at = math.nan
+    return at, int(m.group(2)) if m.group(2) else None
 
 
 def run_row(metrics: Mapping[str, Any] | None, status: str, message: str) -> dict[str, Any]:

@@ -40,6 +40,7 @@ from typing import Any, Literal
 import pandas as pd
 
 from ..results import atomic_path, write_text
+from ..tidy import divergence
 
 __all__ = [
     "DIVERGED",
@@ -87,7 +88,6 @@ _METRIC_KEY = {
     "rmse": "rmse_m",
     "rmse_after_transient": "rmse_after_transient_m",
 }
-_DIVERGED_AT = re.compile(r"diverged at t = ([-+0-9.eE]+) s")
 
 
 # --- the table model ------------------------------------------------------------------------
@@ -168,12 +168,9 @@ class Win:
 
 def divergence_time(metrics: Mapping[str, Any]) -> float | None:
     """Time [s] at which a diverged run diverged, from its message (or its last sample)."""
-    m = _DIVERGED_AT.search(str(metrics.get("message", "")))
-    if m:
-        try:
-            return float(m.group(1))
-        except ValueError:
-            pass
+    at, _ = divergence(str(metrics.get("message", "")))
+    if not math.isnan(at):
+        return at
     duration = metrics.get("duration_s")
     return float(duration) if duration is not None else None
 

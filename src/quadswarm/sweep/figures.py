@@ -8,45 +8,27 @@ that reached a value. Success means: completed without diverging.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import xarray as xr
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..plotting import fig_formation_errors
-from ..results import atomic_path
+from ..plotting import fig_formation_errors, new_figure, save_png
 from .spec import Study
 
-__all__ = ["fig_ecdf", "fig_heatmap", "heatmap_axes", "save_figure", "worst_runs",
-           "write_figures"]
+__all__ = ["fig_ecdf", "fig_heatmap", "heatmap_axes", "worst_runs", "write_figures"]
 
 DPI = 110
 _LABELS = {"settling_time_s": "settling time (worst agent and axis) [s]",
            "rmse_after_transient_m": "RMSE after the transient (worst agent, 3-D) [m]"}
 
 
-def _figure(size: tuple[float, float]) -> Figure:
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def save_figure(fig: Figure, target: Path) -> Path:
-    """Write ``fig`` as PNG atomically."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    with atomic_path(target) as tmp:
-        tmp.write_bytes(buf.getvalue())
-    return target
-
-
 def fig_ecdf(study: Study, table: pd.DataFrame, metric: str) -> Figure:
     """Empirical CDF of a per-run metric, one line per controller."""
-    fig = _figure((7.0, 4.2))
+    title = f"{study.spec.name}: ECDF of the {_LABELS.get(metric, metric).split(' [')[0]}"
+    fig = new_figure((7.0, 4.2), title)
     ax = fig.subplots()
     for controller in study.controllers:
         rows = table[(table["controller"] == controller) & (table["status"] != "invalid")]
@@ -69,7 +51,6 @@ def fig_ecdf(study: Study, table: pd.DataFrame, metric: str) -> Figure:
         ax.set_xscale("log")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.legend(fontsize="small", loc="lower right")
-    fig.suptitle(f"{study.spec.name}: ECDF of the {_LABELS.get(metric, metric).split(' [')[0]}")
     return fig
 
 
@@ -103,7 +84,8 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
     rows = _cell_values(study, table, pair)
     values = {p: [_tick(v) for v in dict(study.axes)[p]] for p in pair}
     n = len(study.controllers)
-    fig = _figure((4.2 * n + 1.0, 3.8))
+    what = "success rate" if kind == "success" else "median RMSE after the transient"
+    fig = new_figure((4.2 * n + 1.0, 3.8), f"{study.spec.name}: {what}")
     axes = fig.subplots(1, n, squeeze=False)[0]
     for ax, controller in zip(axes, study.controllers, strict=True):
         grid = np.full((len(values[pair[1]]), len(values[pair[0]])), np.nan)
@@ -129,8 +111,6 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
         ax.set_title(controller)
     fig.colorbar(image, ax=list(axes), shrink=0.9,
                  label="success rate" if kind == "success" else "median RMSE after transient [m]")
-    what = "success rate" if kind == "success" else "median RMSE after the transient"
-    fig.suptitle(f"{study.spec.name}: {what}")
     return fig
 
 
@@ -158,18 +138,18 @@ def write_figures(study: Study, table: pd.DataFrame, out: Path,
     figs: dict[str, Path] = {}
     for metric, name in (("settling_time_s", "ecdf_settling"),
                          ("rmse_after_transient_m", "ecdf_rmse")):
-        figs[f"ECDF of the {_LABELS[metric]}"] = save_figure(
-            fig_ecdf(study, table, metric), out / f"{name}.png")
+        figs[f"ECDF of the {_LABELS[metric]}"] = save_png(
+            fig_ecdf(study, table, metric), out / f"{name}.png", dpi=DPI)
     if heatmap_axes(study) is not None:
         for kind in ("success", "rmse"):
             what = "Success rate" if kind == "success" else "Median RMSE after the transient"
-            figs[f"{what} over {' × '.join(heatmap_axes(study))}"] = save_figure(
-                fig_heatmap(study, table, kind), out / f"heatmap_{kind}.png")
+            figs[f"{what} over {' × '.join(heatmap_axes(study))}"] = save_png(
+                fig_heatmap(study, table, kind), out / f"heatmap_{kind}.png", dpi=DPI)
     for controller, (run, ds) in worst.items():
         status = table.loc[table["run"] == run, "status"].iloc[0]
         title = f"Worst run of {controller}: run {run} ({status})"
         end, transient = float(ds["time"][-1]), study.base.metrics.transient_s
         zoom = (transient, end) if end > transient else None  # the inset: after the transient
-        figs[title] = save_figure(fig_formation_errors(ds, zoom, title=title),
-                                  out / f"worst_{controller}_formation_errors.png")
+        figs[title] = save_png(fig_formation_errors(ds, zoom, title=title),
+                               out / f"worst_{controller}_formation_errors.png", dpi=DPI)
     return figs

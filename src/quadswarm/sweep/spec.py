@@ -22,10 +22,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import Scenario, ScenarioError, load_scenario
+from ..config import (
+    Scenario,
+    ScenarioError,
+    describe_errors,
+    load_scenario,
+    parse_yaml,
+    yaml_descriptions,
+)
 from ..controllers import get_controller
 from ..dotted import split_path
 from ..tidy import SUMMARY_METRICS
@@ -47,7 +53,7 @@ class SweepError(ScenarioError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Distribution(_Model):
@@ -190,9 +196,9 @@ class SweepSpec(_Model):
                 raise ValueError(f"grid axis {path}: an empty list of values")
             if isinstance(axis, dict):
                 try:
-                    axis = GridRange.model_validate(axis)
+                    axis = GridRange.model_validate(axis, strict=True)
                 except ValidationError as exc:
-                    raise ValueError(f"grid axis {path}: {_first_error(exc)}") from None
+                    raise ValueError(f"grid axis {path}: {describe_errors(exc)}") from None
             elif not isinstance(axis, list | GridRange):
                 raise ValueError(f"grid axis {path}: give a list of values or a range "
                                  "(start, stop and num or step)")
@@ -366,13 +372,7 @@ class Study:
 
 def list_studies() -> dict[str, str]:
     """Shipped study name → one-line description."""
-    out = {}
-    for entry in sorted(_studies().iterdir(), key=lambda p: p.name):
-        if entry.name.endswith(".yaml"):
-            data = yaml.safe_load(entry.read_text()) or {}
-            lines = str(data.get("description", "")).strip().splitlines()
-            out[entry.name.removesuffix(".yaml")] = lines[0] if lines else ""
-    return out
+    return yaml_descriptions(_studies())
 
 
 def load_spec(name_or_path: str | Path, runs: int | None = None,
@@ -385,19 +385,15 @@ def load_spec(name_or_path: str | Path, runs: int | None = None,
     """
     text, source, folder = _read(str(name_or_path))
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SweepError(f"{source}: malformed YAML{where}") from None
-    if not isinstance(data, dict):
-        raise SweepError(f"{source}: a sweep spec must be a YAML mapping of fields")
+        data = parse_yaml(text, source, "a sweep spec")
+    except ScenarioError as exc:
+        raise SweepError(str(exc)) from None
     data.setdefault("name", Path(source).stem)
     data |= {k: v for k, v in (("runs", runs), ("chunk_size", chunk_size)) if v is not None}
-    try:
-        spec = SweepSpec.model_validate(data)
+    try:  # strict, through JSON: no string or boolean passes for a number
+        spec = SweepSpec.model_validate_json(json.dumps(data, default=str), strict=True)
     except ValidationError as exc:
-        raise SweepError(f"{source}: {_first_error(exc)}") from None
+        raise SweepError(f"{source}: {describe_errors(exc)}") from None
     base_ref = spec.base
     if folder is not None and (folder / base_ref).is_file():
         base_ref = str(folder / base_ref)
@@ -427,11 +423,3 @@ def _read(name: str) -> tuple[str, str, Path | None]:
             raise SweepError(f"{path}: cannot read the file ({exc})") from None
     known = ", ".join(list_studies())
     raise SweepError(f"unknown sweep {name!r}: neither a shipped study ({known}) nor a file")
-
-
-def _first_error(exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    where = ".".join(str(p) for p in err["loc"])
-    msg = err["msg"].removeprefix("Value error, ")
-    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    return f"{where}: {msg}{more}" if where else msg + more
