@@ -43,7 +43,7 @@ from .tables import (
     wins,
 )
 
-__all__ = ["markdown_to_html", "render_report", "write_report"]
+__all__ = ["PAGE_CSS", "figure_html", "markdown_to_html", "render_report", "write_report"]
 
 ROOT = Path(__file__).resolve().parents[3]
 """The source tree (an editable install); ``docs/`` is looked up there."""
@@ -60,7 +60,7 @@ _RUN_FIGURES = [
     ("distances.png", "Adjacent and leader distances", "errors"),
 ]
 
-_CSS = """
+PAGE_CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;
 max-width:1400px;padding:0 1.5em 3em;color:#1d1d1f;line-height:1.45}
 h1{border-bottom:2px solid #444;padding-bottom:.2em}
@@ -113,7 +113,7 @@ def _data_uri(path: Path) -> str:
 _IDS = itertools.count()
 
 
-def _figure(path: Path | None, caption: str, thumb: bool = False) -> str:
+def figure_html(path: Path | None, caption: str, thumb: bool = False) -> str:
     """An embedded image with its caption; ``thumb``: shown small, full size on a click (a
     checkbox and CSS, no script)."""
     if path is None or not Path(path).is_file():
@@ -293,10 +293,10 @@ def _scenario_section(c) -> str:
                        "(log scale) and the altitude error in the zoom window",
         }
         for key, path in c.figures.items():
-            out.append(_figure(path, caps.get(key, key)))
+            out.append(figure_html(path, caps.get(key, key)))
         if c.animation is not None:
             first = next(iter(c.runs))
-            out.append(_figure(c.animation, "Animation of the formation flight, every "
+            out.append(figure_html(c.animation, "Animation of the formation flight, every "
                                             "controller side by side (3-D; panels in the order "
                                             f"of the tables, from {first})"))
     if c.run_figures:
@@ -313,7 +313,7 @@ def _scenario_section(c) -> str:
                     continue
                 key = fname.removesuffix(".png") if ctrl == PROPOSED else ""
                 ref = _paper_ref(sc.name, "history", key)
-                body.append(_figure(by_name[fname], f"{ctrl}: {caption}{ref}", thumb=True))
+                body.append(figure_html(by_name[fname], f"{ctrl}: {caption}{ref}", thumb=True))
             status = "" if r.ok else f" — {status_text(r.metrics)}"
             out.append(f"<h4>{_e(ctrl)}{_e(status)}</h4><div>{''.join(body)}</div>")
     yaml_text = next(iter(c.runs.values())).dataset.attrs.get("scenario_yaml", sc.to_yaml())
@@ -517,7 +517,7 @@ def render_report(
     ]
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<meta name=\"viewport\" content=\"width=device-width,initial-scale=1\">"
-            f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>\n"
+            f"<title>{_e(title)}</title><style>{PAGE_CSS}</style></head><body>\n"
             + "\n".join(body) + "\n</body></html>\n")
 
 

@@ -8,7 +8,6 @@ recomputed one, and a mismatch is reported); so a sweep stores no time series wh
 
 from __future__ import annotations
 
-import base64
 import html
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import pandas as pd
 import yaml
 
 from ..results import write_netcdf, write_text
+from ..study.report import PAGE_CSS, figure_html
 from .figures import worst_runs, write_figures
 from .runs import compute_runs
 from .spec import Study
@@ -91,16 +91,7 @@ def write_outputs(study: Study, store: Store, table: pd.DataFrame,
 
 # --- the page -------------------------------------------------------------------------------
 
-_CSS = """
-body{font-family:system-ui,sans-serif;max-width:72rem;margin:2rem auto;padding:0 1rem;
-color:#222;line-height:1.45}
-table{border-collapse:collapse;font-size:.85rem;margin:1rem 0}
-td,th{border:1px solid #ccc;padding:.2rem .45rem;text-align:right}
-th{background:#f1f1f1}td:first-child,th:first-child{text-align:left}
-figure{margin:1.5rem 0}img{max-width:100%}figcaption{font-size:.9rem;color:#555}
-pre{background:#f6f6f6;padding:.8rem;overflow-x:auto;font-size:.8rem}
-.warn{color:#8a1c1c;font-weight:600}
-"""
+_CSS = PAGE_CSS + ".warn{color:#8a1c1c;font-weight:600}\n"
 
 
 def _e(text: Any) -> str:
@@ -111,12 +102,6 @@ def _table(head: list[str] | None, rows: list[list[str]]) -> str:
     th = "<tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr>" if head else ""
     body = "".join("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in rows)
     return f"<table>{th}{body}</table>"
-
-
-def _img(path: Path, caption: str) -> str:
-    data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return (f'<figure><img src="data:image/png;base64,{data}" alt="{_e(caption)}">'
-            f"<figcaption>{_e(caption)}</figcaption></figure>")
 
 
 def render_html(study: Study, summary: pd.DataFrame, figures: dict[str, Path],
@@ -153,7 +138,7 @@ def render_html(study: Study, summary: pd.DataFrame, figures: dict[str, Path],
     if mismatched:
         parts.append(f"<p class='warn'>Recomputed runs {mismatched} differ from their table "
                      "rows: the study is not reproducible on this machine.</p>")
-    parts.append("<h2>Figures</h2>" + "".join(_img(p, c) for c, p in figures.items()))
+    parts.append("<h2>Figures</h2>" + "".join(figure_html(p, c) for c, p in figures.items()))
     if kept:
         items = "".join(f"<li><code>{_e(p.relative_to(store.out))}</code></li>" for p in kept)
         parts.append(f"<h2>Kept runs</h2><ul>{items}</ul>")
