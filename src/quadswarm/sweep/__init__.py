@@ -9,7 +9,8 @@ LocalCluster by default, or an existing Dask cluster) and returns one table row 
 
 Modules: :mod:`.spec` (spec model, validation), :mod:`.runs` (each run from (study, run
 index); batched computation), :mod:`.runner` (Dask), :mod:`.store` (manifest and Parquet
-chunks), :mod:`.stats`, :mod:`.figures`, :mod:`.outputs` (summary, kept runs, ``sweep.html``).
+chunks), :mod:`.progress` (the bar), :mod:`.stats`, :mod:`.figures`, :mod:`.outputs` (summary,
+kept runs, ``sweep.html``).
 """
 
 from .api import sweep

@@ -3,23 +3,10 @@ return the table (one row per run)."""
 
 from __future__ import annotations
 
-import contextlib
 import tempfile
-from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    ProgressColumn,
-    TextColumn,
-    TimeRemainingColumn,
-)
-from rich.text import Text
 
 from .runs import check_study
 from .spec import Study, SweepError, load_spec
@@ -58,6 +45,9 @@ def sweep(spec: str | Path | Study, out: str | Path | None = None, *, runs: int 
         Bad spec or output directory (one line), before any run starts.
     SweepFailed
         Some chunks failed; every other chunk is saved.
+    Interrupted
+        Ctrl-C or SIGTERM (a ``KeyboardInterrupt``); every finished chunk is saved and
+        ``resume=True`` computes the rest.
     """
     if isinstance(spec, Study):
         if runs is not None or chunk_size is not None:
@@ -76,14 +66,15 @@ def sweep(spec: str | Path | Study, out: str | Path | None = None, *, runs: int 
 
 def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, resume: bool,
            progress: bool, outputs: bool) -> pd.DataFrame:
-    from .outputs import write_outputs  # matplotlib, pyarrow and dask: only when sweeping
+    from .outputs import write_outputs  # matplotlib, rich and dask: only when sweeping
+    from .progress import progress_bar
     from .runner import run_chunks
     from .store import Store
 
     store = Store(out)
     study, done = store.open(study, resume)
     todo = [k for k in range(study.n_chunks) if k not in done]
-    with _progress_bar(progress, study, store, done) as advance:
+    with progress_bar(progress, study, store, done) as advance:
         session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
                              progress=advance)
     store.add_session(session)
@@ -91,31 +82,3 @@ def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, 
     if outputs:
         write_outputs(study, store, table, store.manifest()["sessions"])
     return table
-
-
-class _Rate(ProgressColumn):
-    def render(self, task) -> Text:
-        speed = task.finished_speed or task.speed
-        return Text(f"{speed:.2f} runs/s" if speed else "… runs/s")
-
-
-@contextlib.contextmanager
-def _progress_bar(enabled: bool, study: Study, store: Any,
-                  done: set[int]) -> Iterator[Callable[[int, int], None] | None]:
-    if not enabled:
-        yield None
-        return
-    before = store.read() if done else None
-    diverged = int((before["status"] == "diverged").sum()) if before is not None else 0
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("runs"), _Rate(), TimeRemainingColumn(),
-               TextColumn("{task.fields[diverged]} diverged"))
-    with Progress(*columns, console=Console(stderr=True)) as bar:
-        task = bar.add_task(study.spec.name, total=study.n_runs,
-                            completed=0 if before is None else len(before), diverged=diverged)
-
-        def advance(n: int, n_diverged: int) -> None:
-            count = bar.tasks[task].fields["diverged"] + n_diverged
-            bar.update(task, advance=n, diverged=count)
-
-        yield advance

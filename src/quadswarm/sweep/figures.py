@@ -25,15 +25,19 @@ _LABELS = {"settling_time_s": "settling time (worst agent and axis) [s]",
            "rmse_after_transient_m": "RMSE after the transient (worst agent, 3-D) [m]"}
 
 
+def _valid_runs(study: Study, table: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """(controller, its rows that are not ``invalid``) for the controllers that have any."""
+    out = [(c, table[(table["controller"] == c) & (table["status"] != "invalid")])
+           for c in study.controllers]
+    return [(c, rows) for c, rows in out if not rows.empty]
+
+
 def fig_ecdf(study: Study, table: pd.DataFrame, metric: str) -> Figure:
     """Empirical CDF of a per-run metric, one line per controller."""
     title = f"{study.spec.name}: ECDF of the {_LABELS.get(metric, metric).split(' [')[0]}"
     fig = new_figure((7.0, 4.2), title)
     ax = fig.subplots()
-    for controller in study.controllers:
-        rows = table[(table["controller"] == controller) & (table["status"] != "invalid")]
-        if rows.empty:
-            continue
+    for controller, rows in _valid_runs(study, table):
         v = rows[metric].to_numpy(dtype=float).copy()
         v[(rows["status"] == "diverged").to_numpy() | np.isnan(v)] = np.inf
         finite = np.sort(v[np.isfinite(v)])
@@ -118,10 +122,7 @@ def worst_runs(study: Study, table: pd.DataFrame) -> dict[str, int]:
     """Controller → its worst run: the earliest divergence if any diverged, else the largest
     ``worst_by`` metric."""
     out = {}
-    for controller in study.controllers:
-        rows = table[(table["controller"] == controller) & (table["status"] != "invalid")]
-        if rows.empty:
-            continue
+    for controller, rows in _valid_runs(study, table):
         diverged = rows[rows["status"] == "diverged"]
         if len(diverged):
             out[controller] = int(diverged.sort_values(["diverged_at_s", "run"]).iloc[0]["run"])
