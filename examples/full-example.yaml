@@ -130,11 +130,13 @@ controller_options:              # options per controller name; unnamed ones kee
     sig_form: smooth             # open choices: docs/scenarios.md, paper-notes §3-4, §10
     sig_epsilon_position: 0.1
     sig_epsilon_attitude: 0.1
+    formation_reference: leader-estimate   # information model: docs/graphs.md
+    leader_estimate_gain: 0.5
     attitude_filter_omega_rad_s: 100.0
     attitude_filter_zeta: 1.0
     attitude_filter_init: measured
     attitude_reference_derivatives: filter
-    neighbour_acceleration: solve
+    neighbour_acceleration: delayed        # used only with formation_reference: consensus
     pitch_form: atan2
     vertical_accel_floor_mps2: 1.0
     tilt_max_deg: null

@@ -36,7 +36,7 @@ class PDOptions(ControllerOptions):
 PARAMS = (("kp", float), ("kd", float), ("ki_z", float), ("kp_att", float), ("kd_att", float),
           ("tan_tilt", float))
 STATE = (("z_integral", float),)  # ∫ e1_z dt [m s]
-WORK = COMMON_WORK  # what consensus_pass fills: e1, de1, nu_ref, deg (and own, unused here)
+WORK = COMMON_WORK  # consensus_pass fills e1, de1, nu_ref, deg, lead_acc (the rest: unused)
 
 
 def build(options, x0, period_s):
@@ -50,7 +50,7 @@ def build(options, x0, period_s):
 @jit
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents."""
-    consensus_pass(sensed, leader, network, work)  # e1, ė1 (eq 18), d_i into work[i]
+    consensus_pass(sensed, leader, network, work)  # e1, ė1 (eq 18), d_i, b_i ν̇_0 into work[i]
     for i in range(sensed.shape[0]):
         w = work[i]
         f = cmd.accel[i]  # written below: what this agent broadcasts
@@ -58,8 +58,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             neighbours = 0.0
             for k in range(network.ptr[i], network.ptr[i + 1]):
                 neighbours += network.weight[k] * network.rx[k].accel[a]
-            f[a] = (network.pinning[i] * leader[2, a] + neighbours - p.kp * w.e1[a]
-                    - p.kd * w.de1[a]) / w.deg
+            f[a] = (w.lead_acc[a] + neighbours - p.kp * w.e1[a] - p.kd * w.de1[a]) / w.deg
         f[2] -= p.ki_z * cs[i].z_integral
         cs[i].z_integral += period * w.e1[2]
         m, g = nominal[i].mass_kg, nominal[i].gravity_mps2

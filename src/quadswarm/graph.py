@@ -40,10 +40,11 @@ __all__ = [
 
 
 PACKET = np.dtype([("pos", "f8", (3,)), ("vel", "f8", (3,)), ("accel", "f8", (3,)),
-                   ("age", "i8")], align=True)
+                   ("leader", "f8", (3, 3)), ("leader_valid", "?"), ("age", "i8")], align=True)
 """What an agent broadcasts every control period and a neighbour receives: its position ξ [m],
-velocity ν [m/s], last commanded acceleration f [m/s²]; ``age`` is how many control periods
-ago the packet was sent (0: this instant)."""
+velocity ν [m/s], last commanded acceleration f [m/s²], its estimate of the leader's state
+for this instant (rows ξ̂_0 [m], ν̂_0 [m/s], ν̇̂_0 [m/s²]; ``leader_valid`` false when it has
+none); ``age`` is how many control periods ago the packet was sent (0: this instant)."""
 
 class Network(NamedTuple):
     """The communication graph as one agent sees it, and what crossed its edges.
@@ -64,12 +65,16 @@ class Network(NamedTuple):
 @jit_inline
 def compose_packet(packet, j, sensed, cmd):
     """What agent ``j`` sends at a control instant, into ``packet`` (a :data:`PACKET`): its
-    position and velocity as it measures them (``sensed`` (N, 12)) and the acceleration it
-    commanded last (``cmd.accel``), age 0."""
+    position and velocity as it measures them (``sensed`` (N, 12)), the acceleration it
+    commanded last (``cmd.accel``) and the leader estimate it predicted for this instant
+    (``cmd.leader_estimate``, ``cmd.leader_estimate_valid``), age 0."""
     for a in range(3):
         packet.pos[a] = sensed[j, POS + a]
         packet.vel[a] = sensed[j, VEL + a]
         packet.accel[a] = cmd.accel[j, a]
+        for r in range(3):
+            packet.leader[r, a] = cmd.leader_estimate[j, r, a]
+    packet.leader_valid = cmd.leader_estimate_valid[j] > 0.5
     packet.age = 0
 
 

@@ -181,6 +181,10 @@ class LiveState(NamedTuple):
     """(N, 3) desired attitude η_d (held)."""
     accel: np.ndarray
     """(N, 3) commanded accelerations the agents broadcast."""
+    leader_estimate: np.ndarray
+    """(N, 3, 3) leader estimates the agents broadcast."""
+    leader_estimate_valid: np.ndarray
+    """(N,) whether they hold one (1.0) or not (0.0)."""
     omega: np.ndarray
     """(N, 4) rotor speeds [rad/s] (held)."""
     omega_r: np.ndarray
@@ -383,7 +387,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
     shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
-    cmd = Command(s.u_cmd, s.att, s.accel)
+    cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
     step = prog[STEP]
@@ -517,8 +521,8 @@ class SimulationResult:
 def _live_state(x0: np.ndarray) -> LiveState:
     n = x0.shape[0]
     return LiveState(np.array(x0, dtype=float), np.zeros((n, 4)), np.zeros((n, 4)),
-                     np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n),
-                     np.zeros(4, dtype=np.int64))
+                     np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3, 3)), np.zeros(n),
+                     np.zeros((n, 4)), np.zeros(n), np.zeros(4, dtype=np.int64))
 
 
 def _records(setup: SimulationSetup, batch: int) -> Records:

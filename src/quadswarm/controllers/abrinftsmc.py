@@ -45,6 +45,7 @@ from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
+    COMMON_RECORDED,
     COMMON_STATE,
     COMMON_WORK,
     XYZ,
@@ -53,8 +54,8 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
-    consensus_pass,
     filter_at,
+    formation_pass,
     neighbour_accelerations,
     record_entries,
     thrust_command,
@@ -123,15 +124,17 @@ class ABRINFTSMCOptions(CommonOptions):
 
 
 LITERAL_OPTIONS = {
+    "formation_reference": "consensus",
     "sig_form": "sign",
     "pitch_form": "atan",
     "vertical_accel_floor_mps2": None,
     "attitude_filter_omega_rad_s": 40.0,
     "attitude_filter_init": "zero",
 }
-"""The most literal reading of the paper: sign-based sig, ``atan`` in eq 33, no guard, a
-40 rad/s command filter started at zero. paper-notes §10 saw it diverge at about 1.2 s; here
-on paper-s1 it diverges at 1.4 s (docs/abrinftsmc.md)."""
+"""The most literal reading of the paper: the consensus error of eq 18, sign-based sig,
+``atan`` in eq 33, no guard, a 40 rad/s command filter started at zero (ν̇_j: the default
+``delayed`` source; the paper does not say how an agent learns it). paper-notes §10 saw it
+diverge at about 1.2 s; here on paper-s1 it diverges at 1.4 s (docs/abrinftsmc.md)."""
 
 PARAMS = (
     *COMMON_PARAMS,
@@ -150,7 +153,7 @@ STATE = (
     ("j1", 3), ("j2", 3), ("q1", 3), ("q2", 3),  # inner integrals and adaptive gains
 )
 RECORDED = record_entries(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANGLES),
-                          ("q2", "k2", ANGLES))
+                          ("q2", "k2", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
 WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
@@ -194,7 +197,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     x = sensed
     lam, eps, lam_e, eps_e = p.lam, p.eps, p.lam_eta, p.eps_eta
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
-    consensus_pass(x, leader, network, work)
+    formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(x.shape[0]):
         c, wi = cs[i], work[i]
         d = wi.deg
@@ -206,7 +209,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             r1 = power_rate(e2, p.alpha1[a], p.beta1[a], lam, eps)
             r2 = power_rate(sg, p.alpha2[a], p.beta2[a], lam, eps)
             wi.rate1[a], wi.rate2[a], wi.s[a] = r1, r2, s
-            wi.own[a] = ((network.pinning[i] * leader[2, a] - kxi * wi.de1[a]) / d
+            wi.own[a] = ((wi.lead_acc[a] - kxi * wi.de1[a]) / d
                          - r1 - r2 + reaching_law(s, c.k1[a], c.k2[a], lam, eps))
     neighbour_accelerations(network, p, cs, work)
     for i in range(x.shape[0]):

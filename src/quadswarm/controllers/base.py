@@ -85,6 +85,12 @@ class Command(NamedTuple):
     accel: np.ndarray
     """(N, 3) commanded acceleration f_i [m/s²] the agent broadcasts to its neighbours
     (eq 32's ν̇_j as they receive it; zero if the law has none)."""
+    leader_estimate: np.ndarray
+    """(N, 3, 3) the agent's estimate of the leader's state at the next control instant, rows
+    ξ̂_0 [m], ν̂_0 [m/s], ν̇̂_0 [m/s²], which it broadcasts (zeros if the law keeps none)."""
+    leader_estimate_valid: np.ndarray
+    """(N,) 1.0 where ``leader_estimate`` holds an estimate, 0.0 where the agent has none (its
+    neighbours then ignore it); zero if the law keeps none."""
 
 
 NOMINAL = np.dtype([("mass_kg", "f8"), ("inertia_kgm2", "f8", (3,)), ("gravity_mps2", "f8")],

@@ -1,6 +1,15 @@
-"""Pieces shared by the formation controllers: the options they all have, consensus errors,
-neighbour accelerations, thrust/attitude extraction (eq 33) with its guards and caps, the
-attitude command filter, the nominal coupling, and the record fields they rely on.
+"""Pieces shared by the formation controllers: the options they all have, the information
+model (what an agent's law is computed from: :func:`formation_pass`, the distributed leader
+estimate, consensus errors, neighbour accelerations), thrust/attitude extraction (eq 33) with its
+guards and caps, the attitude command filter, the nominal coupling, and the record fields they
+rely on.
+
+Information model. Agent i's command is computed from its own measured state (``sensed[i]``),
+the packets it received over its incoming edges (``network.rx[k]``, :data:`~..graph.PACKET`),
+the leader's state only if it is pinned (b_i > 0), its own nominal model and its own
+controller state; nothing else (``tests/test_information.py`` checks it by poisoning all the
+rest with NaN). The one exception is the idealized ``neighbour_acceleration: solve``, which
+reads every agent's commanded f (a graph-wide linear solve no network can compute).
 
 Every controller has the same compiled step signature (:data:`~.base.STEP_PARAMETERS`). The
 nominal model a controller sees per agent is a :data:`~.base.NOMINAL` record: the controller
@@ -15,7 +24,7 @@ controller that uses a helper and lacks its field fails to compile, naming the f
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -29,10 +38,13 @@ from .base import ControllerOptions
 
 ACCEL_SOLVE, ACCEL_DELAYED, ACCEL_ZERO = 0, 1, 2
 ACCEL_SOURCES = {"solve": ACCEL_SOLVE, "delayed": ACCEL_DELAYED, "zero": ACCEL_ZERO}
+REFERENCE_ESTIMATE, REFERENCE_CONSENSUS = 0, 1
+REFERENCES = {"leader-estimate": REFERENCE_ESTIMATE, "consensus": REFERENCE_CONSENSUS}
 
 # --- option types and the options every formation controller has -----------------------------
 
 NeighbourAcceleration = Literal["solve", "delayed", "zero"]
+FormationReference = Literal["leader-estimate", "consensus"]
 NonNeg = Annotated[float, Field(ge=0)]
 Pos = Annotated[float, Field(gt=0)]
 NonNegGain3 = NonNeg | tuple[NonNeg, NonNeg, NonNeg]
@@ -44,18 +56,28 @@ TiltDeg = Annotated[float, Field(gt=0, lt=90)]
 
 
 class CommonOptions(ControllerOptions):
-    """Options every formation controller has: the η_d command filter, the source of the
-    neighbours' accelerations, the guards and caps of eq 33, the torque cap, ψ_d and the
-    Gauss-Seidel solve. A controller's options model inherits them and overrides only the
+    """Options every formation controller has: the information model (formation reference,
+    leader-estimate gain, source of the neighbours' accelerations and the Gauss-Seidel solve
+    of the idealized ``solve``), the η_d command filter, the guards and caps of eq 33, the
+    torque cap and ψ_d. A controller's options model inherits them and overrides only the
     defaults that differ (e.g. the baselines' thrust and tilt caps)."""
 
-
+    formation_reference: FormationReference = Field(
+        "leader-estimate", description="what the law tracks: the agent's own distributed "
+        "estimate of the leader's state plus its offset (every agent as if pinned; holds on "
+        "any graph with a spanning tree), or the consensus error of eq 18 over the "
+        "neighbours' broadcast positions (the paper; fails on ill-conditioned graphs, "
+        "docs/graphs.md)")
+    leader_estimate_gain: float = Field(
+        0.5, gt=0, le=1, description="g of the leader estimate: fraction of the way from the "
+        "agent's own prediction to its neighbours' weighted mean estimate per control period")
     attitude_filter_omega_rad_s: float = Field(
         100.0, gt=0, description="natural frequency of the η_d command filter [rad/s]")
     attitude_filter_zeta: float = Field(1.0, gt=0, description="damping of the η_d filter")
     neighbour_acceleration: NeighbourAcceleration = Field(
-        "solve", description="source of ν̇_j in eq 32: neighbours' commanded f (solved), "
-        "previous step's (capped) f_j, or zero")
+        "delayed", description="with formation_reference consensus, the source of ν̇_j in eq "
+        "32: the f_j the neighbours broadcast at the previous control instant, zero, or the "
+        "idealized centralized solve of the same instant's f_j")
     vertical_accel_floor_mps2: float | None = Field(
         1.0, description="floor on f_z + g in eq 33 [m/s²]; null = no guard")
     tilt_max_deg: TiltDeg | None = Field(None, description="tilt limit of the thrust "
@@ -77,16 +99,23 @@ COMMON_PARAMS = (
     ("filter", (2, 3)), ("omega_n", float), ("zeta", float), ("accel_mode", int),
     ("vfloor", float), ("tilt_guard", bool), ("tilt_max", float), ("thrust_max", float),
     ("torque_max", 3), ("psi_d", float), ("sweeps", int), ("tol", float),
+    ("reference", int), ("estimate_gain", float),
 )
 """First params fields of every formation controller (values from :func:`common_values`):
 command filter [Φ | Γ], ω_n [rad/s], ζ, ν̇_j source, eq 33 floor on f_z + g [m/s²] (−inf:
 none), tilt guard and its limit [rad], thrust cap [N] and torque caps [N m] (+inf: none),
-ψ_d [rad], Gauss-Seidel sweeps and tolerance."""
-COMMON_STATE = (("filter_pos", 3), ("filter_vel", 3), ("f", 3))
-"""First state fields: the η_d command filter (position, rate) and the last commanded f."""
-COMMON_WORK = (("own", 3), ("deg", float), ("e1", 3), ("de1", 3), ("nu_ref", 3))
-"""First work fields: the agent's own part of f, d_i, and e1, ė1, Σ_j a_ij ν_j + b_i ν_0 of
-:func:`consensus_pass`."""
+ψ_d [rad], Gauss-Seidel sweeps and tolerance, formation reference and leader-estimate gain."""
+COMMON_STATE = (("filter_pos", 3), ("filter_vel", 3), ("f", 3), ("leader_est", (3, 3)),
+                ("leader_est_valid", float))
+"""First state fields: the η_d command filter (position, rate), the last commanded f, and the
+agent's leader estimate predicted to the next control instant (rows ξ̂_0, ν̂_0, ν̇̂_0; valid
+1.0 once it has one)."""
+COMMON_WORK = (("own", 3), ("deg", float), ("e1", 3), ("de1", 3), ("nu_ref", 3),
+               ("lead_acc", 3), ("leader_ref", (3, 3)))
+"""First work fields: the agent's own part of f, and what :func:`formation_pass` fills: d_i,
+e1, ė1, the velocity reference Σ_j a_ij ν_j + b_i ν_0, the leader-acceleration term b_i ν̇_0
+of eq 32 (both with the estimate in place of the leader and d_i = 1 under
+``leader-estimate``), and the leader state the agent uses at this instant."""
 
 XYZ, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")
 """Suffixes of per-axis and per-angle entries."""
@@ -99,6 +128,11 @@ def record_entries(*fields: tuple[str, str, tuple[str, ...]]) -> list[tuple[str,
             for k, s in enumerate(suffixes)]
 
 
+COMMON_RECORDED = record_entries(("leader_est", "leader_est", XYZ))
+"""Recorded state entries every formation controller adds to its own: the position row of its
+leader estimate ξ̂_0 as predicted for the recorded instant (zero under ``consensus``)."""
+
+
 def common_values(options: CommonOptions, period_s: float) -> dict[str, object]:
     """The values of :data:`COMMON_PARAMS` from a controller's options."""
     o = options
@@ -106,13 +140,15 @@ def common_values(options: CommonOptions, period_s: float) -> dict[str, object]:
         filter=command_filter_matrices(o.attitude_filter_omega_rad_s, o.attitude_filter_zeta,
                                        period_s),
         omega_n=o.attitude_filter_omega_rad_s, zeta=o.attitude_filter_zeta,
-        accel_mode=ACCEL_SOURCES[o.neighbour_acceleration],
+        # tracking the leader estimate involves no neighbour terms: nothing to add to f
+        accel_mode=ACCEL_SOURCES[o.neighbour_acceleration] if uses_consensus(o) else ACCEL_ZERO,
         vfloor=-math.inf if o.vertical_accel_floor_mps2 is None else o.vertical_accel_floor_mps2,
         tilt_guard=o.tilt_max_deg is not None,
         tilt_max=0.0 if o.tilt_max_deg is None else math.radians(o.tilt_max_deg),
         thrust_max=math.inf if o.thrust_max_N is None else o.thrust_max_N,
         torque_max=math.inf if o.torque_max_Nm is None else o.torque_max_Nm,
         psi_d=o.yaw_reference_rad, sweeps=o.solve_max_sweeps, tol=o.solve_tolerance,
+        reference=REFERENCES[o.formation_reference], estimate_gain=o.leader_estimate_gain,
     )
 
 
@@ -122,7 +158,13 @@ def filter_at(x0: np.ndarray) -> dict[str, np.ndarray]:
     return {"filter_pos": x0[:, ATT : ATT + 3], "filter_vel": x0[:, RATE : RATE + 3]}
 
 
-# --- outer loop: consensus errors and neighbour accelerations ----------------------------------
+# --- outer loop: what the law is computed from (the information model) -------------------------
+
+
+def uses_consensus(options: CommonOptions) -> bool:
+    """Whether the options compute the law from the consensus error of eq 18 (and so need the
+    neighbours' accelerations) rather than from the agent's leader estimate."""
+    return options.formation_reference == "consensus"
 
 
 @jit_inline
@@ -131,24 +173,27 @@ def formation_errors(i, x, leader, network, e1, de1, nu_ref):
 
     Fills ``e1`` = Σ_j a_ij (ξ_i − ξ_j − δ_ij) + b_i (ξ_i − ξ_0 − δ_i0), ``de1`` its time
     derivative, and ``nu_ref`` = Σ_j a_ij ν_j + b_i ν_0 (eq 22), the neighbours' ξ_j, ν_j as
-    received over the edges (``network.rx``). Returns d_i = Σ_j a_ij + b_i. ``leader`` rows
-    are ξ_0, ν_0, ν̇_0.
+    received over the edges (``network.rx``), δ_ij = δ_i0 − δ_j0 (eq 61). Only relative
+    quantities enter the neighbour terms, and the leader's state (``leader`` rows ξ_0, ν_0,
+    ν̇_0) is read only by a pinned agent (b_i > 0). Returns d_i = Σ_j a_ij + b_i.
     """
     offsets, rx = network.offsets_m, network.rx
     b = network.pinning[i]
     d = b
     for a in range(3):
-        ei = x[i, POS + a] - leader[0, a] - offsets[i, a]
-        e1[a] = b * ei
-        de1[a] = b * (x[i, VEL + a] - leader[1, a])
-        nu_ref[a] = b * leader[1, a]
+        e1[a] = 0.0
+        de1[a] = 0.0
+        nu_ref[a] = 0.0
+    if b > 0.0:
+        for a in range(3):
+            e1[a] = b * (x[i, POS + a] - leader[0, a] - offsets[i, a])
+            de1[a] = b * (x[i, VEL + a] - leader[1, a])
+            nu_ref[a] = b * leader[1, a]
     for k in range(network.ptr[i], network.ptr[i + 1]):
         j, aij = network.idx[k], network.weight[k]
         d += aij
         for a in range(3):
-            ei = x[i, POS + a] - leader[0, a] - offsets[i, a]
-            ej = rx[k].pos[a] - leader[0, a] - offsets[j, a]
-            e1[a] += aij * (ei - ej)
+            e1[a] += aij * ((x[i, POS + a] - rx[k].pos[a]) - (offsets[i, a] - offsets[j, a]))
             de1[a] += aij * (x[i, VEL + a] - rx[k].vel[a])
             nu_ref[a] += aij * rx[k].vel[a]
     return d
@@ -157,10 +202,166 @@ def formation_errors(i, x, leader, network, e1, de1, nu_ref):
 @jit
 def consensus_pass(x, leader, network, work):
     """:func:`formation_errors` for all agents into their ``work`` records (``e1``, ``de1``,
-    ``nu_ref`` and d_i in ``deg``): the first pass of every formation controller's step."""
+    ``nu_ref`` and d_i in ``deg``), and the leader term b_i ν̇_0 of eq 32 into ``lead_acc``
+    (zero for an unpinned agent, which never reads the leader)."""
     for i in range(x.shape[0]):
         wi = work[i]
         wi.deg = formation_errors(i, x, leader, network, wi.e1, wi.de1, wi.nu_ref)
+        b = network.pinning[i]
+        for a in range(3):
+            wi.lead_acc[a] = b * leader[2, a] if b > 0.0 else 0.0
+
+
+@jit_inline
+def predict_leader(z, tau, out):
+    """Leader state rows (ξ, ν, ν̇) ``z`` advanced by ``tau`` [s] at constant acceleration, into
+    ``out`` (may be ``z`` itself)."""
+    for a in range(3):
+        out[0, a] = z[0, a] + tau * z[1, a] + 0.5 * tau * tau * z[2, a]
+        out[1, a] = z[1, a] + tau * z[2, a]
+        out[2, a] = z[2, a]
+
+
+@jit
+def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
+    """Every agent's estimate of the leader's state at this instant into ``work[i].leader_ref``,
+    and its prediction for the next instant into ``cs[i].leader_est`` and the broadcast
+    ``cmd.leader_estimate[i]`` (a discrete-time distributed observer of the leader).
+
+    A pinned agent (b_i > 0) measures the leader: its estimate is the leader's state. Any
+    other agent i forms the weighted mean m_i = Σ_k a_ik ẑ_k / Σ_k a_ik of the estimates its
+    neighbours broadcast (only valid ones; each advanced by its packet's age at constant
+    acceleration, :func:`predict_leader`) and moves its own prediction ẑ_i⁻ towards it,
+    ẑ_i = (1 − g) ẑ_i⁻ + g m_i, g = ``gain`` (its first estimate is m_i). With no valid
+    neighbour estimate it keeps predicting its own; with none ever received it has none, and
+    holds its position (``leader_ref`` = its own ξ − δ_i0 at rest, not broadcast as valid).
+
+    The error e = ẑ − z_0 of the unpinned agents obeys e⁺ = Φ [(1 − g) I + g D⁻¹ A] e + (the
+    leader's change of acceleration over a period), D the in-degree matrix restricted to the
+    unpinned agents, Φ the constant-acceleration prediction: for a graph in which every agent
+    is reachable from a pinned one, D⁻¹A restricted to the unpinned agents has spectral radius
+    ρ < 1, so the estimate converges, at the rate 1 − g (1 − ρ) per period in its slowest mode
+    (the observers of Hong, Hu & Gao, Automatica 42, 2006, and Su & Huang, IEEE TAC 57, 2012,
+    with the coupling normalized by the in-degree: a convex combination, stable for every
+    0 < g ≤ 1; g < 1 keeps the bipartite modes of two-way chains from oscillating).
+    """
+    ptr, rx, weight = network.ptr, network.rx, network.weight
+    for i in range(x.shape[0]):
+        c, ref = cs[i], work[i].leader_ref
+        valid = True
+        if network.pinning[i] > 0.0:
+            for r in range(3):
+                for a in range(3):
+                    ref[r, a] = leader[r, a]
+        else:
+            total = 0.0
+            for r in range(3):
+                for a in range(3):
+                    ref[r, a] = 0.0
+            for k in range(ptr[i], ptr[i + 1]):
+                if rx[k].leader_valid:
+                    w, tau, z = weight[k], rx[k].age * period, rx[k].leader
+                    total += w
+                    for a in range(3):
+                        ref[0, a] += w * (z[0, a] + tau * z[1, a] + 0.5 * tau * tau * z[2, a])
+                        ref[1, a] += w * (z[1, a] + tau * z[2, a])
+                        ref[2, a] += w * z[2, a]
+            own = c.leader_est_valid > 0.5
+            if total > 0.0:
+                g = gain if own else 1.0
+                for r in range(3):
+                    for a in range(3):
+                        ref[r, a] = (1.0 - g) * c.leader_est[r, a] + g * ref[r, a] / total
+            elif own:  # nothing new received: its own prediction
+                for r in range(3):
+                    for a in range(3):
+                        ref[r, a] = c.leader_est[r, a]
+            else:  # no estimate yet: hold the position, at rest
+                valid = False
+                for a in range(3):
+                    ref[0, a] = x[i, POS + a] - network.offsets_m[i, a]
+        predict_leader(ref, period, c.leader_est)
+        c.leader_est_valid = 1.0 if valid else 0.0
+        cmd.leader_estimate_valid[i] = c.leader_est_valid
+        for r in range(3):
+            for a in range(3):
+                cmd.leader_estimate[i, r, a] = c.leader_est[r, a]
+
+
+@jit
+def tracking_pass(x, network, work):
+    """The errors of every agent against its own leader estimate ``work[i].leader_ref``, as if
+    it were pinned to it alone (d_i = 1): e1 = ξ_i − ξ̂_0 − δ_i0, ė1 = ν_i − ν̂_0,
+    ``nu_ref`` = ν̂_0, ``lead_acc`` = ν̇̂_0."""
+    for i in range(x.shape[0]):
+        wi = work[i]
+        ref = wi.leader_ref
+        wi.deg = 1.0
+        for a in range(3):
+            wi.e1[a] = x[i, POS + a] - ref[0, a] - network.offsets_m[i, a]
+            wi.de1[a] = x[i, VEL + a] - ref[1, a]
+            wi.nu_ref[a] = ref[1, a]
+            wi.lead_acc[a] = ref[2, a]
+
+
+@jit
+def formation_pass(period, x, leader, network, p, cs, work, cmd):
+    """The first pass of every built-in formation controller's step: what its law acts on,
+    into ``work`` (``e1``, ``de1``, ``nu_ref``, ``lead_acc``, ``deg``), by the information model
+    ``p.reference``.
+
+    ``leader-estimate``: the distributed leader estimate (:func:`leader_estimate_pass`, which
+    also fills the broadcast ``cmd.leader_estimate``) and the errors against it
+    (:func:`tracking_pass`). ``consensus``: the consensus error of eq 18
+    (:func:`consensus_pass`); no estimate is broadcast.
+    """
+    if p.reference == REFERENCE_CONSENSUS:
+        consensus_pass(x, leader, network, work)
+        for i in range(x.shape[0]):
+            cmd.leader_estimate_valid[i] = 0.0
+    else:
+        leader_estimate_pass(period, x, leader, network, p.estimate_gain, cs, work, cmd)
+        tracking_pass(x, network, work)
+
+
+class GraphNumbers(NamedTuple):
+    """How hard a graph (A, B) is for the consensus law (:func:`graph_conditioning`)."""
+
+    lambda_min: float
+    """Smallest real part of the eigenvalues of L + B (> 0 when every agent is reachable
+    from the leader)."""
+    condition: float
+    """2-norm condition number of L + B."""
+    hops: np.ndarray
+    """(N,) hops from the leader: 1 for a pinned agent, 1 + the fewest hops of an in-neighbour
+    otherwise."""
+    jacobi_radius: float
+    """Spectral radius of (D + B)⁻¹ A: the per-period contraction of the ``delayed``
+    neighbour-acceleration iteration (0 on a one-way chain in agent order)."""
+    mu_min: float
+    """Smallest real part of the eigenvalues of (D + B)⁻¹ (L + B) = I − (D + B)⁻¹ A: the
+    smallest input gain a mode of the consensus law sees without exact neighbour
+    accelerations (docs/graphs.md)."""
+
+
+def graph_conditioning(adjacency: np.ndarray, pinning: np.ndarray) -> GraphNumbers:
+    """The :class:`GraphNumbers` of a formation graph (dense: for N up to a few hundred)."""
+    a = np.asarray(adjacency, dtype=float)
+    b = np.asarray(pinning, dtype=float)
+    d = a.sum(axis=1) + b
+    h = np.diag(d) - a
+    hops = np.where(b > 0, 1, 0)
+    frontier = list(np.flatnonzero(b > 0))
+    while frontier:  # breadth first from the pinned agents along j -> i (i listens to j)
+        nxt = []
+        for j in frontier:
+            for i in np.flatnonzero((a[:, j] > 0) & (hops == 0)):
+                hops[i] = hops[j] + 1
+                nxt.append(i)
+        frontier = nxt
+    jacobi = np.linalg.eigvals(a / d[:, None])
+    return GraphNumbers(float(np.linalg.eigvals(h).real.min()), float(np.linalg.cond(h)),
+                        hops, float(np.abs(jacobi).max()), float(1.0 - jacobi.real.max()))
 
 
 def gauss_seidel_radius(adjacency: np.ndarray, pinning: np.ndarray) -> float:
@@ -192,7 +393,7 @@ def check_solve_converges(adjacency: np.ndarray, pinning: np.ndarray, options) -
     when ρ^k ≤ tol (1 − ρ) for k = ``solve_max_sweeps``; otherwise a clear error says how many
     sweeps it would need.
     """
-    if getattr(options, "neighbour_acceleration", None) != "solve":
+    if getattr(options, "neighbour_acceleration", None) != "solve" or not uses_consensus(options):
         return
     rho = gauss_seidel_radius(adjacency, pinning)
     if rho == 0.0:

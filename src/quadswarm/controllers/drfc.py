@@ -38,6 +38,7 @@ from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
+    COMMON_RECORDED,
     COMMON_STATE,
     COMMON_WORK,
     XYZ,
@@ -48,8 +49,8 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
-    consensus_pass,
     filter_at,
+    formation_pass,
     neighbour_accelerations,
     record_entries,
     thrust_command,
@@ -77,7 +78,7 @@ PARAMS = (
     ("phi_eta", 3),
 )
 STATE = (*COMMON_STATE, ("s", 3), ("s_eta", 3))
-RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES))
+RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the outer and inner sliding variables s (no integrators)."""
 WORK = COMMON_WORK
 
@@ -97,7 +98,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""
     x = sensed
-    consensus_pass(x, leader, network, work)
+    formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(x.shape[0]):
         wi = work[i]
         d = wi.deg
@@ -105,7 +106,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             c, de1 = p.c[a], wi.de1[a]
             s = de1 + c * wi.e1[a]
             cs[i].s[a] = s
-            wi.own[a] = (network.pinning[i] * leader[2, a] - c * de1 - p.k[a] * s
+            wi.own[a] = (wi.lead_acc[a] - c * de1 - p.k[a] * s
                          - p.K[a] * saturation(s, p.phi[a])) / d
     neighbour_accelerations(network, p, cs, work)
     for i in range(x.shape[0]):

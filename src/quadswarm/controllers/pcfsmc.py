@@ -45,6 +45,7 @@ from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
+    COMMON_RECORDED,
     COMMON_STATE,
     COMMON_WORK,
     XYZ,
@@ -56,8 +57,8 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
-    consensus_pass,
     filter_at,
+    formation_pass,
     neighbour_accelerations,
     record_entries,
     thrust_command,
@@ -106,7 +107,7 @@ PARAMS = (
     ("h_eta", float),
 )
 STATE = (*COMMON_STATE, ("s", 3), ("s_eta", 3))
-RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES))
+RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the outer and inner sliding variables s (no integrators)."""
 WORK = COMMON_WORK
 
@@ -167,7 +168,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""
     x = sensed
-    consensus_pass(x, leader, network, work)
+    formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(x.shape[0]):
         wi = work[i]
         d = wi.deg
@@ -176,7 +177,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             s, ds = fixed_time_surface(e1, de1, p.alpha1[a], p.alpha2[a], p.p, p.q, p.patch)
             rate = predicted_reaching_rate(s, p.k1[a], p.k2[a], p.a, p.b, p.h)
             cs[i].s[a] = s
-            wi.own[a] = (network.pinning[i] * leader[2, a] - ds * de1 + rate) / d
+            wi.own[a] = (wi.lead_acc[a] - ds * de1 + rate) / d
     neighbour_accelerations(network, p, cs, work)
     for i in range(x.shape[0]):
         thrust_command(i, nominal, p, True, cs, cmd)

@@ -32,6 +32,7 @@ from .base import Controller
 from .common import (
     ANGLES,
     COMMON_PARAMS,
+    COMMON_RECORDED,
     COMMON_STATE,
     COMMON_WORK,
     XYZ,
@@ -42,8 +43,8 @@ from .common import (
     advance_filter,
     attitude_reference,
     common_values,
-    consensus_pass,
     filter_at,
+    formation_pass,
     neighbour_accelerations,
     record_entries,
     thrust_command,
@@ -83,7 +84,7 @@ STATE = (
     ("i_rate", 3), ("rate_prev", 3), ("drate", 3),  # rate loop: integral, D-term filter
     ("started", float),  # 1 after the first control instant (the D terms need a previous value)
 )
-RECORDED = record_entries(("i_vel", "i_vel", XYZ), ("i_rate", "i_rate", ANGLES))
+RECORDED = record_entries(("i_vel", "i_vel", XYZ), ("i_rate", "i_rate", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the velocity and rate integrators ∫e_v [m], ∫e_r [rad]."""
 WORK = (*COMMON_WORK, ("ev", 3))
 
@@ -114,7 +115,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     and advances the controller state ``cs`` by ``period`` seconds."""
     x = sensed
     lp = period / (p.dfilt + period)  # D-term low-pass factor
-    consensus_pass(x, leader, network, work)
+    formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(x.shape[0]):
         c, wi = cs[i], work[i]
         d = wi.deg
@@ -125,7 +126,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             if started:
                 c.dev[a] += lp * ((ev - c.ev_prev[a]) / period - c.dev[a])
             c.ev_prev[a] = ev
-            wi.own[a] = (network.pinning[i] * leader[2, a] / d + p.kp_vel[a] * ev
+            wi.own[a] = (wi.lead_acc[a] / d + p.kp_vel[a] * ev
                          + p.ki_vel[a] * c.i_vel[a] + p.kd_vel[a] * c.dev[a])
     neighbour_accelerations(network, p, cs, work)
     for i in range(x.shape[0]):

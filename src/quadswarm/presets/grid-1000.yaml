@@ -1,8 +1,8 @@
 description: "1000 followers on a 3 m square grid, 4-neighbour lattice graph, every follower also hears the leader; a large-team speed case"
 # Not from the paper: the scaling case of docs/performance.md. Cost per step is linear in
-# agents and edges (sparse neighbour lists); neighbour accelerations use the previous step's
-# commands (one sparse pass) instead of the Gauss-Seidel solve, and the record is 10 Hz to
-# keep memory bounded.
+# agents and edges (sparse neighbour lists): the consensus law of eq 18 over the lattice, with
+# the neighbour accelerations the neighbours broadcast at the previous step (one sparse pass),
+# and the record is 10 Hz to keep memory bounded.
 duration_s: 10.0
 dt_s: 0.001
 record_period_s: 0.1
@@ -30,6 +30,7 @@ disturbances:
 controller: abrinftsmc
 controller_options:
   abrinftsmc:
+    formation_reference: consensus
     neighbour_acceleration: delayed
 safety:
   flyaway_m: 500.0
