@@ -5,6 +5,7 @@ import pytest
 import yaml
 
 from quadswarm.config import ScenarioError, build_setup, list_presets, load_scenario
+from quadswarm.errors import ScenarioWarning
 
 
 def test_presets_listed_with_descriptions():
@@ -127,8 +128,12 @@ def test_unconverging_neighbour_solve_is_refused():
     # 100 followers on a ring, one pinned: Gauss-Seidel needs far more than 1000 sweeps
     sc = load_scenario("hexagon-6").with_changes(
         formation={"shape": "polygon", "n_agents": 100, "radius_m": 20.0, "graph": "ring"},
-        initial={"altitude_m": 0.01})
+        initial={"altitude_m": 0.01},
+        controller_options={"abrinftsmc": {"formation_reference": "consensus",
+                                           "neighbour_acceleration": "solve"}})
     with pytest.raises(ScenarioError, match="does not converge on this graph"):
         build_setup(sc)
-    opts = {"abrinftsmc": {"neighbour_acceleration": "delayed"}}
-    build_setup(sc.with_changes(controller_options=opts))  # the one-pass source is fine
+    opts = {"abrinftsmc": {"formation_reference": "consensus",
+                           "neighbour_acceleration": "delayed"}}
+    with pytest.warns(ScenarioWarning, match="mu_min"):  # the one-pass source builds
+        build_setup(sc.with_changes(controller_options=opts))

@@ -31,7 +31,7 @@ from . import graph as graph_mod
 from . import trajectory
 from .controllers import Controller, get_controller, is_file_reference
 from .controllers.base import nominal_records
-from .controllers.common import check_solve_converges
+from .controllers.common import check_graph_supported, check_solve_converges
 from .disturbances import (
     DiscreteGusts,
     Disturbances,
@@ -573,6 +573,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     options = spec.validated_options(sc.options_for(spec, controller))
     check_solve_converges(formation.adjacency, formation.pinning, options)
     period = sc.control_period_s or sc.dt_s
+    check_graph_supported(formation.adjacency, formation.pinning, options, period)
     timing = Timing.of(sc.duration_s, sc.dt_s, period, sc.record_period_s)
     params, state = spec.instantiate(options, x0, period)
     nominal = nominal_records(nominal_params.mass_kg, nominal_params.inertia_kgm2,

@@ -24,6 +24,7 @@ controller that uses a helper and lacks its field fails to compile, naming the f
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
@@ -33,6 +34,7 @@ import scipy.sparse.linalg
 from pydantic import Field
 
 from .._jit import jit, jit_inline
+from ..errors import ScenarioWarning
 from ..vehicle import ATT, POS, RATE, VEL
 from .base import ControllerOptions
 
@@ -405,6 +407,71 @@ def check_solve_converges(adjacency: np.ndarray, pinning: np.ndarray, options) -
             f"solve_max_sweeps = {options.solve_max_sweeps}: Gauss-Seidel reduces the error by "
             f"rho = {rho:.6f} per sweep and needs about {math.ceil(need)} sweeps; pin more "
             "followers, raise solve_max_sweeps, or use neighbour_acceleration 'delayed'")
+
+
+CONSENSUS_MU_LIMIT = 0.037
+"""Smallest μ_min of :class:`GraphNumbers` at which the consensus law with ``delayed`` or
+``zero`` neighbour accelerations holds: below it a mode of ABRINFTSMC's outer loop with the
+paper's gains, linearized, grows (``tools/consensus_modes.py``: real modes grow for
+λ((D + B)⁻¹ A) ≥ 0.963); in the graph study every graph with μ_min ≤ 0.021 diverged
+(docs/graphs.md)."""
+ESTIMATE_TAU_LIMIT_S = 1.0
+"""Largest time constant [s] of the leader estimate (:func:`leader_estimate_time_constant`) at
+which the formation held in the graph study (paper-s2 figure eight, worst RMSE after 6 s of
+0.19 m at 1.0 s, 1.39 m at 3.9 s; docs/graphs.md)."""
+
+
+def _extreme_eigenvalue(m: scipy.sparse.spmatrix, which: str) -> complex:
+    """The eigenvalue of ``m`` with the largest real part (``which`` "LR") or modulus ("LM"):
+    dense up to 400 rows, ARPACK above."""
+    if m.shape[0] <= 400:
+        lam = np.linalg.eigvals(m.toarray())
+        return complex(lam[np.argmax(lam.real if which == "LR" else np.abs(lam))])
+    return complex(scipy.sparse.linalg.eigs(m, k=1, which=which, return_eigenvectors=False)[0])
+
+
+def leader_estimate_time_constant(adjacency: np.ndarray, pinning: np.ndarray,
+                                  period_s: float, gain: float) -> float:
+    """Time constant [s] of the slowest mode of the leader-estimate error
+    (:func:`leader_estimate_pass`): the unpinned agents' error contracts per period by
+    c = max |1 − g + g λ| over the eigenvalues λ of D⁻¹ A restricted to them (D their
+    in-degrees), so τ = −T / ln c; 0 when every agent is pinned."""
+    a = scipy.sparse.csr_matrix(adjacency, dtype=float)
+    free = np.flatnonzero(np.asarray(pinning, dtype=float) <= 0.0)
+    if free.size == 0:
+        return 0.0
+    m = scipy.sparse.diags(1.0 / a[free].sum(axis=1).A1) @ a[free][:, free]
+    c = abs(_extreme_eigenvalue((1.0 - gain) * scipy.sparse.eye(free.size) + gain * m, "LM"))
+    return math.inf if c >= 1.0 else (-period_s / math.log(c) if c > 0.0 else 0.0)
+
+
+def check_graph_supported(adjacency: np.ndarray, pinning: np.ndarray, options,
+                          period_s: float) -> None:
+    """Warn (:class:`ScenarioWarning`, one line with the measured limit) where the graph is
+    beyond what the options' information model was measured to hold (docs/graphs.md):
+    ``leader-estimate`` slower than :data:`ESTIMATE_TAU_LIMIT_S`, ``consensus`` with ``delayed``
+    or ``zero`` neighbour accelerations below :data:`CONSENSUS_MU_LIMIT`. (``solve`` is refused
+    where it cannot converge, :func:`check_solve_converges`.)"""
+    reference = getattr(options, "formation_reference", None)
+    if reference == "leader-estimate":
+        tau = leader_estimate_time_constant(adjacency, pinning, period_s,
+                                            options.leader_estimate_gain)
+        if tau > ESTIMATE_TAU_LIMIT_S:
+            warnings.warn(ScenarioWarning(
+                f"graph: the leader estimate converges with a time constant of {tau:.3g} s, "
+                f"above the {ESTIMATE_TAU_LIMIT_S:g} s up to which the formation held in the "
+                "graph study (docs/graphs.md); expect large formation errors: pin more "
+                "followers or raise leader_estimate_gain"), stacklevel=3)
+    elif reference == "consensus" and options.neighbour_acceleration != "solve":
+        a = scipy.sparse.csr_matrix(adjacency, dtype=float)
+        d = a.sum(axis=1).A1 + np.asarray(pinning, dtype=float)
+        mu = 1.0 - _extreme_eigenvalue(scipy.sparse.diags(1.0 / d) @ a, "LR").real
+        if mu < CONSENSUS_MU_LIMIT:
+            warnings.warn(ScenarioWarning(
+                f"graph: mu_min = {mu:.3g} < {CONSENSUS_MU_LIMIT:g}, below which the consensus "
+                f"law with neighbour_acceleration '{options.neighbour_acceleration}' is unstable "
+                "(docs/graphs.md): use formation_reference 'leader-estimate' or pin more "
+                "followers"), stacklevel=3)
 
 
 @jit
