@@ -47,8 +47,11 @@ def test_anti_windup_is_off_by_default_and_inert_without_limits(scenario):
 def test_anti_windup_holds_the_adaptive_gains_while_saturated(scenario):
     """At paper-s1's start every agent's eq 33 command is tilt-limited and thrust-capped and
     its roll and pitch torques are clipped (yaw is not): with anti-windup those gains of eq 40
-    stay at k̂(0) while the yaw ones advance; without it they all grow."""
-    limits = {"tilt_max_deg": 35.0, "thrust_max_N": 36.0, "torque_max_Nm": 2.8}
+    stay at k̂(0) while the yaw ones advance; without it they all grow. Under the paper's
+    information model: under leader-estimate agent 3 holds its position, unsaturated, until
+    its first leader estimate arrives two hops later, and its gains move (by 2e-8)."""
+    limits = {"tilt_max_deg": 35.0, "thrust_max_N": 36.0, "torque_max_Nm": 2.8,
+              "formation_reference": "consensus", "neighbour_acceleration": "solve"}
     short = scenario.with_changes(duration_s=0.05, record_period_s=0.001)
     first = {"time": slice(0, 10)}
     held = _abrinftsmc(short, anti_windup=True, **limits).dataset["controller_state"].isel(first)
