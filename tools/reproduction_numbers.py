@@ -5,9 +5,12 @@ Usage::
     quadswarm reproduce --out reproduction
     python tools/reproduction_numbers.py reproduction
 
-Prints one Markdown table per scenario (worst agent/axis of each metric) and then runs the
+Prints one Markdown table per scenario (worst agent/axis of each metric), then runs the
 variant of paper-s2 with an independent wind realization per agent (``wind.shared: false``)
-for every study controller, for claim (e).
+for every study controller, for claim (e), and paper-s1 and paper-s2 for every study controller
+under the paper's information model (``PAPER_MODEL``: the consensus law with the idealized,
+centralized neighbour-acceleration solve, the default before issue 10), for the comparison of
+what moved with the default information model.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import xarray as xr
 
 import quadswarm as qs
 from quadswarm.study import default_controllers
+
+PAPER_MODEL = {"formation_reference": "consensus", "neighbour_acceleration": "solve"}
 
 
 def worst(metrics: dict, key: str) -> float | None:
@@ -67,6 +72,12 @@ def main() -> None:
     for name in default_controllers():
         r = qs.run(sc, controller=name)
         print(row(name, r.metrics, r.dataset))
+    for scenario in ("paper-s1", "paper-s2"):
+        print(f"\n### {scenario} under the paper's information model (consensus, solve)"
+              f"\n\n{HEADER}")
+        for name in default_controllers():
+            r = qs.run(scenario, controller=name, controller_options={name: PAPER_MODEL})
+            print(row(name, r.metrics, r.dataset))
 
 
 if __name__ == "__main__":

@@ -4,9 +4,10 @@ The protocol is written out in ``docs/baselines.md``; in short:
 
 1. Tuning case: paper-s1 shortened to ``--duration`` seconds (20 s), nominal and
    disturbance-free (no parametric uncertainty, no gusts, no drag/gyroscopic/friction terms),
-   the same initial positions, leader, graph, 1 ms RK4 and 1 ms sampled controller for all.
-2. Reference: ABRINFTSMC with its defaults on that case gives its settling-time profile
-   T_ref,ij (per agent i and axis j) and P_ref (its peak thrust).
+   the same initial positions, leader, graph, 1 ms RK4 and 1 ms sampled controller for all,
+   every controller under the paper's information model (``TUNING_MODEL``).
+2. Reference: ABRINFTSMC with its defaults (and ``TUNING_MODEL``) on that case gives its
+   settling-time profile T_ref,ij (per agent i and axis j) and P_ref (its peak thrust).
 3. For every grid point of a baseline: admissible if the run is ok, every agent/axis settles,
    and the peak thrust is ≤ P_ref (no more actuator authority than the reference).
 4. Choice: the admissible point whose settling profile is closest to the reference's,
@@ -40,6 +41,11 @@ from quadswarm.metrics import compute_metrics
 from quadswarm.simulator import simulate
 
 TIE_S = 0.1  # profile distances this close to the best count as practically equal [s]
+TUNING_MODEL = {"formation_reference": "consensus", "neighbour_acceleration": "solve"}
+"""The information model of the tuning case, for the reference and every grid point: the
+paper's (its consensus law with the idealized exact neighbour accelerations), so the gains are
+chosen for the laws as the papers state them, independently of the default information model
+(docs/baselines.md)."""
 
 
 def tuning_case(duration_s: float) -> Scenario:
@@ -186,7 +192,7 @@ def _fmt(v: Any) -> str:
 def tune(duration_s: float, names: list[str], check: bool) -> bool:
     case = tuning_case(duration_s)
     transient = duration_s / 2
-    ref = summary(case, "abrinftsmc", transient_s=transient)
+    ref = summary(case, "abrinftsmc", TUNING_MODEL, transient_s=transient)
     t_ref, p_ref = ref["settling_max_s"], ref["thrust_peak_N"]
     print(f"tuning case: paper-s1, {duration_s:g} s, nominal, disturbance-free; "
           f"RMSE window t >= {transient:g} s")
@@ -196,7 +202,8 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
     all_match = True
     for name in names:
         t0 = time.perf_counter()
-        rows = [(o, summary(case, name, o, transient)) for o in GRIDS[name]()]
+        rows = [(o, summary(case, name, {**TUNING_MODEL, **o}, transient))
+                for o in GRIDS[name]()]
         chosen, ok, ties = choose(rows, ref)
         print(f"\n{name}: {len(rows)} grid points, {len(ok)} admissible "
               f"({time.perf_counter() - t0:.0f} s)")
@@ -215,8 +222,8 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
                                if k not in ("settling_all_s", "settled")))
         # transparency only, not used for the choice: how the equally good nominal candidates
         # differ under the +20 % mass error of paper-s1
-        spread = [summary(mass_case(duration_s), name, t[0], transient)["z_error_end_m"]
-                  for t in ties]
+        spread = [summary(mass_case(duration_s), name, {**TUNING_MODEL, **t[0]},
+                          transient)["z_error_end_m"] for t in ties]
         print(f"  {len(ties)} tied candidates; mean z error over the last 5 s with +20 % mass: "
               f"chosen {spread[0]:.4f} m, range [{min(spread):.4f}, {max(spread):.4f}] m")
         keys = SENSITIVITY[name]
@@ -226,7 +233,8 @@ def tune(duration_s: float, names: list[str], check: bool) -> bool:
         print(f"  sensitivity to {', '.join(keys)} (other gains as chosen, D within 0.5 s of the "
               "choice; not used to choose):")
         for oo, ss in near:
-            z = summary(mass_case(duration_s), name, oo, transient)["z_error_end_m"]
+            z = summary(mass_case(duration_s), name, {**TUNING_MODEL, **oo},
+                        transient)["z_error_end_m"]
             print(f"    {dict((k, oo[k]) for k in keys)}: D={profile_distance(ss, ref):.3f} s  "
                   f"T={ss['settling_max_s']:.2f} s  z error with +20 % mass {z:.4f} m")
         defaults = get_controller(name).validated_options().model_dump()
