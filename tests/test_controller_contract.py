@@ -36,7 +36,8 @@ def runs(scenario):
 def test_registry_assigns_tags_by_implementation():
     assert {"abrinftsmc", "pcfsmc", "drfc", "pid", "open-loop"} <= set(REGISTRY)
     by_tag: dict[str, object] = {}
-    for name, spec in REGISTRY.items():
+    for name in NAMES:  # the built-ins: other tests register controllers from files later
+        spec = REGISTRY[name]
         assert spec.name == name and spec.summary
         assert spec.tag.startswith("builtin:")
         # one tag per step implementation; variants share it (and their layouts)

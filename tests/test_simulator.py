@@ -114,13 +114,14 @@ def test_sampled_and_held_controller_agrees_with_every_step():
 @pytest.mark.parametrize("source", ["delayed", "zero"])
 def test_neighbour_acceleration_alternatives_also_converge(source):
     result = qs.run("paper-s1", duration_s=30.0, controller_options={
-        "abrinftsmc": {"neighbour_acceleration": source}})
+        "abrinftsmc": {"formation_reference": "consensus", "neighbour_acceleration": source}})
     _assert_paper_claims(result)
 
 
 def test_adaptive_gains_recorded_and_non_decreasing():
     result = qs.run("paper-s1", duration_s=5.0)
-    k = result.dataset.controller_state
+    state = result.dataset.controller_state
+    k = state.sel(controller_var=[v for v in state.controller_var.values if v[0] == "k"])
     assert k.sizes["controller_var"] == 12
     assert float(k.sel(controller_var="k1_x").isel(time=0)[0]) == pytest.approx(2.0)
     assert np.all(np.diff(k.values, axis=0) >= -1e-15)  # law 40 without leakage only grows
