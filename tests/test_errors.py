@@ -126,7 +126,9 @@ CASES = [
     yaml_case("not-multiple", "a record period that is not a multiple of the step",
               "duration_s: 1\nrecord_period_s: 0.0015\n"),
     yaml_case("solve-diverges", "a graph on which the neighbour solve cannot converge",
-              "formation: {shape: polygon, n_agents: 100, radius_m: 20, graph: ring}\n"),
+              "formation: {shape: polygon, n_agents: 100, radius_m: 20, graph: ring}\n"
+              "controller_options: {abrinftsmc: {formation_reference: consensus, "
+              "neighbour_acceleration: solve}}\n"),
     # --- resources ---
     yaml_case("huge-duration", "a duration of 10^9 s", "duration_s: 1.0e+9\n"),
     yaml_case("tiny-dt", "a step of 0.1 µs, recorded every step",
