@@ -1,5 +1,7 @@
 """Small scenario builders shared by the tests."""
 
+from pathlib import Path
+
 from quadswarm.config import Scenario
 
 CALM = {"uncertainty": {}, "disturbances": {},
@@ -18,3 +20,26 @@ def open_loop(duration_s, dt_s, inputs=(0.0, 0.0, 0.0, 0.0), hover_trim=False, z
         "leader": {"type": "hover", "position_m": [0, 0, z0]},
         "vehicle": {"drag": False, "gyroscopic": False, "friction": False, **vehicle},
     })
+
+
+PROBE = str(Path(__file__).resolve().parent / "probe_controller.py") + ":PROBE"
+"""The probe controller of the tests (hover trim, records what each agent saw)."""
+
+
+def drifting(duration_s, dt_s=0.001, controller=PROBE, n=3, **extra):
+    """n followers (the paper triangle's chain for 3, else a complete graph on a polygon)
+    hovering at constant, different horizontal velocities (no drag, nominal = true mass):
+    a position tells the time it was measured."""
+    formation = ({"shape": "paper-triangle"} if n == 3 else
+                 {"shape": "polygon", "n_agents": n, "radius_m": 3.0, "graph": "complete"})
+    offsets = [[3.0 * k, 0.0, 3.0] for k in range(n)]
+    d = {"name": "drift-test", "duration_s": duration_s, "dt_s": dt_s, "record_period_s": dt_s,
+         "controller": controller, "formation": formation,
+         "initial": {"positions_m": offsets,
+                     "velocities_mps": [[0.5 + 0.25 * k, -0.1 * k, 0.0] for k in range(n)]},
+         "leader": {"type": "hover", "position_m": [0, 0, 3]},
+         "controller_options": {"open-loop": {"hover_trim": True}},
+         "vehicle": {"drag": False, "gyroscopic": False, "friction": False},
+         "safety": {"flyaway_m": 1e4}}
+    d.update(extra)
+    return Scenario.model_validate(d)

@@ -97,3 +97,27 @@ def test_every_name_is_documented(written):
     _, ds, _ = written
     missing = [n for n in [*ds.variables, *ds.dims] if f"`{n}`" not in doc]
     assert not missing, f"not in docs/timeseries.md: {missing}"
+
+
+def test_the_imperfections_variables_are_cf_and_documented(tmp_path):
+    from pathlib import Path
+
+    sc = qs.load_scenario("paper-s2").with_changes(
+        duration_s=1.0, network={"loss": {"model": "bernoulli", "rate": 0.2}},
+        sensors={"position": {"sigma": 0.01}},
+        faults={"rotors": [{"agent": 1, "rotor": 1, "from_s": 0.5, "effectiveness": 0.8}],
+                "agents_lost": [{"agent": 3, "at_s": 0.5}]},
+        ground={"height_m": 0.0})
+    qs.write_run(qs.run(sc), tmp_path, plots=False)
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "timeseries.md").read_text()
+    with xr.open_dataset(tmp_path / "timeseries.nc") as ds:
+        new = ["measured_position", "measured_velocity", "measured_attitude",
+               "measured_attitude_rate", "packet_age", "edge_weight_active", "pinning_active",
+               "agent_active", "loss_time", "rotor_effectiveness", "ground_contact",
+               "ground_impact_speed"]
+        assert set(new) <= set(ds.data_vars)
+        for name in new:
+            assert ds[name].attrs["long_name"] and f"`{name}`" in doc, name
+            cf_units.Unit(ds[name].attrs["units"])
+        assert ds.packet_age.dtype.kind == "i" and ds.agent_active.dtype.kind == "i"
+        assert np.isnan(ds.loss_time.values[0]) and ds.loss_time.values[2] == 0.5

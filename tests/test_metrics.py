@@ -157,7 +157,7 @@ def test_total_variation_rate_sine():
 
 TOP_KEYS = {
     "schema_version", "scenario", "controller", "status", "message", "duration_s", "dt_s",
-    "seed", "wall_time_s",
+    "seed", "wall_time_s", "agents", "agents_lost",
     "settling_time_s", "settling_definition", "rmse_m", "rmse_after_transient_m", "transient_s",
     "adjacent_distance_m", "leader_distance_m", "peak", "chattering",
 }  # fmt: skip

@@ -42,7 +42,10 @@ from .disturbances import (
     paper_gusts,
 )
 from .errors import InputError, ScenarioWarning
+from .faults import AgentLosses, RotorFaults, no_agent_losses, no_rotor_faults
+from .ground import Ground, no_ground
 from .resources import check_resources
+from .sensors import Sensors, perfect_sensors
 from .simulator import ControllerData, Inputs, Leader, Plant, Safety, SimulationSetup, Timing
 from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
@@ -266,6 +269,132 @@ class DisturbanceConfig(_Model):
     wind: WindConfig | None = None
 
 
+GraphName = Literal["chain", "ring", "ring-directed", "complete", "grid", "custom"]
+
+
+class LossConfig(_Model):
+    model: Literal["bernoulli", "gilbert-elliott"] = "bernoulli"
+    rate: float = Field(0.0, ge=0, lt=1)
+    mean_burst_length: float = Field(1.0, ge=1)
+
+    @model_validator(mode="after")
+    def _feasible(self) -> LossConfig:
+        if self.model == "gilbert-elliott" and self.rate > 0:
+            p = self.rate / ((1 - self.rate) * self.mean_burst_length)
+            if p > 1:
+                raise ValueError(
+                    f"a loss rate of {self.rate:g} needs a mean burst length of at least "
+                    f"{self.rate / (1 - self.rate):.4g} packets (P(good -> bad) would be "
+                    f"{p:.4g} > 1)")
+        return self
+
+
+class DelayConfig(_Model):
+    periods: int = Field(0, ge=0, le=100_000)
+    jitter_periods: int = Field(0, ge=0, le=100_000)
+
+
+class GraphPhaseConfig(_Model):
+    from_s: float = Field(ge=0)
+    graph: GraphName = "custom"
+    adjacency: list[list[float]] | None = None
+    pinning: list[float] | None = None
+    pinned_agents: list[int] | Literal["all"] | None = None
+
+    @model_validator(mode="after")
+    def _one_pinning(self) -> GraphPhaseConfig:
+        if self.pinning is not None and self.pinned_agents is not None:
+            raise ValueError("give either pinning (weights) or pinned_agents (indices), not both")
+        if self.graph == "custom" and self.adjacency is None:
+            raise ValueError("graph 'custom' needs adjacency")
+        return self
+
+
+class DropoutConfig(_Model):
+    rate_per_s: NonNegative = 0.0
+    mean_outage_s: Positive = 1.0
+
+
+class NetworkConfig(_Model):
+    loss: LossConfig | None = None
+    delay: DelayConfig | None = None
+    schedule: list[GraphPhaseConfig] = Field(default_factory=list)
+    cycle_s: Positive | None = None
+    dropouts: DropoutConfig | None = None
+
+    @model_validator(mode="after")
+    def _ordered(self) -> NetworkConfig:
+        times = [p.from_s for p in self.schedule]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"schedule: from_s must increase from graph to graph, got {times}")
+        if self.cycle_s is not None and times and times[-1] >= self.cycle_s:
+            raise ValueError(f"schedule: every from_s must be shorter than cycle_s = "
+                             f"{self.cycle_s:g}, got {times[-1]:g}")
+        return self
+
+    @property
+    def imperfect(self) -> bool:
+        """Something other than the perfect network is asked for."""
+        return bool(self.loss or self.delay or self.schedule or self.dropouts)
+
+
+NonNegative3 = NonNegative | tuple[NonNegative, NonNegative, NonNegative]
+
+
+class SensorChannelConfig(_Model):
+    sigma: NonNegative3 = 0.0
+    bias: float | Vec3 = 0.0
+
+
+class SensorsConfig(_Model):
+    position: SensorChannelConfig = SensorChannelConfig()
+    velocity: SensorChannelConfig = SensorChannelConfig()
+    attitude: SensorChannelConfig = SensorChannelConfig()
+    rate: SensorChannelConfig = SensorChannelConfig()
+
+
+class RotorFaultConfig(_Model):
+    agent: int = Field(ge=1)
+    rotor: int = Field(ge=1, le=4)
+    from_s: float = Field(ge=0)
+    kind: Literal["effectiveness", "stuck"] = "effectiveness"
+    effectiveness: float = Field(1.0, ge=0, le=1)
+    ramp_s: NonNegative = 0.0
+    stuck_speed_radps: NonNegative = 0.0
+
+
+class AgentLossConfig(_Model):
+    agent: int = Field(ge=1)
+    at_s: float = Field(ge=0)
+    fate: Literal["fall", "land"] = "fall"
+    neighbours: Literal["repin", "drop"] = "repin"
+    land_speed_mps: Positive = 0.5
+
+
+class FaultsConfig(_Model):
+    rotors: list[RotorFaultConfig] = Field(default_factory=list)
+    agents_lost: list[AgentLossConfig] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _once(self) -> FaultsConfig:
+        rotors = [(f.agent, f.rotor) for f in self.rotors]
+        twice = sorted({r for r in rotors if rotors.count(r) > 1})
+        if twice:
+            raise ValueError("rotors: one fault per rotor; given twice: " + ", ".join(
+                f"agent {a} rotor {r}" for a, r in twice))
+        agents = [a.agent for a in self.agents_lost]
+        twice = sorted({a for a in agents if agents.count(a) > 1})
+        if twice:
+            raise ValueError(f"agents_lost: agent(s) {', '.join(map(str, twice))} lost twice")
+        return self
+
+
+class GroundConfig(_Model):
+    height_m: float = 0.0
+    friction: NonNegative = 0.6
+    crash_speed_mps: Positive = 3.0
+
+
 class SafetyConfig(_Model):
     tilt_limit_deg: float = Field(90.0, gt=0, le=180)
     ground_z_m: float = -0.05
@@ -299,6 +428,10 @@ class Scenario(_Model):
     controller_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
     safety: SafetyConfig = SafetyConfig()
     metrics: MetricsConfig = MetricsConfig()
+    network: NetworkConfig = NetworkConfig()
+    sensors: SensorsConfig | None = None
+    faults: FaultsConfig = FaultsConfig()
+    ground: GroundConfig | None = None
 
     @field_validator("name")
     @classmethod
@@ -564,16 +697,27 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
         np.stack([p.plant_record(v.drag, v.gyroscopic, v.friction, v.friction_form == "odd")
                   for p in true_params]),
         mixer, np.linalg.inv(mixer), float(nominal_params.rotor_speed_max_radps),
-        bool(v.actuator_limits))
+        bool(v.actuator_limits), no_rotor_faults(n), no_ground())
     leader = build_leader(sc.leader)
     x0 = _initial_state(sc.initial, formation, leader, rng)
     gusts = _gusts(sc.disturbances.gusts, true_params)
     wind = _wind(sc.disturbances.wind, sc.duration_s, n, rng)
+    key = int(rng.integers(0, 2**64, dtype=np.uint64))  # last: changes none of the draws above
     spec = get_controller(controller)
     options = spec.validated_options(sc.options_for(spec, controller))
     check_solve_converges(formation.adjacency, formation.pinning, options)
     period = sc.control_period_s or sc.dt_s
     timing = Timing.of(sc.duration_s, sc.dt_s, period, sc.record_period_s)
+    phases = _schedule(sc.network, formation)
+    for k, (a, b) in enumerate(phases):
+        try:
+            check_solve_converges(a, b, options)
+        except ValueError as exc:
+            raise ValueError(f"network.schedule[{k}]: {exc}") from None
+    _check_losses(sc, formation, phases)
+    network, delivery = _delivery(sc, formation, phases, period, key)
+    plant = plant._replace(rotor_faults=_rotor_faults(sc.faults, n),
+                           ground=_ground(sc, x0))
     params, state = spec.instantiate(options, x0, period)
     nominal = nominal_records(nominal_params.mass_kg, nominal_params.inertia_kgm2,
                               nominal_params.gravity_mps2, n)
@@ -582,8 +726,9 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     safety = Safety(math.cos(math.radians(s.tilt_limit_deg)), float(s.ground_z_m),
                     float(s.flyaway_m))
     disturbances = Disturbances(gusts, _discrete_gusts(sc.disturbances.discrete_gusts), wind)
-    inputs = Inputs(timing, plant, ctrl, formation.network(), Leader(leader.base, leader.terms),
-                    disturbances, safety)
+    inputs = Inputs(timing, plant, ctrl, network, Leader(leader.base, leader.terms),
+                    disturbances, safety, delivery, _sensors(sc.sensors, key),
+                    _agent_losses(sc.faults, n, period))
     return SimulationSetup(
         name=sc.name, controller=spec, controller_options=options, formation=formation,
         inputs=inputs, x0=x0, leader=leader, seed=sc.seed,
@@ -609,17 +754,23 @@ def build_formation(fc: FormationConfig) -> graph_mod.Formation:
             raise ValueError("formation.graph 'custom' needs formation.adjacency")
         adjacency = np.array(fc.adjacency, dtype=float)
     else:
-        adjacency = {
-            "paper-chain": graph_mod.chain_graph, "chain": graph_mod.chain_graph,
-            "ring": graph_mod.ring_graph,
-            "ring-directed": lambda k: graph_mod.ring_graph(k, bidirectional=False),
-            "complete": lambda k: np.ones((k, k)) - np.eye(k),
-            "grid": graph_mod.grid_graph,
-        }[fc.graph](n)
+        adjacency = _named_graph(fc.graph, n)
     return graph_mod.Formation(adjacency, _pinning(fc, n), offsets)
 
 
-def _pinning(fc: FormationConfig, n: int) -> np.ndarray:
+def _named_graph(name: str, n: int) -> np.ndarray:
+    """The adjacency of a named graph of n followers."""
+    return {
+        "paper-chain": graph_mod.chain_graph, "chain": graph_mod.chain_graph,
+        "ring": graph_mod.ring_graph,
+        "ring-directed": lambda k: graph_mod.ring_graph(k, bidirectional=False),
+        "complete": lambda k: np.ones((k, k)) - np.eye(k),
+        "grid": graph_mod.grid_graph,
+    }[name](n)
+
+
+def _pinning(fc: FormationConfig | GraphPhaseConfig, n: int,
+             where: str = "formation") -> np.ndarray:
     """Leader weights b_i: given, from 1-based ``pinned_agents`` (weight 1), or b = e_1."""
     if fc.pinning is not None:
         return np.array(fc.pinning, dtype=float)
@@ -628,7 +779,7 @@ def _pinning(fc: FormationConfig, n: int) -> np.ndarray:
     b = np.zeros(n)
     for k in fc.pinned_agents or [1]:
         if not 1 <= k <= n:
-            raise ValueError(f"formation.pinned_agents: {k} is not a follower (1..{n})")
+            raise ValueError(f"{where}.pinned_agents: {k} is not a follower (1..{n})")
         b[k - 1] = 1.0
     return b
 
@@ -731,3 +882,145 @@ def _wind(wc: WindConfig | None, duration_s: float, n: int, rng: np.random.Gener
     stream = np.zeros(n, dtype=np.int64) if wc.shared else np.arange(n, dtype=np.int64)
     kd = np.broadcast_to(np.asarray(wc.drag_per_m, dtype=float), (3,)).copy()
     return Wind(np.ascontiguousarray(series), float(wc.sample_period_s), stream, kd)
+
+
+# --- imperfections (docs/faults.md) --------------------------------------------------------------
+
+
+def _control_instant(t_s: float, period_s: float) -> int:
+    """The first control instant at or after ``t_s``."""
+    return max(0, math.ceil(t_s / period_s - 1e-9))
+
+
+def _schedule(nc: NetworkConfig, formation: graph_mod.Formation
+              ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(adjacency, pinning) of every graph of the schedule, each checked like the formation's
+    (every follower reachable from the leader)."""
+    n = formation.n_agents
+    out = []
+    for k, phase in enumerate(nc.schedule):
+        where = f"network.schedule[{k}]"
+        if phase.graph == "custom":
+            a = np.array(phase.adjacency, dtype=float)
+            if a.shape != (n, n):
+                raise ValueError(f"{where}.adjacency must be {n} x {n} (the formation's "
+                                 f"followers), got {len(phase.adjacency)} rows")
+        else:
+            a = _named_graph(phase.graph, n)
+        if phase.pinning is None and phase.pinned_agents is None:
+            b = np.array(formation.pinning)
+        else:
+            if phase.pinning is not None and len(phase.pinning) != n:
+                raise ValueError(f"{where}.pinning has {len(phase.pinning)} weights but the "
+                                 f"formation has {n} followers")
+            b = _pinning(phase, n, where)
+        try:
+            graph_mod.Formation(a, b, formation.offsets_m)
+        except graph_mod.GraphError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        out.append((a, b))
+    return out
+
+
+def _check_losses(sc: Scenario, formation: graph_mod.Formation,
+                  phases: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    """Lost agents name followers; a landing needs the ground; with ``neighbours: drop`` the
+    followers that remain must stay reachable from the leader in every graph."""
+    n = formation.n_agents
+    for where, items in (("faults.rotors", sc.faults.rotors),
+                         ("faults.agents_lost", sc.faults.agents_lost)):
+        for k, item in enumerate(items):
+            if item.agent > n:
+                raise ValueError(f"{where}[{k}].agent: {item.agent} is not a follower (1..{n})")
+    lost = [a for a in sc.faults.agents_lost if a.at_s <= sc.duration_s]
+    if any(a.fate == "land" for a in lost) and sc.ground is None:
+        raise ValueError("faults.agents_lost: fate 'land' needs a ground (the ground section)")
+    gone = [a.agent - 1 for a in lost]
+    for k, (a, b) in enumerate([(formation.adjacency, formation.pinning), *phases]):
+        a, b = np.array(a), np.array(b)
+        for loss in lost:
+            j = loss.agent - 1
+            if loss.neighbours == "repin":
+                b += a[:, j]
+            a[:, j] = 0.0
+        stay = [i for i in range(n) if i not in gone]
+        cut = [stay[i] + 1 for i in graph_mod._unreachable_from_leader(
+            a[np.ix_(stay, stay)], b[stay])]
+        if cut:
+            graph = "the formation's graph" if k == 0 else f"network.schedule[{k - 1}]"
+            raise ValueError(
+                f"faults.agents_lost: with neighbours 'drop', follower(s) "
+                f"{', '.join(map(str, cut))} lose every path from the leader in {graph} once "
+                f"follower(s) {', '.join(str(g + 1) for g in gone)} are lost (use 'repin')")
+
+
+def _delivery(sc: Scenario, formation: graph_mod.Formation,
+              phases: list[tuple[np.ndarray, np.ndarray]], period: float,
+              key: int) -> tuple[graph_mod.Network, graph_mod.Delivery]:
+    nc = sc.network
+    loss, delay, drop = nc.loss, nc.delay or DelayConfig(), nc.dropouts
+    drop_p = restore_p = 0.0
+    if drop is not None and drop.rate_per_s > 0:
+        drop_p = -math.expm1(-drop.rate_per_s * period)
+        restore_p = -math.expm1(-period / drop.mean_outage_s)
+    return graph_mod.delivery_model(
+        formation, key=key, loss=None if loss is None else loss.model,
+        loss_rate=0.0 if loss is None else loss.rate,
+        mean_burst_length=1.0 if loss is None else loss.mean_burst_length,
+        delay=delay.periods, jitter=delay.jitter_periods, phases=phases,
+        phase_start=[_control_instant(p.from_s, period) for p in nc.schedule],
+        cycle=0 if nc.cycle_s is None else _control_instant(nc.cycle_s, period),
+        drop_p=drop_p, restore_p=restore_p, agents_lost=bool(sc.faults.agents_lost),
+        on=nc.imperfect)
+
+
+def _sensors(sc: SensorsConfig | None, key: int) -> Sensors:
+    if sc is None:
+        return perfect_sensors()
+    sigma, bias = np.zeros(12), np.zeros(12)
+    for k, channel in enumerate((sc.position, sc.velocity, sc.attitude, sc.rate)):
+        sigma[3 * k : 3 * k + 3] = channel.sigma
+        bias[3 * k : 3 * k + 3] = channel.bias
+    return Sensors(True, np.uint64(key), sigma, bias)
+
+
+def _rotor_faults(fc: FaultsConfig, n: int) -> RotorFaults:
+    faults = no_rotor_faults(n)
+    if not fc.rotors:
+        return faults
+    for f in fc.rotors:
+        i, r = f.agent - 1, f.rotor - 1
+        faults.start_s[i, r] = f.from_s
+        if f.kind == "stuck":
+            faults.stuck_radps[i, r] = f.stuck_speed_radps
+        else:
+            faults.factor[i, r], faults.ramp_s[i, r] = f.effectiveness, f.ramp_s
+    return faults._replace(on=True)
+
+
+def _agent_losses(fc: FaultsConfig, n: int, period: float) -> AgentLosses:
+    losses = no_agent_losses(n)
+    if not fc.agents_lost:
+        return losses
+    for a in fc.agents_lost:
+        i = a.agent - 1
+        losses.lost_from[i] = _control_instant(a.at_s, period)
+        losses.neighbours[i] = graph_mod.LOST_REPIN if a.neighbours == "repin" else \
+            graph_mod.LOST_DROP
+        losses.land[i], losses.land_speed_mps[i] = a.fate == "land", a.land_speed_mps
+    return losses._replace(on=True)
+
+
+def _ground(sc: Scenario, x0: np.ndarray) -> Ground:
+    gc = sc.ground
+    if gc is None:
+        return no_ground()
+    if sc.safety.ground_z_m >= gc.height_m:
+        raise ValueError(f"safety.ground_z_m = {sc.safety.ground_z_m:g} m must be below "
+                         f"ground.height_m = {gc.height_m:g} m (the ground holds the agents "
+                         "above it)")
+    below = np.flatnonzero(x0[:, 2] < gc.height_m - 1e-9)
+    if below.size:
+        raise ValueError(f"initial: follower(s) {', '.join(str(i + 1) for i in below)} start "
+                         f"below the ground (ground.height_m = {gc.height_m:g} m)")
+    return Ground(True, float(gc.height_m), float(gc.friction), float(gc.crash_speed_mps))

@@ -9,25 +9,40 @@ For the compiled simulation loop the graph is also stored as compressed sparse r
 (``neighbour_ptr``, ``neighbour_idx``, ``neighbour_weight``), so that the cost of a control step
 is linear in the number of edges, and handed to the controllers as a :class:`Network` with what
 crossed each edge (:data:`PACKET`, :func:`broadcast`).
+
+How packets cross the edges is the :class:`Delivery` model (``docs/faults.md``): a perfect
+network by default, or per directed edge Bernoulli or Gilbert-Elliott packet loss, a fixed and
+jittered delay in control periods with in-order delivery, a schedule of graphs, random edge
+drop-outs and lost agents. What it carries from one control instant to the next (the packet a
+receiver holds, the packets in flight, the channel and link states) is a :class:`Links` value of
+the loop's live state.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
+from . import rng
 from ._jit import jit, jit_inline
 from .vehicle import POS, VEL
 
 __all__ = [
+    "LOST_DROP",
+    "LOST_REPIN",
     "PACKET",
+    "Delivery",
     "Formation",
     "GraphError",
+    "Links",
     "Network",
     "broadcast",
     "compose_packet",
+    "delivery_model",
+    "links_state",
     "adjacent_pairs",
     "chain_graph",
     "grid_graph",
@@ -73,13 +88,321 @@ def compose_packet(packet, j, sensed, cmd):
     packet.age = 0
 
 
+LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT = 0, 1, 2
+"""Packet-loss models of :attr:`Delivery.loss`."""
+LOST_DROP, LOST_REPIN = 1, 2
+"""Values of a lost agent's flag (0: not lost): its receivers drop its edges, or drop them and
+listen to the leader instead (b_i += a_ij)."""
+NEVER = 2**62
+"""A control instant that never comes."""
+
+
+class Delivery(NamedTuple):
+    """How packets cross the edges in one run (``docs/faults.md``); ``on`` False: the perfect
+    network (every edge delivers what its sender sends, at every control instant).
+
+    Control instants are counted c = 0, 1, 2, … (t = c × control period); probabilities are
+    per control instant and directed edge, drawn from the counter-based generator
+    (:mod:`quadswarm.rng`) with the run's ``key``.
+    """
+
+    on: bool
+    """Any imperfection (loss, delay, schedule, drop-outs, lost agents) is modelled."""
+    key: np.uint64
+    """The run's key of the counter-based generator."""
+    loss: int
+    """:data:`LOSS_NONE`, :data:`LOSS_BERNOULLI` or :data:`LOSS_GILBERT`."""
+    loss_p: float
+    """Bernoulli: probability that a packet is lost; Gilbert-Elliott: P(good → bad)."""
+    recover_p: float
+    """Gilbert-Elliott: P(bad → good) = 1 / mean burst length."""
+    stationary_bad: float
+    """Gilbert-Elliott: P(bad) of the stationary chain, the state drawn at c = 0."""
+    delay: int
+    """Fixed delay D [control periods]."""
+    jitter: int
+    """Jitter J [control periods]: each packet takes D + U{0, …, J}, delivered in order."""
+    topology: bool
+    """The edge weights and pinning change in time (schedule, drop-outs, lost agents)."""
+    phase_start: np.ndarray
+    """(P,) control instant (within a cycle) from which each graph applies; phase 0 (the
+    formation's graph) from 0."""
+    cycle: int
+    """Control instants of one schedule cycle (0: the schedule does not repeat)."""
+    phase_weight: np.ndarray
+    """(P, E) a_ij of every edge of the union of the graphs in each phase (0: absent)."""
+    phase_pinning: np.ndarray
+    """(P, N) b_i in each phase."""
+    drop_p: float
+    """Edge drop-outs: P(up → down) per control instant (0: none)."""
+    restore_p: float
+    """Edge drop-outs: P(down → up) per control instant."""
+
+
+class Links(NamedTuple):
+    """What the network carries from one control instant to the next (the loop's live state),
+    per directed edge k; the packets in flight are a ring of ``Q`` slots per edge, slot s of
+    edge k at ``k * Q + s`` (``Q`` = D + J + 1 with a delay, else 0)."""
+
+    held: np.ndarray
+    """(E,) :data:`PACKET`: the last packet the receiver got."""
+    held_sent: np.ndarray
+    """(E,) int: the control instant it was sent."""
+    queue: np.ndarray
+    """(E Q,) :data:`PACKET` in flight."""
+    queue_sent: np.ndarray
+    """(E Q,) int: their send instants."""
+    queue_arrival: np.ndarray
+    """(E Q,) int: their arrival instants (non-decreasing along a ring: in-order delivery)."""
+    queue_head: np.ndarray
+    """(E,) int: first slot in flight."""
+    queue_size: np.ndarray
+    """(E,) int: packets in flight."""
+    last_arrival: np.ndarray
+    """(E,) int: arrival instant of the last packet sent (in-order delivery)."""
+    bad: np.ndarray
+    """(E,) int: Gilbert-Elliott channel state (1: bad, every packet lost)."""
+    up: np.ndarray
+    """(E,) int: edge state of the drop-outs (1: up)."""
+
+
+def perfect_delivery(weights: np.ndarray, pinning: np.ndarray) -> Delivery:
+    """The perfect network (``on`` False) of a graph with edge weights ``weights`` (E,)."""
+    return Delivery(False, np.uint64(0), LOSS_NONE, 0.0, 0.0, 0.0, 0, 0, False,
+                    np.zeros(1, np.int64), 0, np.asarray(weights, float)[None].copy(),
+                    np.asarray(pinning, float)[None].copy(), 0.0, 0.0)
+
+
+def links_state(delivery: Delivery, n_edges: int) -> Links:
+    """The initial :class:`Links` of a run (nothing received yet, every link up, queues empty)."""
+    q = delivery.delay + delivery.jitter + 1 if delivery.delay + delivery.jitter > 0 else 0
+    e = n_edges
+    return Links(np.zeros(e, PACKET), np.zeros(e, np.int64), np.zeros(e * q, PACKET),
+                 np.zeros(e * q, np.int64), np.zeros(e * q, np.int64), np.zeros(e, np.int64),
+                 np.zeros(e, np.int64), np.zeros(e, np.int64), np.zeros(e, np.int64),
+                 np.ones(e, np.int64))
+
+
 @jit
-def broadcast(network, sensed, cmd):
-    """A perfect network: at this control instant every edge delivers what its sender sends
-    (:func:`compose_packet`)."""
-    for i in range(network.ptr.shape[0] - 1):
-        for k in range(network.ptr[i], network.ptr[i + 1]):
-            compose_packet(network.rx[k], network.idx[k], sensed, cmd)
+def broadcast(network, delivery, links, lost, sensed, cmd, c):
+    """Deliver this control instant's packets (instant ``c``) into ``network.rx``.
+
+    The perfect network: every edge delivers what its sender sends now (:func:`compose_packet`,
+    age 0). With :class:`Delivery` on: the edge weights and pinning of this instant are set
+    (:func:`active_graph`); every sender that is not lost (``lost[j]`` = 0) sends over every
+    edge that is up; a packet is lost by the loss model or travels D + jitter control periods
+    (in order); the receiver keeps the last packet that arrived, and ``rx[k]`` is that packet
+    with ``age`` = c − its send instant. At c = 0 every receiver starts with the senders'
+    packets of that instant (the agents know each other's start).
+    """
+    ptr, idx = network.ptr, network.idx
+    if not delivery.on:
+        for i in range(ptr.shape[0] - 1):
+            for k in range(ptr[i], ptr[i + 1]):
+                compose_packet(network.rx[k], idx[k], sensed, cmd)
+        return
+    n_edges = idx.shape[0]
+    if c == 0:
+        for k in range(n_edges):
+            compose_packet(links.held[k], idx[k], sensed, cmd)
+            links.held_sent[k] = 0
+    if delivery.drop_p > 0.0:
+        edge_dropouts(delivery, links, c)
+    if delivery.topology:
+        active_graph(network, delivery, links, lost, c)
+    q = delivery.delay + delivery.jitter + 1 if delivery.delay + delivery.jitter > 0 else 0
+    for k in range(n_edges):
+        j = idx[k]
+        gone = packet_lost(delivery, links, c, k)  # the channel evolves whether or not j sends
+        if lost[j] == 0 and links.up[k] == 1 and not gone:
+            if q == 0:
+                compose_packet(links.held[k], j, sensed, cmd)
+                links.held_sent[k] = c
+            else:
+                send(delivery, links, sensed, cmd, c, k, j, q)
+        if q > 0:
+            receive(links, c, k, q)
+        copy_record(network.rx, k, links.held, k)
+        network.rx[k].age = c - links.held_sent[k]
+
+
+@jit_inline
+def packet_lost(delivery, links, c, k):
+    """Whether the packet sent over edge ``k`` at instant ``c`` is lost (Bernoulli: with
+    probability p; Gilbert-Elliott: when the channel, advanced one instant, is bad)."""
+    if delivery.loss == LOSS_BERNOULLI:
+        return rng.uniform(delivery.key, c, rng.LOSS, k) < delivery.loss_p
+    if delivery.loss == LOSS_GILBERT:
+        u = rng.uniform(delivery.key, c, rng.GILBERT, k)
+        if c == 0:
+            links.bad[k] = 1 if u < delivery.stationary_bad else 0
+        elif links.bad[k] == 1:
+            if u < delivery.recover_p:
+                links.bad[k] = 0
+        elif u < delivery.loss_p:
+            links.bad[k] = 1
+        return links.bad[k] == 1
+    return False
+
+
+@jit_inline
+def send(delivery, links, sensed, cmd, c, k, j, q):
+    """Put agent ``j``'s packet of instant ``c`` in flight over edge ``k``: it arrives after
+    D + U{0, …, J} control periods, but never before the packet sent ahead of it."""
+    d = delivery.delay
+    if delivery.jitter > 0:
+        d += int(rng.uniform(delivery.key, c, rng.DELAY, k) * (delivery.jitter + 1))
+    arrival = max(c + d, links.last_arrival[k])
+    links.last_arrival[k] = arrival
+    slot = k * q + (links.queue_head[k] + links.queue_size[k]) % q
+    compose_packet(links.queue[slot], j, sensed, cmd)
+    links.queue_sent[slot] = c
+    links.queue_arrival[slot] = arrival
+    links.queue_size[k] += 1
+
+
+@jit_inline
+def receive(links, c, k, q):
+    """Deliver the packets of edge ``k`` that have arrived by instant ``c``: the receiver keeps
+    the newest (they arrive in order)."""
+    while links.queue_size[k] > 0:
+        slot = k * q + links.queue_head[k]
+        if links.queue_arrival[slot] > c:
+            return
+        copy_record(links.held, k, links.queue, slot)
+        links.held_sent[k] = links.queue_sent[slot]
+        links.queue_head[k] = (links.queue_head[k] + 1) % q
+        links.queue_size[k] -= 1
+
+
+@jit_inline
+def edge_dropouts(delivery, links, c):
+    """Advance every edge's up/down state by one control instant (all up at c = 0)."""
+    for k in range(links.up.shape[0]):
+        if c == 0:
+            links.up[k] = 1
+            continue
+        u = rng.uniform(delivery.key, c, rng.DROPOUT, k)
+        if links.up[k] == 1:
+            if u < delivery.drop_p:
+                links.up[k] = 0
+        elif u < delivery.restore_p:
+            links.up[k] = 1
+
+
+@jit_inline
+def current_phase(delivery, c):
+    """The schedule's graph at control instant ``c``."""
+    cc = c % delivery.cycle if delivery.cycle > 0 else c
+    phase = 0
+    for p in range(1, delivery.phase_start.shape[0]):
+        if cc >= delivery.phase_start[p]:
+            phase = p
+    return phase
+
+
+@jit
+def active_graph(network, delivery, links, lost, c):
+    """The weights and pinning in effect at instant ``c``, into ``network.weight`` and
+    ``network.pinning``: the schedule's graph, without the edges that are down and those of
+    lost senders (whose receivers listen to the leader instead when the flag says
+    :data:`LOST_REPIN`). A receiver left with no edge and no pinning keeps the edges of the
+    graph in effect (with the last packets it got: their age says how old)."""
+    phase = current_phase(delivery, c)
+    ptr, idx = network.ptr, network.idx
+    for i in range(ptr.shape[0] - 1):
+        pin = delivery.phase_pinning[phase, i]
+        total = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            w = delivery.phase_weight[phase, k]
+            j = idx[k]
+            if lost[j] == LOST_REPIN:
+                pin += w
+            if lost[j] != 0 or links.up[k] == 0:
+                w = 0.0
+            network.weight[k] = w
+            total += w
+        network.pinning[i] = pin
+        if total == 0.0 and pin == 0.0:
+            for k in range(ptr[i], ptr[i + 1]):
+                network.weight[k] = delivery.phase_weight[phase, k]
+
+
+@jit_inline
+def copy_record(dst, i, src, j):
+    """``dst[i] = src[j]`` for 1-D arrays of one record type, byte by byte (whatever fields
+    the record has)."""
+    width = dst.itemsize
+    d, s = dst.view(np.uint8), src.view(np.uint8)
+    for b in range(width):
+        d[i * width + b] = s[j * width + b]
+
+
+def delivery_model(formation: Formation, *, key: int = 0, loss: str | None = None,
+                   loss_rate: float = 0.0, mean_burst_length: float = 1.0, delay: int = 0,
+                   jitter: int = 0, phases: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+                   phase_start: Sequence[int] = (), cycle: int = 0, drop_p: float = 0.0,
+                   restore_p: float = 1.0, agents_lost: bool = False,
+                   on: bool = False) -> tuple[Network, Delivery]:
+    """The :class:`Network` and :class:`Delivery` of a run.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation's graph (phase 0, from t = 0).
+    key : int
+        The run's key of the counter-based generator (:mod:`quadswarm.rng`).
+    loss : {None, "bernoulli", "gilbert-elliott"}
+        Packet-loss model; ``loss_rate`` is the long-run fraction of packets lost per edge and
+        ``mean_burst_length`` (Gilbert-Elliott) the mean number of consecutive lost packets:
+        P(good → bad) = r / ((1 − r) L), P(bad → good) = 1 / L.
+    delay, jitter : int
+        Fixed delay D and jitter J [control periods].
+    phases, phase_start : sequences
+        The scheduled graphs ((adjacency, pinning) pairs) and the control instants from which
+        each applies (within a cycle of ``cycle`` instants; 0: no repetition).
+    drop_p, restore_p : float
+        Edge drop-outs: P(up → down) and P(down → up) per control instant.
+    agents_lost : bool
+        Some agent is lost during the run (its edges change).
+    on : bool
+        Model the network even if nothing above is imperfect (a network section was given).
+    """
+    network, weights, pinning = union_network(formation, phases)
+    if not (on or loss or delay or jitter or len(phases) or drop_p > 0 or agents_lost):
+        return network, perfect_delivery(network.weight, network.pinning)
+    model, p, recover, stationary = LOSS_NONE, 0.0, 0.0, 0.0
+    if loss == "bernoulli":
+        model, p = LOSS_BERNOULLI, float(loss_rate)
+    elif loss == "gilbert-elliott":
+        model, recover = LOSS_GILBERT, 1.0 / mean_burst_length
+        p = loss_rate / ((1.0 - loss_rate) * mean_burst_length)
+        stationary = float(loss_rate)
+    starts = np.array([0, *phase_start], dtype=np.int64)
+    topology = bool(len(phases) or drop_p > 0 or agents_lost)
+    return network, Delivery(True, np.uint64(key), model, p, recover, stationary, int(delay),
+                             int(jitter), topology, starts, int(cycle), weights, pinning,
+                             float(drop_p), float(restore_p))
+
+
+def union_network(formation: Formation, phases: Sequence[tuple[np.ndarray, np.ndarray]]
+                  ) -> tuple[Network, np.ndarray, np.ndarray]:
+    """The network over the union of the edges of the formation's graph and of ``phases``
+    ((adjacency, pinning) pairs), and the (P, E) weights and (P, N) pinning of each phase
+    (phase 0: the formation's own graph). Without phases it is the formation's network."""
+    graphs = [(formation.adjacency, formation.pinning), *phases]
+    pattern = np.zeros_like(formation.adjacency, dtype=bool)
+    for a, _ in graphs:
+        pattern |= np.asarray(a) > 0
+    rows, cols = np.nonzero(pattern)
+    ptr = np.zeros(pattern.shape[0] + 1, dtype=np.int64)
+    np.add.at(ptr, rows + 1, 1)
+    weights = np.array([np.asarray(a, float)[rows, cols] for a, _ in graphs])
+    pinning = np.array([np.asarray(b, float) for _, b in graphs])
+    network = Network(np.cumsum(ptr), cols.astype(np.int64), weights[0].copy(),
+                      pinning[0].copy(), np.array(formation.offsets_m),
+                      np.zeros(cols.size, PACKET))
+    return network, weights, pinning
 
 
 class GraphError(ValueError):

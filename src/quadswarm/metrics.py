@@ -12,6 +12,10 @@ is ``e(0)`` (``reference="initial"``) or ``max |e|`` (``reference="peak"``). The
 It is ``None`` when the signal never settles: outside the band at the last sample, or inside it
 only at the last sample (a single sample cannot show that it *stays* in the band).
 
+Lost agents (``docs/faults.md``): the followers lost during the run (the dataset's
+``loss_time``) are left out of every metric; ``agents`` names the followers the metrics cover
+and ``agents_lost`` the others with their loss times.
+
 All reductions are vectorized over agents and axes and done in blocks of samples, so that large
 runs (10^3 agents x 10^4 samples) need no temporaries of the size of the whole run.
 """
@@ -39,7 +43,7 @@ __all__ = [
     "total_variation_rate",
 ]
 
-METRICS_SCHEMA_VERSION = "1.0"
+METRICS_SCHEMA_VERSION = "1.1"
 """Version of the ``metrics.json`` schema (:class:`Metrics`); a change of a key's meaning or a
 removed key raises the major number, an added key the minor number."""
 
@@ -171,14 +175,17 @@ def compute_metrics(
     -------
     dict
         Keys ``schema_version, scenario, controller, status, message, duration_s, dt_s, seed,
-        wall_time_s, settling_time_s, settling_definition, rmse_m, rmse_after_transient_m,
-        transient_s,
-        adjacent_distance_m, leader_distance_m, peak, chattering``. Per-agent entries are keyed
+        wall_time_s, agents, agents_lost, settling_time_s, settling_definition, rmse_m,
+        rmse_after_transient_m, transient_s, adjacent_distance_m, leader_distance_m, peak,
+        chattering``. Per-agent entries are keyed
         by the ``agent`` coordinate as a string (``"1"``, ``"2"``, …) and then by axis or input.
         Values are Python floats, ints, strings, lists, dicts or ``None`` (never NaN). The
         schema is :class:`Metrics` (JSON Schema: ``docs/metrics.schema.json``).
     """
     time = _check_time(ds["time"].values, ds.sizes["time"])  # raises on an empty run
+    lost = _lost_agents(ds, time[-1])
+    if lost and len(lost) < ds.sizes["agent"]:  # the metrics cover the followers that remain
+        ds = ds.sel(agent=[a for a in ds["agent"].values if str(a) not in lost])
     agents = [str(a) for a in ds["agent"].values]
     err = _array(ds["formation_error"], ("time", "agent", "axis"), "axis", AXES)
     pos = _array(ds["position"], ("time", "agent", "axis"), "axis", AXES)
@@ -213,6 +220,8 @@ def compute_metrics(
         "dt_s": _num(attrs.get("dt_s")),
         "seed": None if attrs.get("seed") is None else int(attrs["seed"]),
         "wall_time_s": _num(wall_time_s),
+        "agents": agents,
+        "agents_lost": lost,
         "settling_time_s": _per_agent(settling.reshape(n_agents, 3), agents, AXES),
         "settling_definition": settling_definition,
         "rmse_m": _per_agent(rms_all, agents, AXES),
@@ -226,6 +235,15 @@ def compute_metrics(
 
 
 # --- pieces of compute_metrics --------------------------------------------------------------
+
+
+def _lost_agents(ds: xr.Dataset, end_s: float) -> dict[str, float]:
+    """Agent label → loss time [s] of the followers lost by ``end_s`` (``loss_time``)."""
+    if "loss_time" not in ds:
+        return {}
+    times = np.asarray(ds["loss_time"].values, dtype=float)
+    return {str(a): float(t) for a, t in zip(ds["agent"].values, times, strict=True)
+            if math.isfinite(t) and t <= end_s}
 
 
 def _adjacent_distances(
@@ -456,6 +474,11 @@ class Metrics(_Strict):
     dt_s: float | None = Field(description="integration step [s]")
     seed: int | None = Field(description="random seed of the run")
     wall_time_s: float | None = Field(description="wall-clock time of the simulation [s]")
+    agents: list[str] = Field(description="the followers the metrics cover (all but the lost "
+                                          "ones, unless every follower is lost)")
+    agents_lost: dict[str, float] = Field(
+        description="followers lost during the run → the time they were lost [s]; they are "
+                    "left out of every metric")
     settling_time_s: PerAgent = Field(description="settling time per agent and axis of the "
                                                   "formation error [s]; null: did not settle")
     settling_definition: str = Field(description="the settling rule, in words")

@@ -13,7 +13,11 @@ estimate, the limit and the option that lowers the largest part, instead of a ``
 - **wind series**: S = ``duration_s / sample_period_s + 2`` samples of 3 components for one
   stream (``shared``) or N, counted four times (the Dryden filters' noise and states);
 - **graph matrices**: the dense N × N adjacency, Laplacian and leader matrices (5 N² values);
-- **work arrays**: the integrator's and the controller's per-agent arrays.
+- **work arrays**: the integrator's and the controller's per-agent arrays;
+- **imperfections** (``docs/faults.md``), when on: per record 12 N measured states, 2 E packet
+  ages and weights, 8 N flags, pinning and rotor effectiveness, counted twice like the records;
+  with a delay, E (D + J + 1) packets in flight (E: the edges of the graph, N (N − 1) for a
+  custom one, at most that).
 
 The limit is ``$QUADSWARM_MEMORY_LIMIT`` (bytes, or with a suffix ``K``, ``M``, ``G``, ``T``:
 ``8G``), otherwise 80 % of the memory available when the check runs (``MemAvailable``). A run
@@ -84,6 +88,13 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
                           "(formation.n_agents)",
         "work arrays": f"work arrays of {n:,} agents: fewer agents (formation.n_agents)",
     }
+    extra = _imperfection_values(scenario, n)
+    if extra:
+        per_record, fixed = extra
+        parts["imperfections"] = (2 * records * per_record + fixed) * _FLOAT
+        detail["imperfections"] = (
+            f"records of the imperfections of {records:,} records: raise record_period_s (now "
+            f"{scenario.record_period_s:g} s) or shorten the network delay")
     wind = scenario.disturbances.wind
     if wind is not None:
         samples = math.ceil(scenario.duration_s / wind.sample_period_s) + 2
@@ -94,6 +105,22 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
             f"disturbances.wind.sample_period_s (now {wind.sample_period_s:g} s)"
             + ("" if wind.shared else " or set disturbances.wind.shared: true"))
     return Estimate(parts, detail)
+
+
+def _imperfection_values(scenario, n: int) -> tuple[int, int] | None:
+    """(values per record, values in flight) of the imperfections, or None when all are off."""
+    fc, net = scenario.formation, scenario.network
+    network_on = net.imperfect or bool(scenario.faults.agents_lost)
+    if not (network_on or scenario.sensors or scenario.faults.rotors or scenario.ground):
+        return None
+    edges = {"chain": n - 1, "paper-chain": n - 1, "ring": 2 * n, "ring-directed": n,
+             "grid": 4 * n}.get(fc.graph, n * (n - 1))
+    if net.schedule:
+        edges = n * (n - 1)
+    per_record = 12 * n + 8 * n + (2 * edges if network_on else 0)
+    delay = net.delay
+    flight = 0 if delay is None else edges * (delay.periods + delay.jitter_periods + 1) * 12
+    return per_record, flight
 
 
 def memory_limit() -> tuple[int, str]:

@@ -82,9 +82,32 @@ _VARIABLES = (
                                       "over this edge"),
     ("edge_sender", ("edge",), "1", "agent index j of the follower whose state is sent over "
                                     "this edge"),
-    ("edge_weight", ("edge",), "1", "adjacency weight a_ij > 0 of the edge (sender j to "
-                                    "receiver i)"),
+    ("edge_weight", ("edge",), "1", "adjacency weight a_ij of the edge (sender j to receiver "
+                                    "i; with a schedule of graphs: at t = 0, 0 if absent)"),
 )
+_TE = ("time", "edge")
+_OPTIONAL = (
+    ("measured_position", _TAD, "m", "follower position as its controller measures it "
+                                     "(truth plus sensor bias and noise)"),
+    ("measured_velocity", _TAD, "m s-1", "follower velocity as its controller measures it"),
+    ("measured_attitude", _TAN, "rad", "follower Euler angles as its controller measures them"),
+    ("measured_attitude_rate", _TAN, "rad s-1", "Euler angle rates as the controller measures "
+                                                "them"),
+    ("packet_age", _TE, "1", "age of the packet the receiver holds on this edge, in control "
+                             "periods since it was sent"),
+    ("edge_weight_active", _TE, "1", "adjacency weight a_ij in effect (0: edge absent, down, "
+                                     "or from a lost sender)"),
+    ("pinning_active", ("time", "agent"), "1", "pinning gain b_i in effect"),
+    ("agent_active", ("time", "agent"), "1", "1 while the follower is controlled, 0 once it "
+                                             "is lost"),
+    ("loss_time", ("agent",), "s", "time from which the follower is lost (NaN: never)"),
+    ("rotor_effectiveness", ("time", "agent", "rotor"), "1",
+     "rotor effectiveness eta (thrust and reaction torque per rotor speed squared, 1: healthy)"),
+    ("ground_contact", ("time", "agent"), "1", "1 while the follower rests on the ground plane"),
+    ("ground_impact_speed", ("agent",), "m s-1", "largest vertical speed of the follower at a "
+                                                 "touchdown on the ground plane"),
+)
+"""The variables of the imperfections (``docs/faults.md``), present when they are on."""
 _COORDS = {
     "time": ("s", "time since the start of the simulation"),
     "agent": ("1", "follower index (1-based, in the order of the scenario file)"),
@@ -139,6 +162,16 @@ def build_dataset(
     formation: Formation,
     attrs: Mapping[str, Any],
     controller_var_units: Sequence[str] | None = None,
+    measured_state: np.ndarray | None = None,
+    edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    packet_age: np.ndarray | None = None,
+    edge_weight_active: np.ndarray | None = None,
+    pinning_active: np.ndarray | None = None,
+    agent_active: np.ndarray | None = None,
+    loss_time_s: np.ndarray | None = None,
+    rotor_effectiveness: np.ndarray | None = None,
+    ground_contact: np.ndarray | None = None,
+    ground_impact_speed_mps: np.ndarray | None = None,
 ) -> xr.Dataset:
     """Assemble the CF-1.10 run dataset from recorded arrays (layout of ``docs/timeseries.md``).
 
@@ -168,12 +201,39 @@ def build_dataset(
     controller_var_units : sequence of str, optional
         UDUNITS unit of each recorded controller state, stored as the coordinate
         ``controller_var_units``; without it the states are marked controller-defined.
+
+    Other Parameters
+    ----------------
+    measured_state : (T, N, 12) array, optional
+        What the controllers measured (``measured_position`` … ``measured_attitude_rate``).
+    edges : (receivers, senders, weights), optional
+        The edge list (0-based agents, (E,) each) when it is not the formation's (a schedule
+        of graphs: the union of their edges, weights at t = 0).
+    packet_age, edge_weight_active : (T, E) arrays, optional
+        Age [control periods] of the packet held on each edge and a_ij in effect.
+    pinning_active : (T, N) array, optional
+        b_i in effect. With ``edge_weight_active`` it gives the consensus error.
+    agent_active : (T, N) array, optional
+        1 controlled, 0 lost; ``loss_time_s`` (N,) the loss times [s] (NaN: never).
+    rotor_effectiveness : (T, N, 4) array, optional
+        Rotor effectiveness η.
+    ground_contact : (T, N) array, optional
+        1 while on the ground; ``ground_impact_speed_mps`` (N,) the largest touchdown speed.
     """
     n = formation.n_agents
     err = state[:, :, 0:3] - leader_position_m[:, None, :] - formation.offsets_m[None]
-    # eq 18 stacked over agents (eq 19): e1 = (L + B) e, per axis.
-    consensus = np.einsum("ij,tjk->tik", formation.laplacian + formation.leader_matrix, err)
-    receiver, sender = np.nonzero(formation.adjacency)
+    if edges is None:
+        receiver, sender = np.nonzero(formation.adjacency)
+        weight = formation.adjacency[receiver, sender]
+    else:
+        receiver, sender, weight = (np.asarray(v) for v in edges)
+    if edge_weight_active is None:
+        # eq 18 stacked over agents (eq 19): e1 = (L + B) e, per axis.
+        consensus = np.einsum("ij,tjk->tik", formation.laplacian + formation.leader_matrix, err)
+    else:  # the same with the weights in effect at each instant
+        consensus = pinning_active[:, :, None] * err
+        np.add.at(consensus, (slice(None), receiver), edge_weight_active[:, :, None]
+                  * (err[:, receiver] - err[:, sender]))
     values = {
         "position": state[:, :, 0:3], "velocity": state[:, :, 3:6],
         "attitude": state[:, :, 6:9], "attitude_rate": state[:, :, 9:12],
@@ -184,10 +244,26 @@ def build_dataset(
         "controller_state": controller_state, "formation_offset": formation.offsets_m,
         "pinning": formation.pinning, "edge_receiver": (receiver + 1).astype(np.int32),
         "edge_sender": (sender + 1).astype(np.int32),
-        "edge_weight": formation.adjacency[receiver, sender],
+        "edge_weight": weight,
     }
     data = {name: (dims, values[name], {"long_name": long_name, "units": unit})
             for name, dims, unit, long_name in _VARIABLES}
+    optional = {
+        "packet_age": packet_age, "edge_weight_active": edge_weight_active,
+        "pinning_active": pinning_active, "agent_active": agent_active,
+        "loss_time": loss_time_s, "rotor_effectiveness": rotor_effectiveness,
+        "ground_contact": ground_contact, "ground_impact_speed": ground_impact_speed_mps,
+    }
+    if measured_state is not None:
+        optional.update(measured_position=measured_state[:, :, 0:3],
+                        measured_velocity=measured_state[:, :, 3:6],
+                        measured_attitude=measured_state[:, :, 6:9],
+                        measured_attitude_rate=measured_state[:, :, 9:12])
+    integer = {"packet_age": np.int64, "agent_active": np.int8, "ground_contact": np.int8}
+    for name, dims, unit, long_name in _OPTIONAL:
+        if optional.get(name) is not None:
+            value = np.asarray(optional[name], dtype=integer.get(name, float))
+            data[name] = (dims, value, {"long_name": long_name, "units": unit})
     names = np.array(list(controller_var_names), dtype=str)
     coords = {
         "time": np.asarray(time_s, dtype=float), "agent": np.arange(1, n + 1, dtype=np.int32),

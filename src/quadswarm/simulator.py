@@ -18,9 +18,18 @@ The loop returns to Python every ``chunk_s`` (about 0.1 s of wall time): an inte
 (Ctrl-C, or SIGTERM turned into one) stops the run there, and the history computed so far is
 kept as an ``interrupted`` result. The results do not depend on where the chunks end.
 
-Exit status: the run stops at the first step after which some agent has a non-finite state
-(``nan``), a tilt beyond ``tilt_limit`` (``tilt``), an altitude below ``ground_z_m``
-(``crash``) or a distance from the leader beyond ``flyaway_m`` (``flyaway``); the history up
+Imperfections (``docs/faults.md``), each off unless the scenario asks for it: the controller
+sees a noisy, biased measurement of its agent's state (:mod:`quadswarm.sensors`; the plant
+integrates the truth); packets cross the edges through a delivery model (loss, delay,
+switching graphs, drop-outs, lost agents: :mod:`quadswarm.graph`); rotors lose effectiveness
+or stick (:mod:`quadswarm.faults`, applied after the mixer); lost agents stop being controlled;
+a ground plane takes the agents that reach it (:mod:`quadswarm.ground`, after every RK4 step).
+Everything they carry between steps is in :class:`LiveState`, so that chunks do not matter.
+
+Exit status: the run stops at the first step after which some agent (not lost) has a
+non-finite state (``nan``), a tilt beyond ``tilt_limit`` (``tilt``), an altitude below
+``ground_z_m`` (``crash``), a touchdown on the ground plane faster than its crash speed
+(``impact``) or a distance from the leader beyond ``flyaway_m`` (``flyaway``); the history up
 to that instant is kept and the message says when and which agent.
 """
 
@@ -53,8 +62,18 @@ from .disturbances import (
     shared_disturbances,
     wind_at,
 )
-from .graph import Formation, broadcast
+from .faults import (
+    AgentLosses,
+    RotorFaults,
+    apply_rotor_faults,
+    command_lost,
+    effectiveness,
+    mark_lost,
+)
+from .graph import Delivery, Formation, Links, broadcast, links_state
+from .ground import Ground, ground_contact
 from .results import build_dataset, package_version
+from .sensors import Sensors, measure
 from .trajectory import SumOfSines, sum_of_sines
 from .vehicle import ATT, POS, apply_mixer, plant_derivative
 
@@ -76,13 +95,14 @@ __all__ = [
 
 log = logging.getLogger("quadswarm")
 
-OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY = 0, 1, 2, 3, 4
+OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY, DIVERGED_IMPACT = range(6)
 STATUS_NAMES = {
     OK: "ok",
     DIVERGED_NAN: "non-finite state (NaN/Inf)",
     DIVERGED_TILT: "tilt beyond the limit",
     DIVERGED_CRASH: "crash below the ground",
     DIVERGED_FLYAWAY: "fly-away from the leader",
+    DIVERGED_IMPACT: "crash: ground impact faster than the crash speed",
 }
 STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
 """Entries of :attr:`LiveState.progress`: next step, records written, exit status, agent."""
@@ -126,6 +146,10 @@ class Plant(NamedTuple):
     """Ω_max [rad/s], applied when ``limited``."""
     limited: bool
     """Rotor-speed limits on (``apply_mixer``)."""
+    rotor_faults: RotorFaults
+    """Loss of effectiveness and stuck rotors (:mod:`quadswarm.faults`)."""
+    ground: Ground
+    """The ground plane and its contact (:mod:`quadswarm.ground`)."""
 
 
 class ControllerData(NamedTuple):
@@ -166,6 +190,12 @@ class Inputs(NamedTuple):
     leader: Leader
     disturbances: Disturbances
     safety: Safety
+    delivery: Delivery
+    """How packets cross the edges (:mod:`quadswarm.graph`)."""
+    sensors: Sensors
+    """What the controller measures (:mod:`quadswarm.sensors`)."""
+    losses: AgentLosses
+    """Agents lost during the run (:mod:`quadswarm.faults`)."""
 
 
 class LiveState(NamedTuple):
@@ -187,10 +217,23 @@ class LiveState(NamedTuple):
     """(N,) residual rotor speed of the gyroscopic term [rad/s]."""
     progress: np.ndarray
     """(4,) int: :data:`STEP`, :data:`WRITTEN`, :data:`STATUS`, :data:`AGENT`."""
+    sensed: np.ndarray
+    """(N, 12) the measurements of the last control instant (the controller's ``sensed``)."""
+    lost: np.ndarray
+    """(N,) int: 0, or the flag of a lost agent (:data:`quadswarm.graph.LOST_DROP`, ``REPIN``)."""
+    frozen: np.ndarray
+    """(N, bytes) a lost agent's controller state as it was when it was lost."""
+    contact: np.ndarray
+    """(N,) int: 1 while on the ground."""
+    impact: np.ndarray
+    """(N,) largest touchdown speed on the ground [m/s]."""
+    links: Links
+    """What the network carries between control instants (:class:`quadswarm.graph.Links`)."""
 
 
 class Records(NamedTuple):
-    """Preallocated records (n_rec, ...), filled in place every ``record_every`` steps."""
+    """Preallocated records (n_rec, ...), filled in place every ``record_every`` steps; the
+    records of an imperfection that is off have no rows."""
 
     state: np.ndarray
     control: np.ndarray
@@ -201,6 +244,20 @@ class Records(NamedTuple):
     controller: np.ndarray
     controller_offsets: np.ndarray
     """(K,) flat float offsets of the recorded entries in one agent's state record."""
+    sensed: np.ndarray
+    """(n_rec, N, 12) measurements (sensors on)."""
+    packet_age: np.ndarray
+    """(n_rec, E) int: age of the packet held on each edge [control periods] (network on)."""
+    edge_weight: np.ndarray
+    """(n_rec, E) a_ij in effect (network on)."""
+    pinning: np.ndarray
+    """(n_rec, N) b_i in effect (network on)."""
+    active: np.ndarray
+    """(n_rec, N) int: 1 controlled, 0 lost (agent losses on)."""
+    effectiveness: np.ndarray
+    """(n_rec, N, 4) rotor effectiveness η (rotor faults on)."""
+    contact: np.ndarray
+    """(n_rec, N) int: 1 on the ground (ground on)."""
 
 
 def select(bundle, b):
@@ -300,9 +357,12 @@ def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
 
 
 @jit_inline
-def check_state(x, leader_pos, safety):
-    """Exit status of the stacked state: (status code, agent index)."""
+def check_state(x, leader_pos, safety, lost):
+    """Exit status of the stacked state: (status code, agent index); lost agents are not
+    checked."""
     for i in range(x.shape[0]):
+        if lost[i] != 0:
+            continue
         for k in range(12):
             if not math.isfinite(x[i, k]):
                 return DIVERGED_NAN, i
@@ -334,6 +394,30 @@ def record(rec, k, s, leader, dist, t, shared):
     for a in range(3):
         rec.leader[k, a] = leader[0, a]
         rec.leader[k, 3 + a] = leader[1, a]
+
+
+@jit
+def record_imperfections(rec, k, s, network, faults, t_control):
+    """Write record ``k`` of the imperfections that are on (their records have rows)."""
+    n = s.x.shape[0]
+    if k < rec.sensed.shape[0]:
+        for i in range(n):
+            copy_into(rec.sensed[k, i], s.sensed[i])
+    if k < rec.packet_age.shape[0]:
+        for e in range(network.rx.shape[0]):
+            rec.packet_age[k, e] = network.rx[e].age
+            rec.edge_weight[k, e] = network.weight[e]
+        copy_into(rec.pinning[k], network.pinning)
+    if k < rec.active.shape[0]:
+        for i in range(n):
+            rec.active[k, i] = 1 if s.lost[i] == 0 else 0
+    if k < rec.effectiveness.shape[0]:
+        for i in range(n):
+            for r in range(4):
+                rec.effectiveness[k, i, r] = effectiveness(faults, i, r, t_control)
+    if k < rec.contact.shape[0]:
+        for i in range(n):
+            rec.contact[k, i] = s.contact[i]
 
 
 @jit_inline
@@ -370,6 +454,9 @@ def run_loop(tag, inputs, live, records, b, stop):
     path = select(inputs.leader, b)
     dist = select(inputs.disturbances, b)
     safety = select(inputs.safety, b)
+    delivery = select(inputs.delivery, b)
+    sensors = select(inputs.sensors, b)
+    losses = select(inputs.losses, b)
     s = select(live, b)
     rec = select(records, b)
     prog = s.progress
@@ -383,6 +470,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
     shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
+    before = np.zeros((n, 3))  # x, y, ψ at the start of a step (the ground's friction)
     cmd = Command(s.u_cmd, s.att, s.accel)
     p = ctrl.params[0]
     period = tm.control_every * dt
@@ -400,15 +488,33 @@ def run_loop(tag, inputs, live, records, b, stop):
         if due:  # controller states as they are at t, before this instant's update
             record_controller(rec, r, ctrl.state)
         if step % tm.control_every == 0 and step < tm.n_steps:
-            broadcast(network, x, cmd)
-            controller_step(tag, t, period, x, leader, network, ctrl.nominal, p, ctrl.state,
-                            ctrl.work, cmd)
+            c = step // tm.control_every
+            sensed = x
+            if sensors.on:
+                measure(sensors, c, x, s.sensed)
+                sensed = s.sensed
+            if losses.on:
+                mark_lost(losses, c, ctrl.state, s.lost, s.frozen)
+            broadcast(network, delivery, s.links, s.lost, sensed, cmd, c)
+            controller_step(tag, t, period, sensed, leader, network, ctrl.nominal, p,
+                            ctrl.state, ctrl.work, cmd)
+            if losses.on:
+                command_lost(losses, sensed, ctrl.nominal, ctrl.state, s.lost, s.frozen,
+                             s.contact, cmd)
             for i in range(n):
                 s.omega_r[i] = apply_mixer(s.u_cmd[i], plant.mixer, plant.mixer_inv,
                                            plant.rotor_speed_max_radps, plant.limited, s.u[i],
                                            s.omega[i])
+                if plant.rotor_faults.on:
+                    w = apply_rotor_faults(i, t, plant.rotor_faults, plant.mixer,
+                                           plant.mixer_inv, plant.limited, s.u_cmd[i], s.u[i],
+                                           s.omega[i])
+                    if not math.isnan(w):
+                        s.omega_r[i] = w
         if due:
             record(rec, r, s, leader, dist, t, shared[0])
+            record_imperfections(rec, r, s, network, plant.rotor_faults,
+                                 (step - step % tm.control_every) * dt)
             prog[WRITTEN] = r + 1
         if step == tm.n_steps:
             prog[STEP] = step + 1
@@ -422,12 +528,21 @@ def run_loop(tag, inputs, live, records, b, stop):
         # evaluated once per distinct stage time (t, t + dt/2, t + dt) for all agents
         for row in range(1, 3):
             shared_disturbances(stage_time(step, dt, row), active, dist, tmp, shared[row])
+        if plant.ground.on:
+            for i in range(n):
+                before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
         rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch)
+        crash = -1
+        if plant.ground.on:
+            crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
         copy_into(shared[0], shared[2])
         was_active = active
         step += 1
         sum_of_sines(path.base, path.terms, step * dt, leader)
-        status, agent = check_state(x, leader[0], safety)
+        if crash >= 0:
+            status, agent = DIVERGED_IMPACT, crash
+        else:
+            status, agent = check_state(x, leader[0], safety, s.lost)
         if status != OK:
             prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
             return
@@ -514,22 +629,41 @@ class SimulationResult:
         return self.status == "ok"
 
 
-def _live_state(x0: np.ndarray) -> LiveState:
+def _live_state(setup: SimulationSetup) -> LiveState:
+    x0, inputs = setup.x0, setup.inputs
     n = x0.shape[0]
+    ground = inputs.plant.ground
+    contact = (ground.on & (x0[:, POS + 2] <= ground.height_m)).astype(np.int64)
     return LiveState(np.array(x0, dtype=float), np.zeros((n, 4)), np.zeros((n, 4)),
                      np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n),
-                     np.zeros(4, dtype=np.int64))
+                     np.zeros(4, dtype=np.int64), np.array(x0, dtype=float),
+                     np.zeros(n, np.int64),
+                     np.zeros((n, inputs.controller.state.dtype.itemsize), np.uint8), contact,
+                     np.zeros(n), links_state(inputs.delivery, inputs.network.idx.size))
 
 
 def _records(setup: SimulationSetup, batch: int) -> Records:
     n, n_rec = setup.formation.n_agents, setup.n_records
+    inputs = setup.inputs
+    e = inputs.network.idx.size
     spec = setup.controller
     shapes = {"state": (n, 12), "control": (n, 4), "desired_attitude": (n, 3),
               "rotor_speed": (n, 4), "wind": (n, 3), "leader": (6,),
               "controller": (n, len(spec.recorded))}
     arrays = {k: np.zeros((batch, n_rec, *shape)) for k, shape in shapes.items()}
     offsets = np.tile(spec.recorded_offsets(), (batch, 1))
-    return Records(**arrays, controller_offsets=offsets)
+    on = {"sensed": inputs.sensors.on, "network": inputs.delivery.on,
+          "active": inputs.losses.on, "effectiveness": inputs.plant.rotor_faults.on,
+          "contact": inputs.plant.ground.on}
+
+    def rows(what: str, *shape: int, dtype: type = float) -> np.ndarray:
+        return np.zeros((batch, n_rec if on[what] else 0, *shape), dtype)
+
+    return Records(**arrays, controller_offsets=offsets, sensed=rows("sensed", n, 12),
+                   packet_age=rows("network", e, dtype=np.int64), edge_weight=rows("network", e),
+                   pinning=rows("network", n), active=rows("active", n, dtype=np.int64),
+                   effectiveness=rows("effectiveness", n, 4),
+                   contact=rows("contact", n, dtype=np.int64))
 
 
 def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
@@ -629,13 +763,13 @@ def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
         raise ValueError("batch runs use different controller implementations: a batch needs "
                          "one scenario structure (formation, controller, timing)")
     inputs = stack([s.inputs for s in setups])
-    live = stack([_live_state(s.x0) for s in setups])
+    live = stack([_live_state(s) for s in setups])
     records = _records(setups[0], len(setups))
     threads = available_cores() if threads is None else threads
     total = setups[0].steps()[0] + 1
     wall, interrupted = _drive((inputs, live, records), spec, live, total, threads, chunk_s,
                                progress)
-    return [_result(s, select(records, b), live.progress[b], wall / len(setups), interrupted)
+    return [_result(s, select(records, b), select(live, b), wall / len(setups), interrupted)
             for b, s in enumerate(setups)]
 
 
@@ -647,15 +781,20 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _result(setup: SimulationSetup, rec: Records, progress: np.ndarray, wall: float,
+def _result(setup: SimulationSetup, rec: Records, live: LiveState, wall: float,
             interrupted: bool) -> SimulationResult:
     _, _, rec_every = setup.steps()
-    step, written, status, agent = (int(v) for v in progress)
+    step, written, status, agent = (int(v) for v in live.progress)
     kept = (written - 1) * rec_every * setup.dt_s
+    inputs = setup.inputs
     if status != OK:
         label = "diverged"
-        message = (f"diverged at t = {step * setup.dt_s:.4f} s: agent {agent + 1}: "
-                   f"{STATUS_NAMES[status]}; history kept up to t = {kept:.4f} s")
+        what = STATUS_NAMES[status]
+        if status == DIVERGED_IMPACT:
+            what += (f" ({live.impact[agent]:.3g} m/s, more than "
+                     f"{inputs.plant.ground.crash_speed_mps:g} m/s)")
+        message = (f"diverged at t = {step * setup.dt_s:.4f} s: agent {agent + 1}: {what}; "
+                   f"history kept up to t = {kept:.4f} s")
     elif interrupted and step <= setup.steps()[0]:
         label = "interrupted"
         message = (f"interrupted at t = {step * setup.dt_s:.4f} s of {setup.duration_s:g} s; "
@@ -676,6 +815,29 @@ def _result(setup: SimulationSetup, rec: Records, progress: np.ndarray, wall: fl
         rotor_speed=rec.rotor_speed[k], wind_mps=rec.wind[k],
         leader_position_m=rec.leader[k, 0:3], leader_velocity_mps=rec.leader[k, 3:6],
         controller_state=rec.controller[k], controller_var_names=spec.recorded_names,
-        formation=setup.formation, attrs=attrs,
+        formation=setup.formation, attrs=attrs, **_imperfection_records(setup, rec, live, k),
     )
     return SimulationResult(ds, label, message, wall, step)
+
+
+def _imperfection_records(setup: SimulationSetup, rec: Records, live: LiveState,
+                          k: slice) -> dict[str, Any]:
+    """The optional ``build_dataset`` arrays of the imperfections that are on."""
+    inputs, out = setup.inputs, {}
+    if inputs.sensors.on:
+        out["measured_state"] = rec.sensed[k]
+    if inputs.delivery.on:
+        net = inputs.network
+        receivers = np.repeat(np.arange(net.ptr.size - 1), np.diff(net.ptr))
+        out.update(edges=(receivers, net.idx, inputs.delivery.phase_weight[0]),
+                   packet_age=rec.packet_age[k], edge_weight_active=rec.edge_weight[k],
+                   pinning_active=rec.pinning[k])
+    if inputs.losses.on:
+        lost_at = inputs.losses.lost_from * setup.control_period_s
+        out.update(agent_active=rec.active[k],
+                   loss_time_s=np.where(live.lost != 0, lost_at, np.nan))
+    if inputs.plant.rotor_faults.on:
+        out["rotor_effectiveness"] = rec.effectiveness[k]
+    if inputs.plant.ground.on:
+        out.update(ground_contact=rec.contact[k], ground_impact_speed_mps=live.impact.copy())
+    return out
