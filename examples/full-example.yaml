@@ -157,3 +157,49 @@ metrics:
   settling_band: 0.025           # 2.5 % band (paper Tables 2-5)
   settling_floor_m: 0.01         # smallest band half-width [m]
   settling_reference: initial    # band relative to |e(0)| (or peak: max |e|)
+
+network:                         # imperfect communication (docs/faults.md); default: perfect
+  loss:                          # per directed edge; null = none
+    model: gilbert-elliott       # bursts (or bernoulli: independent losses)
+    rate: 0.05                   # long-run fraction of packets lost
+    mean_burst_length: 3.0       # mean consecutive lost packets (ignored by bernoulli)
+  delay:                         # per edge, in control periods, delivered in order
+    periods: 2                   # fixed delay D
+    jitter_periods: 1            # plus U{0..J}
+  schedule:                      # graphs from given times on (before: the formation's)
+    - from_s: 20.0
+      graph: custom              # or chain, ring, ring-directed, complete, grid
+      adjacency: [[0, 0, 0], [1, 0, 0], [1, 1, 0]]   # follower 3 also hears follower 1
+      pinning: [1.0, 0.0, 0.0]
+      # pinned_agents: [1]       # the same by follower number; not with pinning
+  cycle_s: null                  # repeat the schedule with this period; null = no
+  dropouts:                      # random edge outages
+    rate_per_s: 0.0              # outages per second of an edge that is up (0 = none)
+    mean_outage_s: 0.5           # mean outage [s]
+
+sensors:                         # what each follower measures of itself; null = the truth
+  position: {sigma: 0.005, bias: [0.0, 0.0, 0.0]}   # [m]: white noise σ and constant bias
+  velocity: {sigma: 0.01, bias: 0.0}                # [m/s]
+  attitude: {sigma: 0.001, bias: 0.0}               # [rad]
+  rate: {sigma: 0.002, bias: 0.0}                   # [rad/s]
+
+faults:
+  rotors:                        # at most one fault per rotor
+    - agent: 2
+      rotor: 1                   # 1 front-right, 2 front-left, 3 rear-left, 4 rear-right
+      from_s: 30.0
+      kind: effectiveness        # or stuck (at stuck_speed_radps)
+      effectiveness: 0.9         # thrust and reaction torque x 0.9 ...
+      ramp_s: 2.0                # ... reached over 2 s
+      stuck_speed_radps: 0.0     # ignored unless kind: stuck
+  agents_lost:
+    - agent: 3
+      at_s: 1000.0               # after the end of this run: never
+      fate: land                 # or fall (rotors off)
+      neighbours: repin          # its receivers listen to the leader instead (or drop)
+      land_speed_mps: 0.5
+
+ground:                          # a ground plane with contact; null = none
+  height_m: 0.0                  # z of the plane [m]; safety.ground_z_m must be below it
+  friction: 0.6                  # Coulomb coefficient
+  crash_speed_mps: 3.0           # a touchdown faster than this is a crash
