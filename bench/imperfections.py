@@ -4,14 +4,14 @@ Usage::
 
     python bench/imperfections.py            # about 2 minutes on 2 cores once compiled
     python bench/imperfections.py --repeats 7
-    git archive <rev> src | tar -x -C /tmp/base    # an earlier version of the code, then
-    python bench/imperfections.py --baseline-src /tmp/base/src
+    python bench/imperfections.py --baseline c99ac22   # also paper-s1 with that revision
 
 Prints a Markdown table of loop wall times (best of ``--repeats``, the runs of the cases
 interleaved so that a change of the machine's load hits them alike): paper-s1 as it is, and
 with every imperfection switched on but without effect (the modelled path, the same numbers),
-then paper-s2 and each fault preset, with the ratio to its reference. With ``--baseline-src``
-paper-s1 is also timed with that source tree (in a subprocess, interleaved with this one's).
+then paper-s2 and each fault preset, with the ratio to its reference. With ``--baseline REV``
+paper-s1 is also timed with that git revision's source tree (in a subprocess, interleaved with
+this one's).
 """
 
 from __future__ import annotations
@@ -22,8 +22,11 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
+from revision import describe, extract  # bench/ is on sys.path when run as a script
 
 import quadswarm as qs
 
@@ -50,7 +53,7 @@ print(json.dumps(qs.run("paper-s1").wall_time_s))
 """
 
 
-def baseline(src: str) -> float:
+def baseline(src: Path) -> float:
     """paper-s1's loop wall time with the package in ``src`` (a fresh process)."""
     env = {**os.environ, "PYTHONPATH": src}
     out = subprocess.run([sys.executable, "-c", CHILD], check=True, capture_output=True,
@@ -61,8 +64,21 @@ def baseline(src: str) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="runs per case (best is kept)")
-    ap.add_argument("--baseline-src", help="a source tree (its src/) to time paper-s1 with")
+    ap.add_argument("--baseline", help="git revision to time paper-s1 with (e.g. c99ac22)")
     args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        base = extract(args.baseline, Path(tmp)) if args.baseline else None
+        best = measure(args.repeats, base)
+    print(f"\nquadswarm {qs.__version__} ({describe()}), Python {platform.python_version()}, "
+          f"{platform.machine()}, {os.cpu_count()} cores, best of {args.repeats}\n")
+    print("| case (100 s at 1 ms) | loop wall time | ratio |\n|---|---|---|")
+    for name, t in best.items():
+        ref = best["paper-s1" if name.startswith("paper-s1") else "paper-s2"]
+        print(f"| {name} | {t:.3f} s | {t / ref:.2f} |")
+
+
+def measure(repeats: int, base: Path | None) -> dict[str, float]:
+    """Best loop wall time [s] of each case, and of paper-s1 with ``base`` (a src tree)."""
     s1 = qs.load_scenario("paper-s1")
     cases = {"paper-s1": s1, "paper-s1, every imperfection on without effect":
              s1.with_changes(**ZERO), "paper-s2": qs.load_scenario("paper-s2")}
@@ -70,21 +86,16 @@ def main() -> None:
     for sc in cases.values():  # compile or load outside the timing
         qs.run(sc, duration_s=0.01)
     best = {name: np.inf for name in cases}
-    if args.baseline_src:
-        best["paper-s1, the baseline source tree"] = np.inf
-        baseline(args.baseline_src)  # its compile, outside the timing
-    for _ in range(args.repeats):
+    key = "paper-s1, the baseline revision"
+    if base is not None:
+        best[key] = np.inf
+        baseline(base)  # its compile, outside the timing
+    for _ in range(repeats):
         for name, sc in cases.items():
             best[name] = min(best[name], qs.run(sc).wall_time_s)
-        if args.baseline_src:
-            key = "paper-s1, the baseline source tree"
-            best[key] = min(best[key], baseline(args.baseline_src))
-    print(f"\nquadswarm {qs.__version__}, Python {platform.python_version()}, "
-          f"{platform.machine()}, {os.cpu_count()} cores, best of {args.repeats}\n")
-    print("| case (100 s at 1 ms) | loop wall time | ratio |\n|---|---|---|")
-    for name, t in best.items():
-        ref = best["paper-s1" if name.startswith("paper-s1") else "paper-s2"]
-        print(f"| {name} | {t:.3f} s | {t / ref:.2f} |")
+        if base is not None:
+            best[key] = min(best[key], baseline(base))
+    return best
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ import xarray as xr
 
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
+from ..errors import Interrupted, last_signal
 from ..plotting import plot_run, save_png
 from ..results import package_version, write_json
 from .claims import STUDY_CONTROLLERS
@@ -83,9 +84,9 @@ def default_controllers() -> tuple[str, ...]:
 def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, ...]:
     """Validated controller names, in order, without duplicates.
 
-    ``None``: :func:`default_controllers`; a string is split at commas. Raises
-    :class:`ValueError` (one line, listing the known names) for an unknown name or an empty
-    list.
+    ``None``: :func:`default_controllers`; a string is split at commas. A controller from a
+    file (``path.py:NAME``) is loaded and named by its own name. Raises :class:`ValueError`
+    (one line, listing the known names) for an unknown name or an empty list.
     """
     from ..controllers import get_controller
 
@@ -99,7 +100,7 @@ def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, .
         raise ValueError("no controllers to compare")
     out: list[str] = []
     for name in names:
-        get_controller(name)  # ValueError for an unknown name
+        name = get_controller(name).name  # ValueError for an unknown name; a file: its name
         if name not in out:
             out.append(name)
     return tuple(out)
@@ -360,9 +361,11 @@ def fly(sc: Scenario, names: Sequence[str], out_dir: str | Path, *,
         runs[name] = result
         report(f"{sc.name} / {name}: simulated ({result.status})")
         t0 = time.perf_counter()
-        files += write_run(result, out / name, plots=False)
+        files += write_run(result, out / name, plots=False, force=True)
         timings["write"] += time.perf_counter() - t0
         report(f"{sc.name} / {name}: written")
+        if result.status == "interrupted":  # its history is written; no tables, no figures
+            raise Interrupted(f"{sc.name} / {name}: {result.message}", last_signal())
     t0 = time.perf_counter()
     tables = tables_for({name: r.metrics for name, r in runs.items()}, sc.name)
     for stem, table in tables.items():
