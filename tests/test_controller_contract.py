@@ -38,7 +38,8 @@ def test_registry_assigns_tags_by_implementation():
     by_tag: dict[str, object] = {}
     for name, spec in REGISTRY.items():
         assert spec.name == name and spec.summary
-        assert spec.tag.startswith("builtin:")
+        # the package's own; a controller from a file (another test's) is tagged by its file
+        assert spec.tag.startswith("file:" if spec.source else "builtin:")
         # one tag per step implementation; variants share it (and their layouts)
         assert by_tag.setdefault(spec.tag, spec.step) is spec.step, name
     assert REGISTRY["abrinftsmc-literal"].tag == REGISTRY["abrinftsmc"].tag

@@ -244,8 +244,9 @@ def test_variant_defaults_are_documented():
 def test_registered_controllers_are_listed():
     rows = {row["field"]: row for heading, body in SECTIONS
             if heading == "Registered controllers" for row in _rows(body)}
-    assert sorted(rows) == sorted(REGISTRY), "the registered-controller table is out of date"
-    for name, spec in REGISTRY.items():
+    builtin = {name: spec for name, spec in REGISTRY.items() if not spec.source}  # not a file's
+    assert sorted(rows) == sorted(builtin), "the registered-controller table is out of date"
+    for name, spec in builtin.items():
         assert _first_code(rows[name]["options model"]) == spec.options_model.__name__
 
 
