@@ -39,7 +39,8 @@ def test_registry_assigns_tags_by_implementation():
     for name in NAMES:  # the built-ins: other tests register controllers from files later
         spec = REGISTRY[name]
         assert spec.name == name and spec.summary
-        assert spec.tag.startswith("builtin:")
+        # the package's own; a controller from a file (another test's) is tagged by its file
+        assert spec.tag.startswith("file:" if spec.source else "builtin:")
         # one tag per step implementation; variants share it (and their layouts)
         assert by_tag.setdefault(spec.tag, spec.step) is spec.step, name
     assert REGISTRY["abrinftsmc-literal"].tag == REGISTRY["abrinftsmc"].tag

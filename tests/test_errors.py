@@ -137,6 +137,19 @@ CASES = [
               "formation: {shape: polygon, n_agents: 100, radius_m: 20, graph: ring}\n"
               "controller_options: {abrinftsmc: {formation_reference: consensus, "
               "neighbour_acceleration: solve}}\n"),
+    yaml_case("burst-too-short", "a Gilbert-Elliott loss rate its bursts cannot give",
+              "network: {loss: {model: gilbert-elliott, rate: 0.9, mean_burst_length: 2}}\n"),
+    yaml_case("schedule-cut", "a scheduled graph that cuts a follower off",
+              "network: {schedule: [{from_s: 5, adjacency: [[0, 0, 0], [1, 0, 0], [0, 0, 0]]}]}\n"),
+    yaml_case("loss-relay-drop", "losing a relay whose receivers then hear nobody",
+              "faults: {agents_lost: [{agent: 2, at_s: 10, neighbours: drop}]}\n"),
+    yaml_case("land-no-ground", "a lost follower that lands with no ground",
+              "faults: {agents_lost: [{agent: 3, at_s: 10, fate: land}]}\n"),
+    yaml_case("rotor-twice", "two faults on one rotor",
+              "faults: {rotors: [{agent: 1, rotor: 2, from_s: 1}, {agent: 1, rotor: 2, from_s: 5}]}"
+              "\n"),
+    yaml_case("below-ground", "a follower that starts below the ground",
+              "ground: {height_m: 0.5}\n"),
     # --- resources ---
     yaml_case("huge-duration", "a duration of 10^9 s", "duration_s: 1.0e+9\n"),
     yaml_case("tiny-dt", "a step of 0.1 µs, recorded every step",
@@ -294,7 +307,8 @@ def test_case_gives_one_line(case: Case, tmp_path, capsys, monkeypatch):
         status, out, err = _in_tmpfs(case, cwd)
     else:
         status, out, err = _in_process(case, cwd, capsys, monkeypatch)
-    lines = err.strip().splitlines()
+    # a notice that the loop is compiled once (a fresh cache) is not part of the message
+    lines = [x for x in err.strip().splitlines() if not x.startswith("quadswarm: compiling")]
     assert len(lines) == 1, err
     assert "Traceback" not in err
     assert status == case.status, err
