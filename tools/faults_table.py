@@ -29,16 +29,19 @@ from quadswarm.results import atomic_path
 
 PRESETS = ("paper-s2", "paper-s2-rotor-fault", "paper-s2-packet-loss", "paper-s2-delay",
            "paper-s2-noise", "paper-s2-switching", "paper-s2-agent-loss", "takeoff-6")
+IDEAL = {"formation_reference": "consensus", "neighbour_acceleration": "solve"}
+"""The paper's consensus law with the idealized, centralized solve for ν̇_j (docs/graphs.md)."""
 CONTROLLERS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("abrinftsmc", "abrinftsmc", {}),
-    ("abrinftsmc, ν̇_j delayed", "abrinftsmc", {"neighbour_acceleration": "delayed"}),
+    ("abrinftsmc, consensus + solve", "abrinftsmc", IDEAL),
     ("abrinftsmc-literal", "abrinftsmc-literal", {}),
     ("pcfsmc", "pcfsmc", {}),
     ("drfc", "drfc", {}),
     ("pid", "pid", {}),
 )
-"""(row label, controller, options): the registered formation controllers, and ABRINFTSMC with
-the neighbours' accelerations taken from the packets instead of the centralized solve."""
+"""(row label, controller, options): the registered formation controllers with their defaults
+(the distributed leader estimate), and ABRINFTSMC under the paper's consensus law with the
+idealized solve as the comparison."""
 
 NOISE = {"position": 0.02, "velocity": 0.05, "attitude": 0.008726646259971648,
          "rate": 0.017453292519943295}
@@ -85,6 +88,8 @@ LIMITS: tuple[tuple[str, str, str, dict], ...] = (
     *(("packet loss", f"{r:.0%}, bursts of 20", "paper-s2-packet-loss", _loss(r))
       for r in (0.6, 0.9, 0.95)),
     *(("delay", f"{d} ms", "paper-s2-delay", _delay(d)) for d in (100, 150, 200)),
+    *(("delay, consensus + solve", f"{d} ms", "paper-s2-delay",
+       _delay(d) | {"controller_options": {"abrinftsmc": IDEAL}}) for d in (100, 200)),
     *(("noise", f"{k:g} × the preset's σ", "paper-s2-noise", _noise(k)) for k in (2, 4, 8)),
     *(("switching", f"every {p:g} s", "paper-s2-switching", _switching(p)) for p in (1.0, 0.1)),
     *(("rotor fault, rotor-speed limits", f"η = {e:g}", "paper-s2-rotor-fault",
@@ -94,7 +99,8 @@ LIMITS: tuple[tuple[str, str, str, dict], ...] = (
     *(("agent loss", f"follower {k} at 50 s, re-pinned", "paper-s2-agent-loss", _lost(k))
       for k in (2, 1)),
 )
-"""(imperfection, case, preset, changes): stronger cases than the presets', for ABRINFTSMC."""
+"""(imperfection, case, preset, changes): stronger cases than the presets', for ABRINFTSMC (its
+defaults unless the changes say otherwise)."""
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "faults.md"
 HEADER = ("| {first} | status | RMSE after transient [m] | worst \\|e\\| after transient [m] "
