@@ -104,3 +104,26 @@ def test_a_cache_that_cannot_be_written_keeps_code_in_memory(tmp_path):
         assert "cannot write the compile cache" in err
     finally:
         subprocess.run(["umount", str(mount)], check=False)
+
+
+def test_two_processes_adding_entries_at_once_never_swap_their_code(tmp_path):
+    """Process 1 writes the index, process 2 (which read it before) writes the index and its
+    data, then process 1 its data: each key must load its own data or nothing, never the other's
+    (numba numbers data files in order, so both would pick the same file)."""
+    from numba.core import caching
+
+    import quadswarm._jit  # noqa: F401  (installs the cache patches)
+
+    stamp = (1.0, 1)
+    first = caching.IndexDataCacheFile(str(tmp_path), "fn-1", stamp)
+    second = caching.IndexDataCacheFile(str(tmp_path), "fn-1", stamp)
+    deferred = []
+    first._save_data = lambda name, data: deferred.append((name, data))
+    first.save("key-a", "code of a")     # index {a}; its data write is held back
+    second._load_index = lambda: {}      # read before process 1 wrote it
+    second.save("key-b", "code of b")    # index {b}, data of b
+    del first._save_data
+    first._save_data(*deferred[0])       # process 1's data lands last
+    fresh = caching.IndexDataCacheFile(str(tmp_path), "fn-1", stamp)
+    assert fresh.load("key-b") == "code of b"
+    assert fresh.load("key-a") in (None, "code of a")

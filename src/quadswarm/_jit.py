@@ -181,6 +181,26 @@ def _load_index_checked(self):
         return {}
 
 
+def _save_keyed(self, key, data):
+    """numba's ``save``, with the data file named after the entry's key.
+
+    numba numbers a function's data files in the order entries are added: two processes that
+    add different entries at once (e.g. the loop's recorder specialized for two controllers)
+    both pick number 1, and when one writes the index and the other the data last, the index
+    names one specialization's key and the other's machine code, which then runs, silently
+    wrong. Named after the key, two entries never share a file; an index entry that the other
+    process overwrote is only compiled again.
+    """
+    overloads = self._load_index()
+    name = overloads.get(key) or self._data_name_pattern.replace(
+        "{number:d}", _digest(str(key).encode())[:16])
+    if overloads.get(key) != name:
+        overloads[key] = name
+        self._save_index(overloads)
+    self._save_data(name, data)
+
+
+caching.IndexDataCacheFile.save = _save_keyed
 caching.IndexDataCacheFile._save_data = _save_data_checked
 caching.IndexDataCacheFile._load_data = _load_data_checked
 caching.IndexDataCacheFile._load_index = _load_index_checked
