@@ -16,7 +16,7 @@ from quadswarm.controllers.common import (
     leader_estimate_pass,
     leader_estimate_time_constant,
 )
-from quadswarm.graph import broadcast
+from quadswarm.graph import broadcast, links_state
 
 
 def _two_way_chain(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -55,9 +55,11 @@ def test_estimate_time_constant_is_the_estimators_decay(gain):
     cmd = Command(np.zeros((n, 4)), np.zeros((n, 3)), np.zeros((n, 3)),
                   cs["leader_est"].copy(), np.ones(n))
     sensed, leader = setup.x0.copy(), np.zeros((3, 3))
+    delivery = setup.inputs.delivery  # off: the perfect network
+    links, lost = links_state(delivery, net.idx.size), np.zeros(n, np.int64)
     norms = []
-    for _ in range(1500):
-        broadcast(net, sensed, cmd)
+    for c in range(1500):
+        broadcast(net, delivery, links, lost, sensed, cmd, c)
         leader_estimate_pass(period, sensed, leader, net, gain, cs, work, cmd)
         norms.append(np.linalg.norm(cs["leader_est"][:, 0, :]))
     measured = np.log(norms[-1] / norms[999]) / 500
