@@ -121,6 +121,16 @@ def main() -> None:
             f"{g['diverged_at_s'].min():.1f}–{g['diverged_at_s'].max():.1f} s)"
             for c, g in diverged.groupby("controller", sort=False)) + "\n")
 
+    for c, g in table[table["status"] == "ok"].groupby("controller", sort=False):
+        settled = g[np.isfinite(g["settling_time_s"])]
+        late = settled[settled["settling_time_s"] > settled["settling_time_s"].median() + 0.5]
+        if len(late):
+            print(f"{c}: {len(settled) - len(late)} of {len(g)} settle by "
+                  f"{settled['settling_time_s'].median():.1f} s; {len(late)} later (W20 "
+                  f"{late[W20].min():.1f}–{late[W20].max():.1f} m/s, up to "
+                  f"{late['settling_time_s'].max():.1f} s, RMSE after the transient at most "
+                  f"{mm(late['rmse_after_transient_m'].max())} mm)\n")
+
     table, manifest = read(args.grid)
     print(f"## wind-mass-map ({len(table)} runs; {wall(manifest)})\n")
     print(overall(table) + "\n")
