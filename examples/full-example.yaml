@@ -7,6 +7,7 @@ duration_s: 40.0                 # simulated time [s]; a whole multiple of dt_s
 dt_s: 0.001                      # fixed RK4 plant step [s]
 control_period_s: null           # controller sample-and-hold period [s]; null = dt_s
 record_period_s: 0.01            # recording period [s]; a whole multiple of dt_s
+state_layout: rows               # plant integrator layout: rows (reference) or lanes (vectorized)
 seed: 7                          # the run's one numpy Generator is default_rng(seed)
 
 vehicle:

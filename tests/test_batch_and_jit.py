@@ -73,7 +73,8 @@ def test_metrics_only_batch_keeps_no_dataset():
 SCRIPT = """
 import json, sys, numpy as np, quadswarm as qs
 from numba.core import types
-r = qs.run(sys.argv[1], duration_s=float(sys.argv[2]))
+scenario = qs.load_scenario(sys.argv[1]).with_changes(state_layout=sys.argv[3])
+r = qs.run(scenario, duration_s=float(sys.argv[2]))
 from quadswarm.simulator import run_range
 stats = run_range.stats if hasattr(run_range, "stats") else None
 
@@ -87,18 +88,20 @@ print(json.dumps({"x": r.dataset.position.values.tolist(),
 """
 
 
-def _subprocess_run(preset, duration, disable_jit):
+def _subprocess_run(preset, duration, disable_jit, layout="rows"):
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1" if disable_jit else "0"}
-    out = subprocess.run([sys.executable, "-c", SCRIPT, preset, str(duration)], env=env,
+    out = subprocess.run([sys.executable, "-c", SCRIPT, preset, str(duration), layout], env=env,
                          capture_output=True, text=True, check=True, timeout=900)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("preset,duration", [("paper-s1", 16.0), ("paper-s2", 3.0)])
-def test_compiled_and_pure_python_paths_agree(preset, duration):
-    # paper-s1 past the gust switch-on at 15 s; paper-s2 through the transient in wind
-    compiled = _subprocess_run(preset, duration, disable_jit=False)
-    python = _subprocess_run(preset, duration, disable_jit=True)
+@pytest.mark.parametrize("preset,duration,layout", [
+    ("paper-s1", 16.0, "rows"), ("paper-s2", 3.0, "rows"), ("paper-s2", 3.0, "lanes")])
+def test_compiled_and_pure_python_paths_agree(preset, duration, layout):
+    # paper-s1 past the gust switch-on at 15 s; paper-s2 through the transient in wind; the
+    # lane layout too (a miscompiled inlined function differs from its Python at once)
+    compiled = _subprocess_run(preset, duration, disable_jit=False, layout=layout)
+    python = _subprocess_run(preset, duration, disable_jit=True, layout=layout)
     np.testing.assert_allclose(compiled["x"], python["x"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(compiled["att"], python["att"], rtol=0, atol=1e-9)
 

@@ -28,6 +28,18 @@ Trust
     * A cache that cannot be written (full or read-only disk) is reported once; the compiled
       code is then kept in memory for the rest of the process (:func:`call_compiled`).
 
+Vectorizing
+    LLVM vectorizes a loop over lanes only if it can check at run time that the arrays it
+    writes do not overlap the ones it reads and that their strides are what it assumed; its
+    default budgets for such checks (8 pointer pairs, 16 stride assumptions) are too small
+    for a loop that reads and writes many rows of state (:func:`quadswarm.lanes.plant_lanes`:
+    "too many memory checks needed") or reads arrays inside records
+    (:func:`quadswarm.smc.sig_batch`: "too many SCEV assumptions"), and it does not vectorize
+    a loop that runs fewer than 16 times (a batch of 12 sig terms). :data:`VECTORIZER_OPTIONS`
+    raise these limits for the process when the package is imported. They change only
+    whether LLVM may vectorize (behind the checks, with the scalar loop where they fail), not
+    what any loop computes; they are part of the cache key.
+
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
 
@@ -44,6 +56,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import llvmlite.binding
 import numba
 from numba.core import caching, event, types
 
@@ -71,9 +84,18 @@ def _libm_switch() -> bool:
 LIBM = _libm_switch()
 """Whether the elementary functions call libm; part of the cache key (see below)."""
 
+VECTORIZER_OPTIONS = ("-runtime-memory-check-threshold=1024",
+                      "-vectorize-memory-check-threshold=1024",
+                      "-vectorize-scev-check-threshold=1024",
+                      "-vectorizer-min-trip-count=4")
+"""LLVM options set at import (see *Vectorizing* above)."""
+for _option in VECTORIZER_OPTIONS:
+    llvmlite.binding.set_option("quadswarm", _option)
+
 
 def _core_hash() -> str:
-    digest = hashlib.sha256(numba.__version__.encode() + (b" libm" if LIBM else b""))
+    digest = hashlib.sha256(numba.__version__.encode() + (b" libm" if LIBM else b"")
+                            + " ".join(VECTORIZER_OPTIONS).encode())
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
         if b"@jit" in text:

@@ -420,6 +420,7 @@ class Scenario(_Model):
     dt_s: Positive = 0.001
     control_period_s: Positive | None = None
     record_period_s: Positive = 0.01
+    state_layout: Literal["rows", "lanes"] = "rows"
     seed: int = Field(0, ge=0, le=MAX_SEED)
     vehicle: VehicleConfig = VehicleConfig()
     uncertainty: UncertaintyConfig = UncertaintyConfig()
@@ -717,7 +718,8 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
         np.stack([p.plant_record(v.drag, v.gyroscopic, v.friction, v.friction_form == "odd")
                   for p in true_params]),
         mixer, np.linalg.inv(mixer), float(nominal_params.rotor_speed_max_radps),
-        bool(v.actuator_limits), no_rotor_faults(n), no_ground())
+        bool(v.actuator_limits), no_rotor_faults(n), no_ground(),
+        sc.state_layout == "lanes")
     leader = build_leader(sc.leader)
     x0 = _initial_state(sc.initial, formation, leader, rng)
     gusts = _gusts(sc.disturbances.gusts, true_params)

@@ -72,6 +72,7 @@ from .faults import (
 )
 from .graph import Delivery, Formation, Links, broadcast, links_state
 from .ground import Ground, ground_contact
+from .lanes import from_lanes, inputs_to_lanes, lane_work, swarm_derivative_lanes, to_lanes
 from .results import build_dataset, package_version
 from .sensors import Sensors, measure
 from .trajectory import SumOfSines, sum_of_sines
@@ -150,6 +151,8 @@ class Plant(NamedTuple):
     """Loss of effectiveness and stuck rotors (:mod:`quadswarm.faults`)."""
     ground: Ground
     """The ground plane and its contact (:mod:`quadswarm.ground`)."""
+    lanes: bool
+    """Integrate in the lane layout (:mod:`quadswarm.lanes`) instead of agent rows."""
 
 
 class ControllerData(NamedTuple):
@@ -340,24 +343,38 @@ def stage_time(step, dt, row):
 
 
 @jit
-def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
+def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch."""
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. With
+    ``plant.lanes`` the stages run in the lane layout of :mod:`quadswarm.lanes` (scratch
+    ``lw``), the same sums over the transposed state."""
+    lanes = plant.lanes
+    y, ky, yt = x, k, xt
+    if lanes:
+        to_lanes(x, lw.x)
+        inputs_to_lanes(s.u, s.omega_r, lw.inputs)
+        y, ky, yt = lw.x, lw.k, lw.xt
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
-        src = x if stage == 0 else xt
-        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, k[stage])
+        src = y if stage == 0 else yt
+        if lanes:
+            swarm_derivative_lanes(ts, src, dist, shared[row], lw, ky[stage])
+        else:
+            swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch,
+                             ky[stage])
         if stage < 3:
             c = dt if stage == 2 else 0.5 * dt
-            for i in range(x.shape[0]):
-                for j in range(x.shape[1]):
-                    xt[i, j] = x[i, j] + c * k[stage, i, j]
+            for i in range(y.shape[0]):
+                for j in range(y.shape[1]):
+                    yt[i, j] = y[i, j] + c * ky[stage, i, j]
     h = dt / 6.0
-    for i in range(x.shape[0]):
-        for j in range(x.shape[1]):
-            x[i, j] += h * (k[0, i, j] + 2.0 * k[1, i, j] + 2.0 * k[2, i, j] + k[3, i, j])
+    for i in range(y.shape[0]):
+        for j in range(y.shape[1]):
+            y[i, j] += h * (ky[0, i, j] + 2.0 * ky[1, i, j] + 2.0 * ky[2, i, j] + ky[3, i, j])
+    if lanes:
+        from_lanes(lw.x, x)
 
 
 @jit_inline
@@ -470,6 +487,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     n = x.shape[0]
     xt = np.empty_like(x)
     k = np.empty((4, n, 12))
+    lw = lane_work(plant.params)
     leader = np.zeros((3, 3))
     scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
@@ -535,7 +553,7 @@ def run_loop(tag, inputs, live, records, b, stop):
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch)
+        rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)

@@ -29,9 +29,12 @@ __all__ = [
     "QuadParams",
     "RATE",
     "VEL",
+    "BODY_FIELDS",
     "apply_mixer",
+    "body_constants",
     "mixer_matrix",
     "plant_derivative",
+    "rigid_body_accelerations",
     "rotation_matrix",
 ]
 
@@ -236,6 +239,61 @@ def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
     return r
 
 
+BODY_FIELDS = 13
+"""Length of :func:`body_constants`: m, J_x, J_y, J_z, J_r, k̄_v (3), k̄_a (3), odd, g."""
+
+
+@jit_inline
+def body_constants(p):
+    """The :data:`PLANT` record ``p`` as the tuple :func:`rigid_body_accelerations` reads:
+    (m [kg], J_x, J_y, J_z, J_r [kg m²], drag k̄_v (3) [N s/m], friction k̄_a (3) [N m s²],
+    1.0 for the odd friction form else 0.0, g [m/s²])."""
+    j, kv, ka = p.inertia_kgm2, p.drag_Ns_per_m, p.friction_Nms2
+    return (p.mass_kg, j[0], j[1], j[2], p.rotor_inertia_kgm2, kv[0], kv[1], kv[2], ka[0],
+            ka[1], ka[2], 1.0 if p.friction_odd else 0.0, p.gravity_mps2)
+
+
+@jit_inline
+def rigid_body_accelerations(trig, v, w, u, omega_r, body, d):
+    """The accelerations of eq 11 for one agent: (ẍ, ÿ, z̈ [m/s²], φ̈, θ̈, ψ̈ [rad/s²]).
+
+    Written once for both state layouts (:func:`plant_derivative`, one agent's row;
+    :func:`quadswarm.lanes.plant_lanes`, lanes of many) and branch-free, so that a loop over
+    lanes that calls it vectorizes.
+
+    Parameters
+    ----------
+    trig : tuple of 6 floats
+        (sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ).
+    v, w : tuples of 3 floats
+        World velocity ν [m/s] and Euler-angle rates η̇ [rad/s].
+    u : tuple of 4 floats
+        Applied thrust [N] and torques [N m].
+    omega_r : float
+        Residual rotor speed Ω1 − Ω2 + Ω3 − Ω4 [rad/s] (gyroscopic term).
+    body : tuple
+        :func:`body_constants`.
+    d : tuple of 6 floats
+        External disturbances as accelerations [m/s², rad/s²] added to (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
+        (eqs 62 and 64 give them in these units; eq 11 writes them inside the 1/m bracket).
+    """
+    sf, cf, st, ct, sp, cp = trig
+    dphi, dtheta, dpsi = w
+    m, jx, jy, jz, jr, kv0, kv1, kv2, ka0, ka1, ka2, odd, g = body
+    uz = u[0]
+    ax = ((cf * st * cp + sf * sp) * uz - kv0 * v[0]) / m + d[0]
+    ay = ((cf * st * sp - sf * cp) * uz - kv1 * v[1]) / m + d[1]
+    az = (cf * ct * uz - kv2 * v[2]) / m - g + d[2]
+    # friction: -k φ̇|φ̇| (odd) or the literal -k φ̇² (a select, no branch)
+    fphi = dphi * (abs(dphi) if odd != 0.0 else dphi)
+    ftheta = dtheta * (abs(dtheta) if odd != 0.0 else dtheta)
+    fpsi = dpsi * (abs(dpsi) if odd != 0.0 else dpsi)
+    aphi = ((jy - jz) * dtheta * dpsi - jr * dtheta * omega_r - ka0 * fphi + u[1]) / jx
+    atheta = ((jz - jx) * dphi * dpsi + jr * dphi * omega_r - ka1 * ftheta + u[2]) / jy
+    apsi = ((jx - jy) * dphi * dtheta - ka2 * fpsi + u[3]) / jz
+    return ax, ay, az, aphi + d[3], atheta + d[4], apsi + d[5]
+
+
 @jit_inline
 def plant_derivative(x, u, omega_r, accel_dist, p, out):
     """Right-hand side of eq 11 for one agent, written into ``out`` (12,).
@@ -249,36 +307,23 @@ def plant_derivative(x, u, omega_r, accel_dist, p, out):
     omega_r : float
         Residual rotor speed Ω1 − Ω2 + Ω3 − Ω4 [rad/s] (gyroscopic term).
     accel_dist : (6,) array
-        External disturbances as accelerations [m/s², rad/s²] added to (ẍ, ÿ, z̈, φ̈, θ̈, ψ̈)
-        (eqs 62 and 64 give them in these units; eq 11 writes them inside the 1/m bracket).
+        External disturbances as accelerations (:func:`rigid_body_accelerations`).
     p : PLANT record
         The agent's true parameters (:meth:`QuadParams.plant_record`).
     """
     phi, theta, psi = x[ATT], x[ATT + 1], x[ATT + 2]
-    dphi, dtheta, dpsi = x[RATE], x[RATE + 1], x[RATE + 2]
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    m = p.mass_kg
-    jx, jy, jz, jr = p.inertia_kgm2[0], p.inertia_kgm2[1], p.inertia_kgm2[2], p.rotor_inertia_kgm2
-    kv, ka = p.drag_Ns_per_m, p.friction_Nms2
-    uz = u[0]
+    trig = (math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta), math.sin(psi),
+            math.cos(psi))
+    a = rigid_body_accelerations(
+        trig, (x[VEL], x[VEL + 1], x[VEL + 2]), (x[RATE], x[RATE + 1], x[RATE + 2]),
+        (u[0], u[1], u[2], u[3]), omega_r, body_constants(p),
+        (accel_dist[0], accel_dist[1], accel_dist[2], accel_dist[3], accel_dist[4],
+         accel_dist[5]))
     for k in range(3):
         out[POS + k] = x[VEL + k]
         out[ATT + k] = x[RATE + k]
-    out[VEL] = ((cf * st * cp + sf * sp) * uz - kv[0] * x[VEL]) / m + accel_dist[0]
-    out[VEL + 1] = ((cf * st * sp - sf * cp) * uz - kv[1] * x[VEL + 1]) / m + accel_dist[1]
-    out[VEL + 2] = (cf * ct * uz - kv[2] * x[VEL + 2]) / m - p.gravity_mps2 + accel_dist[2]
-    if p.friction_odd:
-        fphi, ftheta, fpsi = dphi * abs(dphi), dtheta * abs(dtheta), dpsi * abs(dpsi)
-    else:
-        fphi, ftheta, fpsi = dphi * dphi, dtheta * dtheta, dpsi * dpsi
-    out[RATE] = ((jy - jz) * dtheta * dpsi - jr * dtheta * omega_r - ka[0] * fphi + u[1]) / jx
-    out[RATE + 1] = ((jz - jx) * dphi * dpsi + jr * dphi * omega_r - ka[1] * ftheta + u[2]) / jy
-    out[RATE + 2] = ((jx - jy) * dphi * dtheta - ka[2] * fpsi + u[3]) / jz
-    out[RATE] += accel_dist[3]
-    out[RATE + 1] += accel_dist[4]
-    out[RATE + 2] += accel_dist[5]
+        out[VEL + k] = a[k]
+        out[RATE + k] = a[3 + k]
 
 
 @jit_inline

@@ -1,0 +1,145 @@
+"""The lane layout: the plant of many agents stored field by lane (structure of arrays).
+
+In the row layout of the loop (``x`` (N, 12), one agent's state a row) the plant's arithmetic
+for one agent is a short, scalar chain, and its six trigonometric calls per RK4 stage go to
+libm one at a time. In the lane layout (``xs`` (12, L), one state component a row, one lane an
+agent) the same arithmetic, :func:`quadswarm.vehicle.rigid_body_accelerations`, is a loop over
+lanes with contiguous loads and stores and no call in its body: with the vectorizable
+:func:`quadswarm.elementary.sincos` LLVM turns it into packed AVX2/AVX-512 code, four or eight
+agents per instruction.
+
+What is in lanes and what is not (yet): the plant's derivative (eq 11) and RK4's stage sums
+are lane loops; the external disturbances (gusts scaled per agent, the wind interpolated from
+each agent's stream, the drag of eq 64: gathers and a branch) are still evaluated agent by
+agent, and so are the mixer, the controllers and the network, in the row layout. Lanes span
+the agents of one run (a batch runs its runs one after the other, as before). The option
+``state_layout: lanes`` of a scenario selects it (:mod:`quadswarm.config`); ``rows``,
+the default, is the reference it is measured and tested against (``bench/lanes.py``,
+``tests/test_lanes.py``).
+
+Results: the same equations in the same order of operations; they differ from the row
+layout's only by the rounding of sin and cos (within 2 units in the last place,
+:mod:`quadswarm.elementary`), which over the 100 s of paper-s1 and paper-s2 moves positions by
+less than 1e-9 m (tested).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._jit import jit, jit_inline
+from .disturbances import agent_disturbance
+from .elementary import sincos
+from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
+
+__all__ = ["LaneWork", "from_lanes", "inputs_to_lanes", "lane_work", "plant_lanes",
+           "swarm_derivative_lanes", "to_lanes"]
+
+
+class LaneWork(NamedTuple):
+    """Scratch of the lane kernel for one run of N agents (made once per run)."""
+
+    x: np.ndarray
+    """(12, N) the state in lanes."""
+    xt: np.ndarray
+    """(12, N) an RK4 stage's state."""
+    k: np.ndarray
+    """(4, 12, N) the stage derivatives."""
+    inputs: np.ndarray
+    """(5, N) the held inputs (:func:`inputs_to_lanes`)."""
+    accel: np.ndarray
+    """(6, N) external accelerations of each agent at the stage time."""
+    body: np.ndarray
+    """(BODY_FIELDS, N) :func:`quadswarm.vehicle.body_constants` of each agent, in lanes."""
+    row: np.ndarray
+    """(12,) one agent's state as a row (for the row-layout disturbance functions)."""
+    wind: np.ndarray
+    """(3,) scratch: the wind at one agent."""
+    acc_row: np.ndarray
+    """(6,) scratch: one agent's accelerations."""
+
+
+@jit
+def lane_work(params):
+    """The :class:`LaneWork` of a run whose agents have the :data:`~quadswarm.vehicle.PLANT`
+    records ``params`` (N,)."""
+    n = params.shape[0]
+    body = np.empty((BODY_FIELDS, n))
+    for i in range(n):
+        c = body_constants(params[i])
+        for f in range(BODY_FIELDS):
+            body[f, i] = c[f]
+    return LaneWork(np.empty((12, n)), np.empty((12, n)), np.empty((4, 12, n)),
+                    np.empty((5, n)), np.empty((6, n)), body, np.empty(12), np.empty(3),
+                    np.empty(6))
+
+
+@jit_inline
+def to_lanes(x, xs):
+    """xs (12, N) = x (N, 12) transposed."""
+    for j in range(x.shape[1]):
+        for i in range(x.shape[0]):
+            xs[j, i] = x[i, j]
+
+
+@jit_inline
+def from_lanes(xs, x):
+    """x (N, 12) = xs (12, N) transposed."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            x[i, j] = xs[j, i]
+
+
+@jit
+def plant_lanes(xs, inputs, accel, body, out):
+    """Eq 11 for every lane: ``out`` (12, N) = d/dt of ``xs`` (12, N) with the held
+    ``inputs`` (5, N) (thrust [N], three torques [N m], residual rotor speed [rad/s]), the
+    external accelerations ``accel`` (6, N) and ``body`` (BODY_FIELDS, N).
+
+    The accelerations (:func:`quadswarm.vehicle.rigid_body_accelerations`) are one loop that
+    LLVM vectorizes; the kinematic rows (ξ̇ = ν, η̇ = η̇) are copied in a second one (in the
+    same loop they double the stores that LLVM checks for overlap, and it stops vectorizing).
+    """
+    for i in range(xs.shape[1]):
+        sf, cf = sincos(xs[ATT, i])
+        st, ct = sincos(xs[ATT + 1, i])
+        sp, cp = sincos(xs[ATT + 2, i])
+        a = rigid_body_accelerations(
+            (sf, cf, st, ct, sp, cp), (xs[VEL, i], xs[VEL + 1, i], xs[VEL + 2, i]),
+            (xs[RATE, i], xs[RATE + 1, i], xs[RATE + 2, i]),
+            (inputs[0, i], inputs[1, i], inputs[2, i], inputs[3, i]), inputs[4, i],
+            (body[0, i], body[1, i], body[2, i], body[3, i], body[4, i], body[5, i], body[6, i],
+             body[7, i], body[8, i], body[9, i], body[10, i], body[11, i], body[12, i]),
+            (accel[0, i], accel[1, i], accel[2, i], accel[3, i], accel[4, i], accel[5, i]))
+        out[VEL, i], out[VEL + 1, i], out[VEL + 2, i] = a[0], a[1], a[2]
+        out[RATE, i], out[RATE + 1, i], out[RATE + 2, i] = a[3], a[4], a[5]
+    for j in range(3):
+        for i in range(xs.shape[1]):
+            out[POS + j, i] = xs[VEL + j, i]
+            out[ATT + j, i] = xs[RATE + j, i]
+
+
+@jit_inline
+def inputs_to_lanes(u, omega_r, out):
+    """The held inputs in lanes: ``out`` (5, N) = thrust and torques of ``u`` (N, 4), then the
+    residual rotor speeds ``omega_r`` (N,)."""
+    for i in range(u.shape[0]):
+        for c in range(4):
+            out[c, i] = u[i, c]
+        out[4, i] = omega_r[i]
+
+
+@jit_inline
+def swarm_derivative_lanes(t, xs, dist, shared, w, dx):
+    """:func:`quadswarm.simulator.swarm_derivative` in lanes: d/dt of ``xs`` (12, N) into
+    ``dx`` (12, N) at time ``t`` with the inputs ``w.inputs``; the disturbances agent by
+    agent, the plant in lanes."""
+    for i in range(xs.shape[1]):
+        for j in range(12):
+            w.row[j] = xs[j, i]
+        agent_disturbance(t, i, w.row, dist, shared, w.wind, w.acc_row)
+        for j in range(6):
+            w.accel[j, i] = w.acc_row[j]
+    plant_lanes(xs, w.inputs, w.accel, w.body, dx)

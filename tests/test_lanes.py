@@ -1,0 +1,117 @@
+"""The lane layout of the plant (quadswarm.lanes) against the row layout it replaces."""
+
+from __future__ import annotations
+
+import re
+
+import numba
+import numpy as np
+import pytest
+
+import quadswarm as qs
+from quadswarm import lanes
+from quadswarm.vehicle import ATT, RATE, VEL, QuadParams, plant_derivative
+
+
+@numba.njit(error_model="numpy")
+def _rows(x, u, omega_r, accel, params, out):
+    for i in range(x.shape[0]):
+        plant_derivative(x[i], u[i], omega_r[i], accel[:, i], params[i], out[i])
+
+
+def _agents(n, rng):
+    """n agents with different parameters, both friction forms, random states and inputs."""
+    base = QuadParams.dji_f450()
+    params = np.stack([
+        base.with_overrides(mass_kg=base.mass_kg * rng.uniform(0.7, 1.3)).plant_record(
+            friction_odd=bool(i % 2)) for i in range(n)])
+    x = rng.normal(size=(n, 12)) * np.r_[[1.0] * 6, [0.5] * 3, [3.0] * 3]
+    u = np.column_stack([rng.uniform(5, 40, n), rng.normal(size=(n, 3))])
+    return params, x, u, rng.normal(size=n) * 300.0, rng.normal(size=(6, n))
+
+
+def _lanes(params, x, u, omega_r, accel):
+    w = lanes.lane_work(params)
+    inputs = np.vstack([u.T, omega_r])
+    out = np.empty((12, x.shape[0]))
+    lanes.plant_lanes(np.ascontiguousarray(x.T), inputs, accel, w.body, out)
+    return out.T
+
+
+def test_plant_lanes_equals_the_row_layout_agent_by_agent():
+    rng = np.random.default_rng(7)
+    params, x, u, omega_r, accel = _agents(37, rng)  # not a multiple of any vector width
+    rows = np.empty_like(x)
+    _rows(x, u, omega_r, accel, params, rows)
+    got = _lanes(params, x, u, omega_r, accel)
+    # the same operations in the same order; only sin and cos round differently (<= 2 ulp)
+    np.testing.assert_allclose(got, rows, rtol=1e-14, atol=1e-12)
+    assert not np.array_equal(params["friction_odd"], np.zeros(37, bool))
+
+
+def test_hover_is_an_equilibrium_in_lanes():
+    params = np.stack([QuadParams.dji_f450().plant_record()] * 5)
+    x = np.zeros((5, 12))
+    x[:, 2] = np.arange(5.0)  # at any height
+    m, g = params["mass_kg"], params["gravity_mps2"]
+    u = np.column_stack([m * g, np.zeros((5, 3))])
+    out = _lanes(params, x, u, np.zeros(5), np.zeros((6, 5)))
+    np.testing.assert_allclose(out, 0.0, atol=4e-15)  # (m g) / m - g rounds
+    # and free fall without thrust: z'' = -g exactly, nothing else moves
+    out = _lanes(params, x, np.zeros((5, 4)), np.zeros(5), np.zeros((6, 5)))
+    np.testing.assert_array_equal(out[:, VEL + 2], -g)
+    assert np.all(np.delete(out, VEL + 2, axis=1) == 0.0)
+
+
+@pytest.mark.parametrize("preset", ["paper-s1", "paper-s2"])
+def test_lanes_and_rows_fly_the_same_whole_run(preset):
+    scenario = qs.load_scenario(preset)
+    rows = qs.run(scenario)
+    lane = qs.run(scenario.with_changes(state_layout="lanes"))
+    assert rows.status == lane.status == "ok"
+    for name, tol in (("position", 1e-9), ("attitude", 1e-9), ("thrust", 1e-6)):
+        a, b = rows.dataset[name].values, lane.dataset[name].values
+        np.testing.assert_allclose(b, a, rtol=0, atol=tol, err_msg=name)
+
+
+def test_the_layout_is_validated():
+    with pytest.raises(ValueError, match="state_layout"):
+        qs.load_scenario("paper-s1").with_changes(state_layout="columns")
+
+
+PACKED = re.compile(r"\bv(?:mul|add|sub|fmadd\w*|div|blendv|cmp\w*)pd\s+.*%[yz]mm")
+
+
+def _host_has_avx2() -> bool:
+    import llvmlite.binding as llvm
+    return bool(llvm.get_host_cpu_features().get("avx2", False))
+
+
+@pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
+def test_the_plant_loop_over_lanes_is_vectorized():
+    fresh = numba.njit(error_model="numpy")(lanes.plant_lanes.py_func)  # cached code has no IR
+    params, x, u, omega_r, accel = _agents(16, np.random.default_rng(0))
+    w = lanes.lane_work(params)
+    fresh(np.ascontiguousarray(x.T), np.vstack([u.T, omega_r]), accel, w.body,
+          np.empty((12, 16)))
+    signature = fresh.signatures[0]
+    assert re.search(r"<(4|8) x double>", fresh.inspect_llvm(signature))
+    asm = fresh.inspect_asm(signature)
+    assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 50
+    calls = set(re.findall(r"\bcall\w*\s+\*?(\S+)", asm))
+    assert not {c for c in calls if re.search(r"sin|cos", c)}, "libm in the lane loop"
+
+
+def test_transposes_are_inverse():
+    x = np.arange(36.0).reshape(3, 12)
+    xs, back = np.empty((12, 3)), np.empty((3, 12))
+    _transpose(x, xs, back)
+    np.testing.assert_array_equal(xs, x.T)
+    np.testing.assert_array_equal(back, x)
+    assert ATT == 6 and RATE == 9  # the lane rows follow the state's order
+
+
+@numba.njit
+def _transpose(x, xs, back):
+    lanes.to_lanes(x, xs)
+    lanes.from_lanes(xs, back)
