@@ -34,11 +34,11 @@ Vectorizing
     default budgets for such checks (8 pointer pairs, 16 stride assumptions) are too small
     for a loop that reads and writes many rows of state (:func:`quadswarm.lanes.plant_lanes`:
     "too many memory checks needed") or reads arrays inside records
-    (:func:`quadswarm.smc.sig_batch`: "too many SCEV assumptions"), and it does not vectorize
-    a loop that runs fewer than 16 times (a batch of 12 sig terms). :data:`VECTORIZER_OPTIONS`
-    raise these limits for the process when the package is imported. They change only
-    whether LLVM may vectorize (behind the checks, with the scalar loop where they fail), not
-    what any loop computes; they are part of the cache key.
+    (:func:`quadswarm.smc.sig_batch`: "too many SCEV assumptions"). :data:`VECTORIZER_OPTIONS`
+    raise these limits for the process when the package is imported (LLVM also skips loops of
+    fewer than 16 iterations; the sig batches are padded to 16 rather than lowering that).
+    They change only whether LLVM may vectorize (behind the checks, with the scalar loop
+    where they fail), not what any loop computes; they are part of the cache key.
 
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
@@ -86,8 +86,7 @@ LIBM = _libm_switch()
 
 VECTORIZER_OPTIONS = ("-runtime-memory-check-threshold=1024",
                       "-vectorize-memory-check-threshold=1024",
-                      "-vectorize-scev-check-threshold=1024",
-                      "-vectorizer-min-trip-count=4")
+                      "-vectorize-scev-check-threshold=1024")
 """LLVM options set at import (see *Vectorizing* above)."""
 for _option in VECTORIZER_OPTIONS:
     llvmlite.binding.set_option("quadswarm", _option)

@@ -342,39 +342,52 @@ def stage_time(step, dt, row):
     return (step + 1) * dt
 
 
+@jit_inline
+def rk4_stage_state(x, c, k, out):
+    """out = x + c k: the state at which the next RK4 stage is evaluated (any layout)."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            out[i, j] = x[i, j] + c * k[i, j]
+
+
+@jit_inline
+def rk4_update(x, h, k):
+    """x += h (k1 + 2 k2 + 2 k3 + k4): the classical RK4 step from its four stages."""
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            x[i, j] += h * (k[0, i, j] + 2.0 * k[1, i, j] + 2.0 * k[2, i, j] + k[3, i, j])
+
+
 @jit
-def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw):
+def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. With
-    ``plant.lanes`` the stages run in the lane layout of :mod:`quadswarm.lanes` (scratch
-    ``lw``), the same sums over the transposed state."""
-    lanes = plant.lanes
-    y, ky, yt = x, k, xt
-    if lanes:
-        to_lanes(x, lw.x)
-        inputs_to_lanes(s.u, s.omega_r, lw.inputs)
-        y, ky, yt = lw.x, lw.k, lw.xt
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
-        src = y if stage == 0 else yt
-        if lanes:
-            swarm_derivative_lanes(ts, src, dist, shared[row], lw, ky[stage])
-        else:
-            swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch,
-                             ky[stage])
+        src = x if stage == 0 else xt
+        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, k[stage])
         if stage < 3:
-            c = dt if stage == 2 else 0.5 * dt
-            for i in range(y.shape[0]):
-                for j in range(y.shape[1]):
-                    yt[i, j] = y[i, j] + c * ky[stage, i, j]
-    h = dt / 6.0
-    for i in range(y.shape[0]):
-        for j in range(y.shape[1]):
-            y[i, j] += h * (ky[0, i, j] + 2.0 * ky[1, i, j] + 2.0 * ky[2, i, j] + ky[3, i, j])
-    if lanes:
-        from_lanes(lw.x, x)
+            rk4_stage_state(x, dt if stage == 2 else 0.5 * dt, k[stage], xt)
+    rk4_update(x, dt / 6.0, k)
+
+
+@jit
+def rk4_step_lanes(step, dt, x, s, dist, shared, w):
+    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (scratch ``w``): the same
+    stages and sums on the transposed state, the plant's derivative vectorized over agents."""
+    to_lanes(x, w.x)
+    inputs_to_lanes(s.u, s.omega_r, w.inputs)
+    for stage in range(4):
+        row = (stage + 1) // 2
+        ts = stage_time(step, dt, row)
+        src = w.x if stage == 0 else w.xt
+        swarm_derivative_lanes(ts, src, dist, shared[row], w, w.k[stage])
+        if stage < 3:
+            rk4_stage_state(w.x, dt if stage == 2 else 0.5 * dt, w.k[stage], w.xt)
+    rk4_update(w.x, dt / 6.0, w.k)
+    from_lanes(w.x, x)
 
 
 @jit_inline
@@ -553,7 +566,10 @@ def run_loop(tag, inputs, live, records, b, stop):
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
+        if plant.lanes:
+            rk4_step_lanes(step, dt, x, s, dist, shared, lw)
+        else:
+            rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)

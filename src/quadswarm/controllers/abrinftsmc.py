@@ -144,7 +144,7 @@ PARAMS = (
     ("lam_eta", float), ("k1_eta", 3), ("k2_eta", 3), ("gamma1_eta", 3), ("gamma2_eta", 3),
     ("eps_eta", float), ("leak", float), ("filtered", bool), ("atan2", bool),
     ("anti_windup", bool),
-    ("batch_lam", (2, 12)), ("batch_eps", (2, 12)),  # the sig terms' λ, ε (outer, inner)
+    ("batch_lam", (2, 16)), ("batch_eps", (2, 16)),  # the sig terms' λ, ε (outer, inner)
 )
 """Params record: the common fields, the gains of both loops (per axis/angle), λ, the ε of the
 smooth sig (0: literal), the leakage and the open choices as booleans."""
@@ -157,11 +157,11 @@ RECORDED = record_entries(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANG
                           ("q2", "k2", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
 WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3), ("s_pow", 3),
-        ("terms", 12), ("sigs", 12), ("inner", (4, 3)))
+        ("terms", 16), ("sigs", 16), ("inner", (4, 3)))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
 then the two outer surface integrands α e + β sig(e) (eq 26), s and |s|^(λ+1), the batch of
-sig terms and its values (:func:`sig_terms`), and the inner loop's e2, σ, s and η̈_d − k_η ė1
-per angle."""
+sig terms and its values (:func:`sig_terms`, 16 entries), and the inner loop's e2, σ, s and
+η̈_d − k_η ė1 per angle."""
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
@@ -186,10 +186,11 @@ def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
 
 
 def sig_terms(lam: float, eps: float) -> tuple[list[float], list[float]]:
-    """λ and ε of one loop's twelve batched terms (:func:`quadswarm.smc.sig_batch`): for each
-    axis sig^λ(e2), sig^λ(σ), sig^λ(s) of eqs 26/29 (or 36-39) in entries 0-8 (axis-major
-    within each kind: e2 of x, y, z, then σ, then s) and |s|^(λ+1) of eq 40 in 9-11."""
-    return [lam] * 9 + [lam + 1.0] * 3, [eps] * 9 + [0.0] * 3
+    """λ and ε of one loop's batch of terms (:func:`quadswarm.smc.sig_batch`): for each axis
+    sig^λ(e2), sig^λ(σ), sig^λ(s) of eqs 26/29 (or 36-39) in entries 0-8 (e2 of x, y, z, then
+    σ, then s), |s|^(λ+1) of eq 40 in 9-11, and four zeros that pad the batch to 16 (LLVM does
+    not vectorize a loop of fewer than 16 iterations)."""
+    return [lam] * 9 + [lam + 1.0] * 3 + [1.0] * 4, [eps] * 9 + [0.0] * 7
 
 
 @jit_inline
@@ -212,6 +213,8 @@ def surface_terms(e2, sg, s, lams, epss, terms, sigs):
     and s (3) and evaluate its sig terms at once."""
     for a in range(3):
         terms[a], terms[3 + a], terms[6 + a], terms[9 + a] = e2[a], sg[a], s[a], abs(s[a])
+    for j in range(12, 16):
+        terms[j] = 0.0
     sig_batch(terms, lams, epss, sigs)
 
 
