@@ -9,10 +9,9 @@ Variants, each in its own child process (the ``QUADSWARM_LIBM`` switch is read a
 the children in turn, round after round, best of the rounds:
 
 * ``baseline``: the scalar kernel of a git revision (``--baseline``), as it was;
-* ``rows, libm``: this tree with ``QUADSWARM_LIBM=1``: ABRINFTSMC's sig terms in their
-  batches but each a libm call, the plant in agent rows (the baseline's numbers, bit for bit);
-* ``rows``: this tree as installed: the sig batches vectorized (``quadswarm.elementary``);
-* ``lanes``: the same with ``state_layout: lanes`` (the plant's RK4 stages in lanes).
+* ``rows``: this tree as installed, the plant in agent rows (the default);
+* ``lanes``: the same with ``state_layout: lanes`` (the plant's RK4 stages in lanes, with
+  ``quadswarm.elementary``'s sin and cos).
 
 Each child times paper-s1 (3 agents, 100 s at 1 ms; loop wall time, best of ``--repeats``),
 ``grid-1000`` (1000 agents) for a few seconds, and a batch of paper-s2 runs with +-30 % mass
@@ -93,7 +92,6 @@ def main() -> None:
         if a.baseline:
             src = extract(a.baseline, Path(tmp) / "baseline")
             variants[f"baseline {a.baseline}"] = {"libm": "0", "src": str(src), "layout": "rows"}
-        variants["rows, libm"] = {"libm": "1", "layout": "rows"}
         variants["rows"] = {"libm": "0", "layout": "rows"}
         variants["lanes"] = {"libm": "0", "layout": "lanes"}
         best: dict[str, dict] = {v: {} for v in variants}

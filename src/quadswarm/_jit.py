@@ -30,15 +30,12 @@ Trust
 
 Vectorizing
     LLVM vectorizes a loop over lanes only if it can check at run time that the arrays it
-    writes do not overlap the ones it reads and that their strides are what it assumed; its
-    default budgets for such checks (8 pointer pairs, 16 stride assumptions) are too small
-    for a loop that reads and writes many rows of state (:func:`quadswarm.lanes.plant_lanes`:
-    "too many memory checks needed") or reads arrays inside records
-    (:func:`quadswarm.smc.sig_batch`: "too many SCEV assumptions"). :data:`VECTORIZER_OPTIONS`
-    raise these limits for the process when the package is imported (LLVM also skips loops of
-    fewer than 16 iterations; the sig batches are padded to 16 rather than lowering that).
-    They change only whether LLVM may vectorize (behind the checks, with the scalar loop
-    where they fail), not what any loop computes; they are part of the cache key.
+    writes do not overlap the ones it reads; its default budget for such checks (8 pointer
+    pairs) is too small for a loop that reads and writes many rows of state
+    (:func:`quadswarm.lanes.plant_lanes`: "too many memory checks needed").
+    :data:`VECTORIZER_OPTIONS` raise it for the process when the package is imported. They
+    change only whether LLVM may vectorize (behind the checks, with the scalar loop where they
+    fail), not what any loop computes; they are part of the cache key.
 
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
@@ -85,8 +82,7 @@ LIBM = _libm_switch()
 """Whether the elementary functions call libm; part of the cache key (see below)."""
 
 VECTORIZER_OPTIONS = ("-runtime-memory-check-threshold=1024",
-                      "-vectorize-memory-check-threshold=1024",
-                      "-vectorize-scev-check-threshold=1024")
+                      "-vectorize-memory-check-threshold=1024")
 """LLVM options set at import (see *Vectorizing* above)."""
 for _option in VECTORIZER_OPTIONS:
     llvmlite.binding.set_option("quadswarm", _option)

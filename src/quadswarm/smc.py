@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import math
 
-from . import elementary
 from ._jit import jit_inline
 
-__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_of", "power_rate", "power_rate_of",
-           "reaching_law", "reaching_law_of", "saturation", "sig", "sig_batch"]
+__all__ = ["adaptive_gain_rates", "power_rate", "reaching_law", "saturation", "sig"]
 
 
 @jit_inline
@@ -31,48 +29,15 @@ def sig(x: float, lam: float, eps: float) -> float:
 
 
 @jit_inline
-def sig_batch(values, lams, epss, out):
-    """``out[j] = sig^λ_j(values[j])`` with ε_j (1-D arrays of one length): the sig terms of
-    one agent gathered into one loop. The loop calls :func:`quadswarm.elementary.sig`, which
-    LLVM vectorizes (four or eight terms per instruction), where :func:`sig` calls libm one
-    term at a time; the two agree within a few units in the last place (a power with
-    exponent λ + 1 is ``sig(|x|, λ + 1, 0)``)."""
-    for j in range(values.shape[0]):
-        out[j] = elementary.sig(values[j], lams[j], epss[j])
-
-
-@jit_inline
-def power_rate_of(x: float, sig_x: float, alpha: float, beta: float) -> float:
-    """α x + β sig^λ(x) with sig^λ(x) given (eqs 26, 38)."""
-    return alpha * x + beta * sig_x
-
-
-@jit_inline
 def power_rate(x: float, alpha: float, beta: float, lam: float, eps: float) -> float:
     """α x + β sig^λ(x): the integrand of the recursive surfaces (eqs 26, 38)."""
-    return power_rate_of(x, sig(x, lam, eps), alpha, beta)
-
-
-@jit_inline
-def reaching_law_of(s: float, sig_s: float, k1: float, k2: float) -> float:
-    """−k1 s − k2 sig^λ(s) with sig^λ(s) given (eqs 29, 36, 39)."""
-    return -(k1 * s + k2 * sig_s)
+    return alpha * x + beta * sig(x, lam, eps)
 
 
 @jit_inline
 def reaching_law(s: float, k1: float, k2: float, lam: float, eps: float) -> float:
     """Power-rate reaching term −k1 s − k2 sig^λ(s) (eqs 29, 36, 39)."""
-    return reaching_law_of(s, sig(s, lam, eps), k1, k2)
-
-
-@jit_inline
-def adaptive_gain_rates_of(s: float, s_pow: float, gamma1: float, gamma2: float, leak: float,
-                           k1: float, k2: float, k1_ref: float, k2_ref: float):
-    """:func:`adaptive_gain_rates` with |s|^(λ+1) given as ``s_pow`` (eq 40)."""
-    a = abs(s)
-    dk1 = gamma1 * a * a - leak * (k1 - k1_ref)
-    dk2 = gamma2 * s_pow - leak * (k2 - k2_ref)
-    return dk1, dk2
+    return -(k1 * s + k2 * sig(s, lam, eps))
 
 
 @jit_inline
@@ -83,8 +48,10 @@ def adaptive_gain_rates(s: float, gamma1: float, gamma2: float, lam: float, leak
     ``leak > 0`` adds an optional σ-modification −leak (k̂ − k̂_ref) (not in the paper: with
     law 40 alone the gains only grow).
     """
-    return adaptive_gain_rates_of(s, abs(s) ** (lam + 1.0), gamma1, gamma2, leak, k1, k2,
-                                  k1_ref, k2_ref)
+    a = abs(s)
+    dk1 = gamma1 * a * a - leak * (k1 - k1_ref)
+    dk2 = gamma2 * a ** (lam + 1.0) - leak * (k2 - k2_ref)
+    return dk1, dk2
 
 
 @jit_inline

@@ -39,7 +39,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import jit, jit_inline
-from ..smc import adaptive_gain_rates_of, power_rate_of, reaching_law_of, sig_batch
+from ..smc import adaptive_gain_rates, power_rate, reaching_law
 from ..vehicle import ATT, RATE, VEL
 from .base import Controller
 from .common import (
@@ -144,7 +144,6 @@ PARAMS = (
     ("lam_eta", float), ("k1_eta", 3), ("k2_eta", 3), ("gamma1_eta", 3), ("gamma2_eta", 3),
     ("eps_eta", float), ("leak", float), ("filtered", bool), ("atan2", bool),
     ("anti_windup", bool),
-    ("batch_lam", (2, 16)), ("batch_eps", (2, 16)),  # the sig terms' λ, ε (outer, inner)
 )
 """Params record: the common fields, the gains of both loops (per axis/angle), λ, the ε of the
 smooth sig (0: literal), the leakage and the open choices as booleans."""
@@ -156,12 +155,9 @@ STATE = (
 RECORDED = record_entries(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANGLES),
                           ("q2", "k2", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
-WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3), ("s_pow", 3),
-        ("terms", 16), ("sigs", 16), ("inner", (4, 3)))
+WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
-then the two outer surface integrands α e + β sig(e) (eq 26), s and |s|^(λ+1), the batch of
-sig terms and its values (:func:`sig_terms`, 16 entries), and the inner loop's e2, σ, s and
-η̈_d − k_η ė1 per angle."""
+then the two outer surface integrands α e + β sig(e) (eq 26) and s."""
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
@@ -176,80 +172,50 @@ def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
         eps_eta=o.sig_epsilon_attitude if smooth else 0.0, leak=o.leakage,
         filtered=o.attitude_reference_derivatives == "filter", atan2=o.pitch_form == "atan2",
     )
-    params.update(batch_lam=[sig_terms(o.lam, params["eps"])[0],
-                             sig_terms(o.lam_eta, params["eps_eta"])[0]],
-                  batch_eps=[sig_terms(o.lam, params["eps"])[1],
-                             sig_terms(o.lam_eta, params["eps_eta"])[1]])
     state = filter_at(x0) if o.attitude_filter_init == "measured" else {}
     state.update(k1=o.k1, k2=o.k2, q1=o.k1_eta, q2=o.k2_eta)
     return params, state
 
 
-def sig_terms(lam: float, eps: float) -> tuple[list[float], list[float]]:
-    """λ and ε of one loop's batch of terms (:func:`quadswarm.smc.sig_batch`): for each axis
-    sig^λ(e2), sig^λ(σ), sig^λ(s) of eqs 26/29 (or 36-39) in entries 0-8 (e2 of x, y, z, then
-    σ, then s), |s|^(λ+1) of eq 40 in 9-11, and four zeros that pad the batch to 16 (LLVM does
-    not vectorize a loop of fewer than 16 iterations)."""
-    return [lam] * 9 + [lam + 1.0] * 3 + [1.0] * 4, [eps] * 9 + [0.0] * 7
-
-
 @jit_inline
-def advance_surface(a, int1, int2, k1, k2, r1, r2, s, s_pow, gamma1, gamma2, leak, k1_ref,
+def advance_surface(a, int1, int2, k1, k2, r1, r2, s, gamma1, gamma2, lam, leak, k1_ref,
                     k2_ref, period):
     """Advance the two surface integrals (eq 26/38) and the adaptive gains (eq 40) of one axis
     ``a`` over one period (forward Euler); ``int1``, ``int2``, ``k1``, ``k2`` are the agent's
-    state fields (per axis), ``s_pow`` = |s|^(λ+1)."""
+    state fields (per axis)."""
     int1[a] += period * r1
     int2[a] += period * r2
-    dk1, dk2 = adaptive_gain_rates_of(s, s_pow, gamma1, gamma2, leak, k1[a], k2[a], k1_ref,
-                                      k2_ref)
+    dk1, dk2 = adaptive_gain_rates(s, gamma1, gamma2, lam, leak, k1[a], k2[a], k1_ref, k2_ref)
     k1[a] += period * dk1
     k2[a] += period * dk2
-
-
-@jit_inline
-def surface_terms(e2, sg, s, lams, epss, terms, sigs):
-    """Fill the batch of one axis triple (:func:`sig_terms`) from the errors e2 (3), σ (3)
-    and s (3) and evaluate its sig terms at once."""
-    for a in range(3):
-        terms[a], terms[3 + a], terms[6 + a], terms[9 + a] = e2[a], sg[a], s[a], abs(s[a])
-    for j in range(12, 16):
-        terms[j] = 0.0
-    sig_batch(terms, lams, epss, sigs)
 
 
 @jit
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
-    and advances the controller state ``cs`` by ``period`` seconds.
-
-    Each agent's sig terms (nine of the surfaces and reaching laws and the three powers of the
-    adaptive laws, per loop) are evaluated together by :func:`surface_terms`."""
+    and advances the controller state ``cs`` by ``period`` seconds."""
     x = sensed
+    lam, eps, lam_e, eps_e = p.lam, p.eps, p.lam_eta, p.eps_eta
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
     formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(x.shape[0]):
         c, wi = cs[i], work[i]
         d = wi.deg
-        e2, sg = wi.rate1, wi.rate2  # scratch until they receive the rates
         for a in range(3):
-            e2[a] = x[i, VEL + a] - (wi.nu_ref[a] - p.k_xi[a] * wi.e1[a]) / d
-            sg[a] = e2[a] + c.i1[a]
-            wi.s[a] = sg[a] + c.i2[a]
-        surface_terms(e2, sg, wi.s, p.batch_lam[0], p.batch_eps[0], wi.terms, wi.sigs)
-        for a in range(3):
-            r1 = power_rate_of(wi.terms[a], wi.sigs[a], p.alpha1[a], p.beta1[a])
-            r2 = power_rate_of(wi.terms[3 + a], wi.sigs[3 + a], p.alpha2[a], p.beta2[a])
-            s = wi.s[a]
-            wi.rate1[a], wi.rate2[a], wi.s_pow[a] = r1, r2, wi.sigs[9 + a]
-            wi.own[a] = ((wi.lead_acc[a] - p.k_xi[a] * wi.de1[a]) / d
-                         - r1 - r2 + reaching_law_of(s, wi.sigs[6 + a], c.k1[a], c.k2[a]))
+            kxi = p.k_xi[a]
+            e2 = x[i, VEL + a] - (wi.nu_ref[a] - kxi * wi.e1[a]) / d
+            sg = e2 + c.i1[a]
+            s = sg + c.i2[a]
+            r1 = power_rate(e2, p.alpha1[a], p.beta1[a], lam, eps)
+            r2 = power_rate(sg, p.alpha2[a], p.beta2[a], lam, eps)
+            wi.rate1[a], wi.rate2[a], wi.s[a] = r1, r2, s
+            wi.own[a] = ((wi.lead_acc[a] - kxi * wi.de1[a]) / d
+                         - r1 - r2 + reaching_law(s, c.k1[a], c.k2[a], lam, eps))
     neighbour_accelerations(network, p, cs, work)
     for i in range(x.shape[0]):
         c, wi = cs[i], work[i]
         limited = thrust_command(i, nominal, p, p.atan2, cs, cmd)
         # inner loop (eqs 34-38) with the nominal coupling f_η of eq 16
-        e2e, sge, se, dde = wi.inner[0], wi.inner[1], wi.inner[2], wi.inner[3]
         for a in range(3):
             if p.filtered:
                 ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
@@ -258,29 +224,26 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             keta = p.k_eta[a]
             e1e = x[i, ATT + a] - ref
             de1e = x[i, RATE + a] - dref
-            e2e[a] = de1e + keta * e1e
-            sge[a] = e2e[a] + c.j1[a]
-            se[a] = sge[a] + c.j2[a]
-            dde[a] = ddref - keta * de1e
-        surface_terms(e2e, sge, se, p.batch_lam[1], p.batch_eps[1], wi.terms, wi.sigs)
-        for a in range(3):
-            r1 = power_rate_of(e2e[a], wi.sigs[a], p.alpha1_eta[a], p.beta1_eta[a])
-            r2 = power_rate_of(sge[a], wi.sigs[3 + a], p.alpha2_eta[a], p.beta2_eta[a])
-            ctrl = (dde[a] - r1 - r2 - agent_coupling(i, a, x, nominal)
-                    + reaching_law_of(se[a], wi.sigs[6 + a], c.q1[a], c.q2[a]))
+            e2e = de1e + keta * e1e
+            sge = e2e + c.j1[a]
+            se = sge + c.j2[a]
+            r1 = power_rate(e2e, p.alpha1_eta[a], p.beta1_eta[a], lam_e, eps_e)
+            r2 = power_rate(sge, p.alpha2_eta[a], p.beta2_eta[a], lam_e, eps_e)
+            ctrl = (ddref - keta * de1e - r1 - r2 - agent_coupling(i, a, x, nominal)
+                    + reaching_law(se, c.q1[a], c.q2[a], lam_e, eps_e))
             clipped = torque_command(i, a, ctrl, nominal, p, cmd)
             # advance the inner-loop states over the control period
             if not (p.anti_windup and clipped):
-                advance_surface(a, c.j1, c.j2, c.q1, c.q2, r1, r2, se[a], wi.sigs[9 + a],
-                                p.gamma1_eta[a], p.gamma2_eta[a], p.leak, p.k1_eta[a],
-                                p.k2_eta[a], period)
+                advance_surface(a, c.j1, c.j2, c.q1, c.q2, r1, r2, se, p.gamma1_eta[a],
+                                p.gamma2_eta[a], lam_e, p.leak, p.k1_eta[a], p.k2_eta[a],
+                                period)
             advance_filter(i, a, p, cs, cmd.att)
         # advance the outer-loop states
         if not (p.anti_windup and limited):
             for a in range(3):
                 advance_surface(a, c.i1, c.i2, c.k1, c.k2, wi.rate1[a], wi.rate2[a], wi.s[a],
-                                wi.s_pow[a], p.gamma1[a], p.gamma2[a], p.leak, p.k1[a],
-                                p.k2[a], period)
+                                p.gamma1[a], p.gamma2[a], lam, p.leak, p.k1[a], p.k2[a],
+                                period)
 
 
 CONTROLLER = Controller(
