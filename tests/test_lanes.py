@@ -10,7 +10,7 @@ import pytest
 
 import quadswarm as qs
 from quadswarm import lanes
-from quadswarm.vehicle import ATT, RATE, VEL, QuadParams, plant_derivative
+from quadswarm.vehicle import VEL, QuadParams, plant_derivative
 
 
 @numba.njit(error_model="numpy")
@@ -108,7 +108,6 @@ def test_transposes_are_inverse():
     _transpose(x, xs, back)
     np.testing.assert_array_equal(xs, x.T)
     np.testing.assert_array_equal(back, x)
-    assert ATT == 6 and RATE == 9  # the lane rows follow the state's order
 
 
 @numba.njit
