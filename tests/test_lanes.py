@@ -32,7 +32,7 @@ def _agents(n, rng):
 
 def _lanes(params, x, u, omega_r, accel):
     w = lanes.lane_work(params)
-    inputs = np.vstack([u.T, omega_r])
+    inputs = np.ascontiguousarray(np.vstack([u.T, omega_r]))  # C order, as in the loop
     out = np.empty((12, x.shape[0]))
     lanes.plant_lanes(np.ascontiguousarray(x.T), inputs, accel, w.body, out)
     return out.T
@@ -92,7 +92,7 @@ def test_the_plant_loop_over_lanes_is_vectorized():
     fresh = numba.njit(error_model="numpy")(lanes.plant_lanes.py_func)  # cached code has no IR
     params, x, u, omega_r, accel = _agents(16, np.random.default_rng(0))
     w = lanes.lane_work(params)
-    fresh(np.ascontiguousarray(x.T), np.vstack([u.T, omega_r]), accel, w.body,
+    fresh(np.ascontiguousarray(x.T), np.ascontiguousarray(np.vstack([u.T, omega_r])), accel, w.body,
           np.empty((12, 16)))
     signature = fresh.signatures[0]
     assert re.search(r"<(4|8) x double>", fresh.inspect_llvm(signature))
