@@ -95,11 +95,12 @@ def main() -> None:
         variants["rows"] = {"libm": "0", "layout": "rows"}
         variants["lanes"] = {"libm": "0", "layout": "lanes"}
         best: dict[str, dict] = {v: {} for v in variants}
+        for number, v in enumerate(variants.values()):
+            v["positions"] = str(Path(tmp) / f"positions-{number}.npz")
         for rnd in range(a.rounds):
             for name, v in variants.items():
-                pos = str(Path(tmp) / f"{len(best[name])}-{name[:5]}.npz") if rnd == 0 else ""
+                pos = v["positions"] if rnd == 0 else ""  # written once, in the first round
                 got = child(v, {**sizes, "layout": v["layout"], "positions": pos})
-                v.setdefault("positions", pos)
                 for key, value in got.items():
                     old = best[name].get(key)
                     best[name][key] = value if old is None else min(old, value)
