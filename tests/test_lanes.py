@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import quadswarm as qs
-from quadswarm import lanes
+from quadswarm import lanes, simulator
 from quadswarm.vehicle import VEL, QuadParams, plant_derivative
 
 
@@ -114,3 +114,24 @@ def test_transposes_are_inverse():
 def _transpose(x, xs, back):
     lanes.to_lanes(x, xs)
     lanes.from_lanes(xs, back)
+
+
+@numba.njit
+def _work_of(layout, params):
+    return simulator.step_work(layout, params)
+
+
+def test_the_loop_is_specialized_for_its_layout_when_it_compiles():
+    # the layout is a type: a loop in rows gets the row scratch (and the row step) only
+    params = _agents(3, np.random.default_rng(1))[0]
+    assert isinstance(_work_of(lanes.Rows(), params), simulator.RowWork)
+    assert isinstance(_work_of(lanes.Lanes(), params), lanes.LaneWork)
+    assert simulator.step_work(lanes.Rows(), params).k.shape == (4, 3, 12)
+    assert simulator.step_work(lanes.Lanes(), params).k.shape == (4, 12, 3)
+
+
+def test_a_batch_does_not_mix_layouts():
+    sc = qs.load_scenario("paper-s1").with_changes(duration_s=1.0)
+    a, b = qs.build_setup(sc), qs.build_setup(sc.with_changes(state_layout="lanes"))
+    with pytest.raises(ValueError, match="plant.layout .Lanes vs Rows.*one scenario structure"):
+        qs.simulate_batch([a, b])

@@ -46,6 +46,7 @@ from .dotted import apply_changes
 from .errors import InputError, ScenarioWarning
 from .faults import AgentLosses, RotorFaults, no_agent_losses, no_rotor_faults
 from .ground import Ground, no_ground
+from .lanes import LAYOUTS
 from .resources import check_resources
 from .sensors import Sensors, perfect_sensors
 from .simulator import ControllerData, Inputs, Leader, Plant, Safety, SimulationSetup, Timing
@@ -719,7 +720,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
                   for p in true_params]),
         mixer, np.linalg.inv(mixer), float(nominal_params.rotor_speed_max_radps),
         bool(v.actuator_limits), no_rotor_faults(n), no_ground(),
-        sc.state_layout == "lanes")
+        LAYOUTS[sc.state_layout]())
     leader = build_leader(sc.leader)
     x0 = _initial_state(sc.initial, formation, leader, rng)
     gusts = _gusts(sc.disturbances.gusts, true_params)

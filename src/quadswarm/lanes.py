@@ -34,8 +34,20 @@ from .disturbances import agent_disturbance
 from .elementary import sincos
 from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
 
-__all__ = ["LaneWork", "from_lanes", "inputs_to_lanes", "lane_work", "plant_lanes",
+__all__ = ["LaneWork", "Lanes", "Rows", "from_lanes", "inputs_to_lanes", "lane_work", "plant_lanes",
            "swarm_derivative_lanes", "to_lanes"]
+
+
+class Rows(NamedTuple):
+    """The row layout: one agent's state a row of ``x`` (N, 12); the reference."""
+
+
+class Lanes(NamedTuple):
+    """The lane layout of this module: one state component a row, one agent a lane."""
+
+
+LAYOUTS = {"rows": Rows, "lanes": Lanes}
+"""The layout types by their name in a scenario (``state_layout``)."""
 
 
 class LaneWork(NamedTuple):

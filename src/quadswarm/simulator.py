@@ -72,7 +72,15 @@ from .faults import (
 )
 from .graph import Delivery, Formation, Links, broadcast, links_state
 from .ground import Ground, ground_contact
-from .lanes import from_lanes, inputs_to_lanes, lane_work, swarm_derivative_lanes, to_lanes
+from .lanes import (
+    Lanes,
+    Rows,
+    from_lanes,
+    inputs_to_lanes,
+    lane_work,
+    swarm_derivative_lanes,
+    to_lanes,
+)
 from .results import build_dataset, package_version
 from .sensors import Sensors, measure
 from .trajectory import SumOfSines, sum_of_sines
@@ -151,8 +159,9 @@ class Plant(NamedTuple):
     """Loss of effectiveness and stuck rotors (:mod:`quadswarm.faults`)."""
     ground: Ground
     """The ground plane and its contact (:mod:`quadswarm.ground`)."""
-    lanes: bool
-    """Integrate in the lane layout (:mod:`quadswarm.lanes`) instead of agent rows."""
+    layout: Rows | Lanes
+    """The state layout the RK4 step integrates in (:mod:`quadswarm.lanes`); a type the loop
+    is specialized for when it compiles."""
 
 
 class ControllerData(NamedTuple):
@@ -296,6 +305,12 @@ def stack(runs: Sequence[Any], path: str = "") -> Any:
             raise ValueError(f"batch run {b} differs from run 0 in {where}: a batch needs one "
                              "scenario structure (formation, controller, timing)")
         if isinstance(value, tuple):
+            for b, v in enumerate(values):
+                if type(v) is not type(value):
+                    raise ValueError(
+                        f"batch run {b} differs from run 0 in {where} ({type(v).__name__} vs "
+                        f"{type(value).__name__}): a batch needs one scenario structure "
+                        "(formation, controller, timing, state layout)")
             parts.append(stack(values, f"{where}."))
         else:
             arrays = [np.asarray(v) for v in values]
@@ -359,10 +374,11 @@ def rk4_update(x, h, k):
 
 
 @jit
-def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
+def rk4_step(step, dt, x, s, plant, dist, shared, work):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch."""
+    disturbances at the stage times; ``work`` is a :class:`RowWork`."""
+    k, xt, scratch = work.k, work.xt, work.scratch
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
@@ -374,8 +390,9 @@ def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch):
 
 
 @jit
-def rk4_step_lanes(step, dt, x, s, dist, shared, w):
-    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (scratch ``w``): the same
+def rk4_step_lanes(step, dt, x, s, plant, dist, shared, w):
+    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``w``: a
+    :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes): the same
     stages and sums on the transposed state, the plant's derivative vectorized over agents."""
     to_lanes(x, w.x)
     inputs_to_lanes(s.u, s.omega_r, w.inputs)
@@ -388,6 +405,53 @@ def rk4_step_lanes(step, dt, x, s, dist, shared, w):
             rk4_stage_state(w.x, dt if stage == 2 else 0.5 * dt, w.k[stage], w.xt)
     rk4_update(w.x, dt / 6.0, w.k)
     from_lanes(w.x, x)
+
+
+class RowWork(NamedTuple):
+    """Scratch of :func:`rk4_step` for one run of N agents."""
+
+    k: np.ndarray
+    """(4, N, 12) the stage derivatives."""
+    xt: np.ndarray
+    """(N, 12) an RK4 stage's state."""
+    scratch: np.ndarray
+    """(3, 6) one agent's accelerations and wind."""
+
+
+@jit
+def row_work(params):
+    """The :class:`RowWork` of a run whose agents have the plant records ``params`` (N,)."""
+    n = params.shape[0]
+    return RowWork(np.empty((4, n, 12)), np.empty((n, 12)), np.zeros((3, 6)))
+
+
+def step_work(layout, params):
+    """The RK4 scratch of a run in ``layout`` whose agents have the plant records ``params``
+    (N,): a :class:`RowWork` or a :class:`~quadswarm.lanes.LaneWork`."""
+    return (lane_work if isinstance(layout, Lanes) else row_work)(params)
+
+
+@overload(step_work)
+def _step_work_compiled(layout, params):
+    make = lane_work if layout.instance_class is Lanes else row_work
+    return lambda layout, params: make(params)
+
+
+def rk4_advance(layout, step, dt, x, s, plant, dist, shared, work):
+    """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (``work``: its
+    :func:`step_work`); compiled code holds only the one its layout type names."""
+    advance = rk4_step_lanes if isinstance(layout, Lanes) else rk4_step
+    advance(step, dt, x, s, plant, dist, shared, work)
+
+
+@overload(rk4_advance)
+def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, work):
+    advance = rk4_step_lanes if layout.instance_class is Lanes else rk4_step
+
+    def impl(layout, step, dt, x, s, plant, dist, shared, work):
+        advance(step, dt, x, s, plant, dist, shared, work)
+
+    return impl
 
 
 @jit_inline
@@ -498,11 +562,8 @@ def run_loop(tag, inputs, live, records, b, stop):
         return
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt = np.empty_like(x)
-    k = np.empty((4, n, 12))
-    lw = lane_work(plant.params)
+    work = step_work(plant.layout, plant.params)
     leader = np.zeros((3, 3))
-    scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
     shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
     before = np.zeros((n, 3))  # x, y, ψ at the start of a step (the ground's friction)
@@ -566,10 +627,7 @@ def run_loop(tag, inputs, live, records, b, stop):
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        if plant.lanes:
-            rk4_step_lanes(step, dt, x, s, dist, shared, lw)
-        else:
-            rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch)
+        rk4_advance(plant.layout, step, dt, x, s, plant, dist, shared, work)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
