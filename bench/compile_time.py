@@ -2,12 +2,13 @@
 
 Usage::
 
-    python bench/compile_time.py --baseline c8d6448 [--controllers abrinftsmc,pid]
+    python bench/compile_time.py --baseline c8d6448 [--controllers abrinftsmc,pid] [--rounds 2]
 
 For each tree and controller, a fresh process with an empty compile cache flies paper-s1 for
 10 ms (what the first ``quadswarm run`` of a fresh environment waits for, less the writing of
 results), then a second process with the cache filled does the same. A batch of two runs
-follows in the first process (the baseline compiled a second, parallel loop for it). Prints one
+follows in the first process (the baseline compiled a second, parallel loop for it). With
+``--rounds N`` the trees take turns N times (each round with fresh caches). Prints one
 Markdown table. The machine is shared: only ratios within one invocation mean much.
 """
 
@@ -59,17 +60,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", help="git revision to compare with (e.g. c8d6448)")
     ap.add_argument("--controllers", default="abrinftsmc,pid")
+    ap.add_argument("--rounds", type=int, default=1, help="turns of the trees (default 1)")
     args = ap.parse_args()
     controllers = args.controllers.split(",")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        trees = [(ROOT / "src", f"this tree ({describe()})")]
         if args.baseline:
-            base = extract(args.baseline, tmp / "baseline")
-            rows += measure(base, tmp / "b", f"baseline {args.baseline}", controllers)
-        rev = describe()
-        rows += measure(ROOT / "src", tmp / "c", f"this tree ({rev})", controllers)
+            trees.insert(0, (extract(args.baseline, tmp / "baseline"), f"baseline {args.baseline}"))
+        for r in range(args.rounds):
+            for k, (src, label) in enumerate(trees):
+                suffix = f", round {r + 1}" if args.rounds > 1 else ""
+                rows += measure(src, tmp / f"{r}-{k}", label + suffix, controllers)
     option = f" --baseline {args.baseline}" if args.baseline else ""
+    option += f" --rounds {args.rounds}" if args.rounds > 1 else ""
     print(f"`python bench/compile_time.py{option} --controllers {args.controllers}`, "
           f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}\n")
     print("| tree | controller | first process: import + first run [s] | then a first batch "
