@@ -118,16 +118,16 @@ def _transpose(x, xs, back):
 
 @numba.njit
 def _work_of(layout, params):
-    return simulator.step_work(layout, params)
+    return simulator.lane_work_of(layout, params)
 
 
 def test_the_loop_is_specialized_for_its_layout_when_it_compiles():
-    # the layout is a type: a loop in rows gets the row scratch (and the row step) only
+    # the layout is a type: compiled for rows, the loop has no lane scratch (nor lane step)
     params = _agents(3, np.random.default_rng(1))[0]
-    assert isinstance(_work_of(lanes.Rows(), params), simulator.RowWork)
+    assert _work_of(lanes.Rows(), params) is None
     assert isinstance(_work_of(lanes.Lanes(), params), lanes.LaneWork)
-    assert simulator.step_work(lanes.Rows(), params).k.shape == (4, 3, 12)
-    assert simulator.step_work(lanes.Lanes(), params).k.shape == (4, 12, 3)
+    assert simulator.lane_work_of(lanes.Rows(), params) is None
+    assert simulator.lane_work_of(lanes.Lanes(), params).k.shape == (4, 12, 3)
 
 
 def test_a_batch_does_not_mix_layouts():

@@ -254,3 +254,15 @@ def test_summary_and_keep_rules(tmp_path):
     assert cell0["settling_time_s.p95"] == np.inf
     # worst by RMSE among completed runs (not the diverged run 1), per controller, and run 0
     assert kept_runs(study, table) == [0, 4, 11]
+
+
+def test_runs_in_different_state_layouts_are_not_batched_together():
+    # the layout holds no array, only a type the loop compiles for: it must split the chunk
+    from quadswarm.config import build_setup, load_scenario
+    from quadswarm.sweep.runs import structure
+
+    scenario = load_scenario("paper-s1").with_changes(duration_s=1.0)
+    rows, again = build_setup(scenario), build_setup(scenario.with_changes(seed=9))
+    lanes = build_setup(scenario.with_changes(state_layout="lanes"))
+    assert structure(rows) == structure(again)
+    assert structure(rows) != structure(lanes)

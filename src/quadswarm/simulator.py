@@ -374,11 +374,11 @@ def rk4_update(x, h, k):
 
 
 @jit
-def rk4_step(step, dt, x, s, plant, dist, shared, work):
+def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``work`` is a :class:`RowWork`."""
-    k, xt, scratch = work.k, work.xt, work.scratch
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. ``lanes`` (None)
+    is not used: the signature is the one :func:`rk4_kernel` gives both layouts."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
@@ -390,10 +390,11 @@ def rk4_step(step, dt, x, s, plant, dist, shared, work):
 
 
 @jit
-def rk4_step_lanes(step, dt, x, s, plant, dist, shared, w):
+def rk4_step_lanes(step, dt, x, s, plant, dist, shared, k, xt, scratch, w):
     """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``w``: a
-    :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes): the same
-    stages and sums on the transposed state, the plant's derivative vectorized over agents."""
+    :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
+    ``plant``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
+    transposed state, the plant's derivative vectorized over agents."""
     to_lanes(x, w.x)
     inputs_to_lanes(s.u, s.omega_r, w.inputs)
     for stage in range(4):
@@ -407,51 +408,33 @@ def rk4_step_lanes(step, dt, x, s, plant, dist, shared, w):
     from_lanes(w.x, x)
 
 
-class RowWork(NamedTuple):
-    """Scratch of :func:`rk4_step` for one run of N agents."""
-
-    k: np.ndarray
-    """(4, N, 12) the stage derivatives."""
-    xt: np.ndarray
-    """(N, 12) an RK4 stage's state."""
-    scratch: np.ndarray
-    """(3, 6) one agent's accelerations and wind."""
+def lane_work_of(layout, params):
+    """The lane scratch of a run in ``layout`` whose agents have the plant records ``params``
+    (N,): a :class:`~quadswarm.lanes.LaneWork` in lanes, None in rows."""
+    return lane_work(params) if isinstance(layout, Lanes) else None
 
 
-@jit
-def row_work(params):
-    """The :class:`RowWork` of a run whose agents have the plant records ``params`` (N,)."""
-    n = params.shape[0]
-    return RowWork(np.empty((4, n, 12)), np.empty((n, 12)), np.zeros((3, 6)))
+@overload(lane_work_of, inline="always")
+def _lane_work_of_compiled(layout, params):
+    if layout.instance_class is Lanes:
+        return lambda layout, params: lane_work(params)
+    return lambda layout, params: None
 
 
-def step_work(layout, params):
-    """The RK4 scratch of a run in ``layout`` whose agents have the plant records ``params``
-    (N,): a :class:`RowWork` or a :class:`~quadswarm.lanes.LaneWork`."""
-    return (lane_work if isinstance(layout, Lanes) else row_work)(params)
+def rk4_kernel(layout):
+    """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
+
+    In compiled code the function is chosen when the loop compiles and called directly: a
+    loop in rows holds no lane code. (Dispatching instead through an overloaded function that
+    calls the step cost the whole run about 8 %, measured: one more call with the bundles as
+    arguments.)"""
+    return rk4_step_lanes if isinstance(layout, Lanes) else rk4_step
 
 
-@overload(step_work)
-def _step_work_compiled(layout, params):
-    make = lane_work if layout.instance_class is Lanes else row_work
-    return lambda layout, params: make(params)
-
-
-def rk4_advance(layout, step, dt, x, s, plant, dist, shared, work):
-    """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (``work``: its
-    :func:`step_work`); compiled code holds only the one its layout type names."""
-    advance = rk4_step_lanes if isinstance(layout, Lanes) else rk4_step
-    advance(step, dt, x, s, plant, dist, shared, work)
-
-
-@overload(rk4_advance)
-def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, work):
-    advance = rk4_step_lanes if layout.instance_class is Lanes else rk4_step
-
-    def impl(layout, step, dt, x, s, plant, dist, shared, work):
-        advance(step, dt, x, s, plant, dist, shared, work)
-
-    return impl
+@overload(rk4_kernel, inline="always")
+def _rk4_kernel_compiled(layout):
+    kernel = rk4_step_lanes if layout.instance_class is Lanes else rk4_step
+    return lambda layout: kernel
 
 
 @jit_inline
@@ -562,8 +545,12 @@ def run_loop(tag, inputs, live, records, b, stop):
         return
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    work = step_work(plant.layout, plant.params)
+    xt = np.empty_like(x)
+    k = np.empty((4, n, 12))
+    lw = lane_work_of(plant.layout, plant.params)  # None in rows
+    advance = rk4_kernel(plant.layout)
     leader = np.zeros((3, 3))
+    scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
     shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
     before = np.zeros((n, 3))  # x, y, ψ at the start of a step (the ground's friction)
@@ -627,7 +614,7 @@ def run_loop(tag, inputs, live, records, b, stop):
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        rk4_advance(plant.layout, step, dt, x, s, plant, dist, shared, work)
+        advance(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)

@@ -208,8 +208,8 @@ def _metrics(sc: Scenario, sim: SimulationResult) -> dict[str, Any] | None:
 
 def structure(setup: SimulationSetup) -> tuple:
     """A key equal for setups that one batched call can run together: the controller
-    implementation, the timing, and the shape and dtype of every input array (their values
-    may differ from run to run)."""
+    implementation, the timing, the type of every bundle (the state layout is one) and the
+    shape and dtype of every input array (their values may differ from run to run)."""
     return (setup.controller.tag, setup.inputs.timing, setup.x0.shape,
             tuple(_layout(setup.inputs)))
 
@@ -219,6 +219,7 @@ def _layout(bundle: tuple) -> Iterator[tuple]:
         if name == "timing":
             continue
         if isinstance(value, tuple):
+            yield (type(value),)  # a type the loop compiles for (e.g. the state layout)
             yield from _layout(value)
         else:
             array = np.asarray(value)
