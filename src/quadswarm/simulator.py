@@ -414,7 +414,7 @@ def lane_work_of(layout, params):
     return lane_work(params) if isinstance(layout, Lanes) else None
 
 
-@overload(lane_work_of, inline="always")
+@overload(lane_work_of)
 def _lane_work_of_compiled(layout, params):
     if layout.instance_class is Lanes:
         return lambda layout, params: lane_work(params)
@@ -424,14 +424,17 @@ def _lane_work_of_compiled(layout, params):
 def rk4_kernel(layout):
     """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
 
-    In compiled code the function is chosen when the loop compiles and called directly: a
-    loop in rows holds no lane code. (Dispatching instead through an overloaded function that
-    calls the step cost the whole run about 8 %, measured: one more call with the bundles as
-    arguments.)"""
+    In compiled code the function is chosen when the loop compiles (the loop calls this once
+    per run and gets the step as a first-class function) and called directly: a loop in rows
+    holds no lane code. Measured alternatives, both worse: an overloaded function that calls
+    the step is one more call per plant step and cost the whole run about 8 %; and this
+    overload, or :func:`lane_work_of`'s, inlined into :func:`run_loop` (``inline="always"``)
+    made the compiled loop compute wrong states from the first step (see ``docs/performance.md``,
+    "Lanes")."""
     return rk4_step_lanes if isinstance(layout, Lanes) else rk4_step
 
 
-@overload(rk4_kernel, inline="always")
+@overload(rk4_kernel)
 def _rk4_kernel_compiled(layout):
     kernel = rk4_step_lanes if layout.instance_class is Lanes else rk4_step
     return lambda layout: kernel
