@@ -374,11 +374,12 @@ def rk4_update(x, h, k):
 
 
 @jit
-def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. ``lanes`` (None)
-    is not used: the signature is the one :func:`rk4_kernel` gives both layouts."""
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. ``layout`` and
+    ``lanes`` (None) are not used: the signature is the one :func:`rk4_advance` gives both
+    layouts."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
@@ -390,7 +391,7 @@ def rk4_step(step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
 
 
 @jit
-def rk4_step_lanes(step, dt, x, s, plant, dist, shared, k, xt, scratch, w):
+def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, w):
     """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``w``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
     ``plant``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
@@ -421,23 +422,24 @@ def _lane_work_of_compiled(layout, params):
     return lambda layout, params: None
 
 
-def rk4_kernel(layout):
+def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
 
-    In compiled code the function is chosen when the loop compiles (the loop calls this once
-    per run and gets the step as a first-class function) and called directly: a loop in rows
-    holds no lane code. Measured alternatives, both worse: an overloaded function that calls
-    the step is one more call per plant step and cost the whole run about 8 %; and this
-    overload, or :func:`lane_work_of`'s, inlined into :func:`run_loop` (``inline="always"``)
-    made the compiled loop compute wrong states from the first step (see ``docs/performance.md``,
+    In compiled code the step is chosen when the loop compiles, by the layout's type: the
+    overload's implementation *is* that step's function, so a loop in rows holds no lane code
+    and the call costs what a direct call costs. Measured alternatives, each worse: an
+    implementation that calls the step (one more call per plant step: the whole run about 8 %
+    slower); the step handed to the loop as a first-class function (the first compile about
+    10 % slower); and an overload inlined into :func:`run_loop` (``inline="always"``), which
+    made the compiled loop compute wrong states from the first step (``docs/performance.md``,
     "Lanes")."""
-    return rk4_step_lanes if isinstance(layout, Lanes) else rk4_step
+    (rk4_step_lanes if isinstance(layout, Lanes) else rk4_step)(
+        layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes)
 
 
-@overload(rk4_kernel)
-def _rk4_kernel_compiled(layout):
-    kernel = rk4_step_lanes if layout.instance_class is Lanes else rk4_step
-    return lambda layout: kernel
+@overload(rk4_advance)
+def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+    return (rk4_step_lanes if layout.instance_class is Lanes else rk4_step).py_func
 
 
 @jit_inline
@@ -551,7 +553,6 @@ def run_loop(tag, inputs, live, records, b, stop):
     xt = np.empty_like(x)
     k = np.empty((4, n, 12))
     lw = lane_work_of(plant.layout, plant.params)  # None in rows
-    advance = rk4_kernel(plant.layout)
     leader = np.zeros((3, 3))
     scratch = np.zeros((3, 6))
     tmp = np.zeros((3, 6))
@@ -617,7 +618,7 @@ def run_loop(tag, inputs, live, records, b, stop):
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        advance(step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
+        rk4_advance(plant.layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
