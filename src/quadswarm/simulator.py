@@ -391,11 +391,12 @@ def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes)
 
 
 @jit
-def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, w):
-    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``w``: a
+def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``lanes``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
     ``plant``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
     transposed state, the plant's derivative vectorized over agents."""
+    w = lanes
     to_lanes(x, w.x)
     inputs_to_lanes(s.u, s.omega_r, w.inputs)
     for stage in range(4):
