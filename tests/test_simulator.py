@@ -197,7 +197,10 @@ def test_an_interrupt_keeps_the_history_so_far(windy_setup):
 
 
 INTERRUPTED = """
-import sys, time, quadswarm as qs
+import signal, sys, time, quadswarm as qs
+# SIGINT as a terminal gives it, whatever the test process's own disposition and mask were
+signal.signal(signal.SIGINT, signal.default_int_handler)
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.simulator import simulate
 setup = build_setup(load_scenario("paper-s1").with_changes(duration_s=2000.0,
@@ -208,7 +211,8 @@ def progress(fraction):
         started.append(time.perf_counter())
         print("running", flush=True)
 r = simulate(setup, progress=progress)
-print(r.status, float(r.dataset.time[-1]), time.monotonic(), flush=True)
+print(r.status, float(r.dataset.time[-1]), time.monotonic(), time.perf_counter() - started[0],
+      flush=True)
 """
 
 
@@ -226,8 +230,9 @@ def test_sigint_stops_a_long_run_promptly():
         out, err = proc.communicate(timeout=30)
     finally:
         proc.kill()
-    status, last, returned = out.split()
-    assert status == "interrupted", err
+    status, last, returned, ran = out.split()
+    assert status == "interrupted", (f"the run ended {status!r} after {float(ran):.1f} s of "
+                                     f"its loop, the signal sent 2 s in; stderr: {err}")
     assert 1.0 < float(last) < 2000.0
     waited = float(returned) - sent
     assert waited < 2.0, f"the run took {waited:.2f} s to stop"
