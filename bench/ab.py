@@ -8,10 +8,11 @@ Usage::
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
 cores, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
-processes with its own empty compile cache, the trees in turn for ``--rounds`` rounds; each
-case keeps the best loop wall time over the repeats and rounds. The parent prints, per case,
-both times, their ratio and the largest position difference of the last runs (bit-identical
-trees give 0). On a shared machine only ratios that repeat across invocations mean much.
+processes with a compile cache of its own (empty at the start), the trees in turn for
+``--rounds`` rounds; each case keeps the best loop wall time over the repeats and rounds. The
+parent prints, per case, both times, their ratio and the largest position difference of the
+last runs (bit-identical trees give 0). On a shared machine only ratios that repeat across
+invocations mean much.
 """
 
 from __future__ import annotations
