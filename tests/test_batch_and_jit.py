@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -110,3 +111,43 @@ def test_second_process_loads_the_cache_instead_of_compiling():
     _subprocess_run("paper-s1", 0.01, disable_jit=False)  # make sure the cache is filled
     again = _subprocess_run("paper-s1", 0.01, disable_jit=False)
     assert again["misses"] == 0 and again["hits"] >= 1
+
+
+REFERENCES = """
+import json, re, sys
+from numba.core.runtime import rtsys
+import quadswarm as qs
+from quadswarm.simulator import run_range
+qs.run("paper-s2", duration_s=0.01)  # compile (the cache is private and empty)
+before = rtsys.get_allocation_stats()
+qs.run("paper-s2", duration_s=1.0)
+qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
+after = rtsys.get_allocation_stats()
+ir = run_range.inspect_llvm(next(iter(run_range.signatures)))
+counted = {}
+for match in re.finditer(r"^define [^\\n]*?@(\\S+?)\\((.*?)^}", ir, re.S | re.M):
+    name, body = match.groups()
+    counted[name] = body.count("@NRT_incref") + body.count("@NRT_decref")
+print(json.dumps({"mi_alloc": after.mi_alloc - before.mi_alloc,
+                  "mi_free": after.mi_free - before.mi_free, "counted": counted}))
+"""
+
+
+def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
+    # _jit.jit_borrowing: the loop (simulator.advance and what it calls) is compiled without
+    # reference counting; a function there that returned an array would leave a count behind
+    # (or free an array its caller still holds): every reference the runs took is given back
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "0", "NUMBA_NRT_STATS": "1",
+           "QUADSWARM_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", REFERENCES], env=env, capture_output=True,
+                         text=True, check=True, timeout=900)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["mi_alloc"] > 0 and got["mi_free"] == got["mi_alloc"]
+    counted = got["counted"]
+    loop = [name for name in counted if "9simulator7advance" in name]
+    hot = [name for name in counted
+           if re.search(r"(abrinftsmc4step|5graph9broadcast|shared_disturbances|8rk4_step)",
+                        name)]
+    assert loop and hot, sorted(counted)[:20]
+    assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
+    assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)

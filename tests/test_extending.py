@@ -120,6 +120,27 @@ def test_the_scenario_file_names_its_controller_relative_to_itself(tmp_path):
         build_setup(sc.with_changes(controller_options={"pd-position": {"kp": -1.0}}))
 
 
+def test_a_step_of_yours_may_allocate_arrays(tmp_path, cache):
+    # the loop itself is compiled without reference counting (_jit.jit_borrowing); a step
+    # from a user's file keeps it, so that it may make arrays of its own
+    text = EXAMPLE.read_text().replace("import math\n", "import math\n\nimport numpy as np\n")
+    text = text.replace("    for i in range(sensed.shape[0]):\n        w = work[i]\n",
+                        "    own = np.zeros((sensed.shape[0], 3))  # an array of its own\n"
+                        "    for i in range(sensed.shape[0]):\n        w = work[i]\n"
+                        "        own[i] = sensed[i, :3]\n", 1)
+    assert text.count("np.zeros") == 1 and "own[i]" in text
+    mine = tmp_path / "alloc" / "pd_position.py"
+    mine.parent.mkdir()
+    mine.write_text(text)
+    r = _fly(mine, tmp_path / "a", cache)
+    assert r.returncode == 0, r.stderr
+    plain = _fly(EXAMPLE, tmp_path / "b", cache)
+    assert plain.returncode == 0, plain.stderr
+    with xr.open_dataset(tmp_path / "a" / "timeseries.nc") as a, \
+            xr.open_dataset(tmp_path / "b" / "timeseries.nc") as b:
+        np.testing.assert_array_equal(a.position.values, b.position.values)
+
+
 def test_the_api_takes_a_file_reference_and_checks_it():
     spec = get_controller(f"{EXAMPLE}:PD")
     assert spec.tag.startswith(f"file:{EXAMPLE}:PD:") and spec.source == f"{EXAMPLE}:PD"

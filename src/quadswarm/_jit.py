@@ -65,6 +65,8 @@ __all__ = [
     "call_compiled",
     "compile_notices",
     "jit",
+    "jit_borrowing",
+    "jit_counting",
     "jit_inline",
 ]
 
@@ -242,6 +244,27 @@ def jit(fn):
 def jit_inline(fn):
     """Like :func:`jit`, inlined into its callers by numba (small hot helpers)."""
     return _made(numba.njit(**_OPTIONS, inline="always")(fn))
+
+
+def jit_borrowing(fn):
+    """Like :func:`jit`, compiled without numba's reference counting (NRT): every array it
+    reads is borrowed from a caller that outlives the call.
+
+    For the simulation loop, which allocates nothing: reference counting there is only the
+    atomic increments and decrements of the arrays' counts, one pair for each array a call or
+    a view takes, which cost about a seventh of the loop's time (``docs/performance.md``).
+    The functions it calls that do not say otherwise are compiled the same way. Such a
+    function must not allocate (numba refuses to compile it then) and must not return an
+    array, which its caller would count once too often or never release.
+    """
+    return _made(numba.njit(**_OPTIONS, _nrt=False)(fn))
+
+
+def jit_counting(fn):
+    """Like :func:`jit`, with numba's reference counting on whoever calls it: for code that
+    may allocate, such as a controller's step from a user's file, which the loop
+    (:func:`jit_borrowing`) would otherwise compile without it."""
+    return _made(numba.njit(**_OPTIONS, _nrt=True)(fn))
 
 
 def _made(dispatcher):

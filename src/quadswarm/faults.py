@@ -117,7 +117,7 @@ def apply_rotor_faults(i, t, faults, mixer, mixer_inv, limited, u_cmd, u_out, om
             acting = True
     if not acting:
         return math.nan
-    change = np.zeros(4)
+    du0 = du1 = du2 = du3 = 0.0  # M (change of Ω²), summed over the rotors in order
     for r in range(4):
         if limited:
             w2 = omega_out[r] * omega_out[r]
@@ -129,12 +129,15 @@ def apply_rotor_faults(i, t, faults, mixer, mixer_inv, limited, u_cmd, u_out, om
         if t >= faults.start_s[i, r] and faults.stuck_radps[i, r] >= 0.0:
             w2_new = faults.stuck_radps[i, r] * faults.stuck_radps[i, r]
             omega_out[r] = faults.stuck_radps[i, r]
-        change[r] = effectiveness(faults, i, r, t) * w2_new - w2
-    for c in range(4):
-        acc = 0.0
-        for r in range(4):
-            acc += mixer[c, r] * change[r]
-        u_out[c] += acc
+        change = effectiveness(faults, i, r, t) * w2_new - w2
+        du0 += mixer[0, r] * change
+        du1 += mixer[1, r] * change
+        du2 += mixer[2, r] * change
+        du3 += mixer[3, r] * change
+    u_out[0] += du0
+    u_out[1] += du1
+    u_out[2] += du2
+    u_out[3] += du3
     return omega_out[0] - omega_out[1] + omega_out[2] - omega_out[3]
 
 

@@ -52,7 +52,7 @@ from numba.extending import overload
 from pydantic import BaseModel
 
 from . import _jit
-from ._jit import jit, jit_inline
+from ._jit import jit, jit_borrowing, jit_inline
 from .controllers import Command, Controller, ControllerError, Network, controller_step
 from .disturbances import (
     SHARED_WIDTH,
@@ -245,6 +245,25 @@ class LiveState(NamedTuple):
     """(N,) largest touchdown speed on the ground [m/s]."""
     links: Links
     """What the network carries between control instants (:class:`quadswarm.graph.Links`)."""
+
+
+class LoopWork(NamedTuple):
+    """Scratch of one run's loop, made once per call of :func:`run_loop`."""
+
+    xt: np.ndarray
+    """(N, 12) RK4 stage state."""
+    k: np.ndarray
+    """(4, N, 12) RK4 stage derivatives."""
+    leader: np.ndarray
+    """(3, 3) the leader's position, velocity and acceleration at the step."""
+    scratch: np.ndarray
+    """(3, 6) the plant derivative's scratch."""
+    tmp: np.ndarray
+    """(3, 6) the time-only disturbances' scratch."""
+    shared: np.ndarray
+    """(3, SHARED_WIDTH) time-only disturbances at t, t + dt/2, t + dt."""
+    before: np.ndarray
+    """(N, 3) x, y, ψ at the start of a step (the ground's friction)."""
 
 
 class Records(NamedTuple):
@@ -531,34 +550,36 @@ def run_loop(tag, inputs, live, records, b, stop):
     Step k records (every ``record_every`` steps), evaluates the controller (every
     ``control_every`` steps; its output is held), and integrates from t_k to t_k+1 with RK4.
     The run resumes from ``live.progress`` and leaves its progress and exit status there.
-    ``tag`` (a literal string) selects the controller compiled into this loop.
+    ``tag`` (a literal string) selects the controller compiled into this loop. This function
+    selects the run and makes its scratch; :func:`advance` is the loop.
     """
     numba.literally(tag)
-    tm = select(inputs.timing, b)
     plant = select(inputs.plant, b)
-    ctrl = select(inputs.controller, b)
-    network = select(inputs.network, b)
-    path = select(inputs.leader, b)
-    dist = select(inputs.disturbances, b)
-    safety = select(inputs.safety, b)
-    delivery = select(inputs.delivery, b)
-    sensors = select(inputs.sensors, b)
-    losses = select(inputs.losses, b)
     s = select(live, b)
-    rec = select(records, b)
-    prog = s.progress
-    if prog[STATUS] != OK:
+    if s.progress[STATUS] != OK:
         return
+    n = s.x.shape[0]
+    work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
+                    np.zeros((3, 6)), np.zeros((3, 6)), np.zeros((3, SHARED_WIDTH)),
+                    np.zeros((n, 3)))
+    advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
+            select(inputs.network, b), select(inputs.leader, b),
+            select(inputs.disturbances, b), select(inputs.safety, b),
+            select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
+            s, select(records, b), work, lane_work_of(plant.layout, plant.params), stop)
+
+
+@jit_borrowing
+def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors, losses, s,
+            rec, work, lw, stop):
+    """The loop of :func:`run_loop` on one run's bundles, its scratch ``work`` and its lane
+    scratch ``lw`` (None in rows). Compiled without reference counting (every array is
+    borrowed from :func:`run_loop`, which outlives the call): see ``_jit.jit_borrowing``."""
+    numba.literally(tag)
+    prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt = np.empty_like(x)
-    k = np.empty((4, n, 12))
-    lw = lane_work_of(plant.layout, plant.params)  # None in rows
-    leader = np.zeros((3, 3))
-    scratch = np.zeros((3, 6))
-    tmp = np.zeros((3, 6))
-    shared = np.zeros((3, SHARED_WIDTH))  # time-only disturbances at t, t + dt/2, t + dt
-    before = np.zeros((n, 3))  # x, y, ψ at the start of a step (the ground's friction)
+    xt, k, leader, scratch, tmp, shared, before = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt

@@ -25,7 +25,7 @@ from pathlib import Path
 from numba import types
 from numba.extending import overload
 
-from .._jit import jit
+from .._jit import jit, jit_counting
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 from .base import (
     STEP_PARAMETERS,
@@ -68,8 +68,9 @@ def register(spec: Controller, tag: str | None = None) -> Controller:
     same name (the name is what its options go under).
     """
     spec.check()
-    if not hasattr(spec.step, "py_func"):  # a plain function: compile it like a built-in
-        spec = replace(spec, step=jit(spec.step))
+    fn = getattr(spec.step, "py_func", spec.step)
+    if not fn.__module__.startswith(f"{__name__}."):  # a step of yours may allocate
+        spec = replace(spec, step=jit_counting(fn))
     tag = tag or _builtin_tag(spec)
     known = REGISTRY.get(spec.name)
     if known is not None and known.tag != tag and not known.source:
