@@ -151,3 +151,30 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
     assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)
+
+
+def test_pure_python_records_read_and_write_like_numpy_records():
+    # the pure-Python path's record arrays (simulator._attribute_access): the same values and
+    # types as numpy's recarray, written into the array's own memory
+    from quadswarm._pyrecords import FieldRows
+
+    dtype = np.dtype([("deg", float), ("on", bool), ("i1", float, 3), ("m", float, (2, 2))])
+    data = np.zeros(3, dtype)
+    data["deg"], data["on"][1] = [1.0, 2.0, 3.0], True
+    data["i1"] = np.arange(9.0).reshape(3, 3)
+    fast, plain = data.view(FieldRows), data.copy().view(np.recarray)
+    for i in range(3):
+        for name in dtype.names:
+            a, b = getattr(fast[i], name), getattr(plain[i], name)
+            assert type(a) is type(b) and np.array_equal(a, b), (i, name)
+            assert np.array_equal(fast[i][name], plain[i][name])
+    row = fast[1]
+    row.deg = 5.0
+    row.i1[2] = -1.0
+    row.m = np.ones((2, 2))
+    assert fast[1] is row and data["deg"][1] == 5.0 and data["i1"][1, 2] == -1.0
+    assert (data["m"][1] == 1.0).all() and (data["m"][0] == 0.0).all()
+    assert fast[-1].deg == 3.0 and np.array_equal(fast.deg, data["deg"])
+    assert np.array_equal(fast[1:].deg, [5.0, 3.0])
+    with pytest.raises(AttributeError):
+        row.no_such_field = 1.0

@@ -345,9 +345,13 @@ def stack(runs: Sequence[Any], path: str = "") -> Any:
 
 def _attribute_access(array: np.ndarray) -> np.ndarray:
     """Record arrays as recarrays on the pure-Python path (``NUMBA_DISABLE_JIT=1``), so that
-    the compiled functions' ``rec.field`` reads work there too."""
+    the compiled functions' ``rec.field`` reads work there too: :class:`~._pyrecords.FieldRows`,
+    whose rows read their fields through views made once (a ``numpy.record`` builds a view per
+    read, which made that path several times slower)."""
     if array.dtype.names and numba.config.DISABLE_JIT:
-        return array.view(np.recarray)
+        from ._pyrecords import FieldRows  # the pure-Python path only
+
+        return array.view(FieldRows)
     return array
 
 
