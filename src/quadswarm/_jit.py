@@ -37,6 +37,19 @@ Vectorizing
     change only whether LLVM may vectorize (behind the checks, with the scalar loop where they
     fail), not what any loop computes; they are part of the cache key.
 
+Reference counting
+    numba counts the references to every array it passes on or views (an atomic increment and
+    decrement of the array's count, in a locked instruction); in the simulation loop, which
+    allocates nothing and holds every array for the whole call, that counting was about a
+    seventh of its time. :func:`jit_borrowing` compiles a function without it, and the
+    functions it calls are compiled the same way unless they say otherwise: the loop
+    (``simulator.advance``) and everything it calls borrow their arrays from
+    ``simulator.run_loop``, which selects the run and makes the scratch. Such code cannot
+    allocate (numba refuses to compile an allocation there) and must not return an array
+    (``tests/test_batch_and_jit.py`` checks the loop's machine code for counts and that a run
+    leaves none behind). A controller's step from a user's file is compiled with
+    :func:`jit_counting`, so that it may allocate.
+
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
 

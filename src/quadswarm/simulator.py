@@ -1,6 +1,7 @@
 """The closed-loop simulation: fixed-step RK4 plant, sampled-and-held controller, exit status.
 
-The whole time loop (:func:`run_loop`) is one compiled function: plant (eq 11), mixer
+The whole time loop (:func:`run_loop`, whose loop proper is :func:`advance`, compiled without
+reference counting: ``_jit.jit_borrowing``) is one compiled function: plant (eq 11), mixer
 (eq 10), disturbances (:mod:`quadswarm.disturbances`), the network, the controller and the
 records, with the state stacked over agents. Its inputs are a few named, immutable bundles
 (:class:`Inputs`) built once from a scenario (:mod:`quadswarm.config`); every bundle holds
