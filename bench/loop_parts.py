@@ -53,6 +53,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
     x0, xt, k = x.copy(), np.empty_like(x), np.empty((4, na, 12))
     leader, scratch = np.zeros((3, 3)), np.zeros((3, 6))
     shared = np.zeros((3, simulator.SHARED_WIDTH))
+    trig = lanes.row_trig(na)  # the row layout's scratch
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     sum_of_sines(path.base, path.terms, 0.0, leader)
     acc = 0.0
@@ -70,7 +71,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
         elif which == 3:  # as the loop calls it (the row layout)
             x[:] = x0
             simulator.rk4_advance(plant.layout, 0, dt, x, s, plant, dist, shared, k, xt,
-                                  scratch, None)
+                                  scratch, trig)
         elif which == 4:
             x[:] = x0
             simulator.rk4_step_lanes(plant.layout, 0, dt, x, s, plant, dist, shared, k, xt,

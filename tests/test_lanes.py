@@ -10,7 +10,7 @@ import pytest
 
 import quadswarm as qs
 from quadswarm import lanes, simulator
-from quadswarm.vehicle import VEL, QuadParams, plant_derivative
+from quadswarm.vehicle import ATT, VEL, QuadParams, plant_derivative
 
 
 @numba.njit(error_model="numpy")
@@ -118,16 +118,31 @@ def _transpose(x, xs, back):
 
 @numba.njit
 def _work_of(layout, params):
-    return simulator.lane_work_of(layout, params)
+    return simulator.layout_work(layout, params)
 
 
 def test_the_loop_is_specialized_for_its_layout_when_it_compiles():
     # the layout is a type: compiled for rows, the loop has no lane scratch (nor lane step)
     params = _agents(3, np.random.default_rng(1))[0]
-    assert _work_of(lanes.Rows(), params) is None
+    assert isinstance(_work_of(lanes.Rows(), params), lanes.RowTrig)
     assert isinstance(_work_of(lanes.Lanes(), params), lanes.LaneWork)
-    assert simulator.lane_work_of(lanes.Rows(), params) is None
-    assert simulator.lane_work_of(lanes.Lanes(), params).k.shape == (4, 12, 3)
+    assert simulator.layout_work(lanes.Rows(), params).sin.shape == (9,)
+    assert simulator.layout_work(lanes.Lanes(), params).k.shape == (4, 12, 3)
+
+
+def test_the_row_layout_takes_sines_and_cosines_in_one_vectorized_loop():
+    x = np.random.default_rng(2).uniform(-4.0, 4.0, (16, 12))
+    trig = lanes.RowTrig(np.empty(48), np.empty(48), np.empty(48))
+    fresh = numba.njit(error_model="numpy")(lanes.attitude_trig.py_func)  # cached: no IR
+    fresh(x, trig)
+    angles = x[:, ATT:ATT + 3].ravel()  # agent by agent: φ, θ, ψ
+    np.testing.assert_allclose(trig.sin, np.sin(angles), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(trig.cos, np.cos(angles), rtol=0, atol=1e-15)
+    if _host_has_avx2():
+        asm = fresh.inspect_asm(fresh.signatures[0])
+        assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
+        calls = set(re.findall(r"\bcall\w*\s+\*?(\S+)", asm))
+        assert not {c for c in calls if re.search(r"sin|cos", c)}, "libm in the loop"
 
 
 def test_a_batch_does_not_mix_layouts():

@@ -1,12 +1,12 @@
 """The lane layout: the plant of many agents stored field by lane (structure of arrays).
 
 In the row layout of the loop (``x`` (N, 12), one agent's state a row) the plant's arithmetic
-for one agent is a short, scalar chain, and its six trigonometric calls per RK4 stage go to
-libm one at a time. In the lane layout (``xs`` (12, L), one state component a row, one lane an
-agent) the same arithmetic, :func:`quadswarm.vehicle.rigid_body_accelerations`, is a loop over
-lanes with contiguous loads and stores and no call in its body: with the vectorizable
-:func:`quadswarm.elementary.sincos` LLVM turns it into packed AVX2/AVX-512 code, four or eight
-agents per instruction.
+for one agent is a short, scalar chain; only the sines and cosines of all agents' angles are
+one vectorized loop per RK4 stage (:func:`attitude_trig`). In the lane layout (``xs``
+(12, L), one state component a row, one lane an agent) the same arithmetic,
+:func:`quadswarm.vehicle.rigid_body_accelerations`, is a loop over lanes with contiguous loads
+and stores and no call in its body: with the vectorizable :func:`quadswarm.elementary.sincos`
+LLVM turns it into packed AVX2/AVX-512 code, four or eight agents per instruction.
 
 What is in lanes and what is not (yet): the plant's derivative (eq 11) and RK4's stage sums
 are lane loops; the external disturbances (gusts scaled per agent, the wind interpolated from
@@ -17,10 +17,11 @@ the agents of one run (a batch runs its runs one after the other, as before). Th
 the default, is the reference it is measured and tested against (``bench/lanes.py``,
 ``tests/test_lanes.py``).
 
-Results: the same equations in the same order of operations; they differ from the row
-layout's only by the rounding of sin and cos (within 2 units in the last place,
-:mod:`quadswarm.elementary`), which over the 100 s of paper-s1 and paper-s2 moves positions by
-less than 1e-9 m (tested).
+Results: the same equations in the same order of operations, with the same sin and cos
+(:mod:`quadswarm.elementary`, within 2 units in the last place of libm's): the two layouts
+fly paper-s1 and paper-s2 alike, bit for bit over their 100 s (tested within 1e-9 m). Against
+libm's sin and cos (the row layout before :func:`attitude_trig`, or ``QUADSWARM_LIBM=1``)
+positions move by at most 4.4e-16 m over those runs.
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ from .disturbances import agent_disturbance
 from .elementary import sincos
 from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
 
-__all__ = ["LaneWork", "Lanes", "Rows", "from_lanes", "inputs_to_lanes", "lane_work", "plant_lanes",
-           "swarm_derivative_lanes", "to_lanes"]
+__all__ = ["LaneWork", "Lanes", "RowTrig", "Rows", "attitude_trig", "from_lanes", "inputs_to_lanes",
+           "lane_work", "plant_lanes", "row_trig", "swarm_derivative_lanes", "to_lanes"]
 
 
 class Rows(NamedTuple):
@@ -71,6 +72,35 @@ class LaneWork(NamedTuple):
     """(3,) scratch: the wind at one agent."""
     acc_row: np.ndarray
     """(6,) scratch: one agent's accelerations."""
+
+
+class RowTrig(NamedTuple):
+    """The row layout's scratch (:func:`row_trig`): the agents' angles and their sines and
+    cosines, (3 N,) each, agent by agent (φ, θ, ψ)."""
+
+    angle: np.ndarray
+    sin: np.ndarray
+    cos: np.ndarray
+
+
+@jit
+def row_trig(n):
+    """A :class:`RowTrig` for ``n`` agents."""
+    return RowTrig(np.zeros(3 * n), np.zeros(3 * n), np.zeros(3 * n))
+
+
+@jit_inline
+def attitude_trig(x, trig):
+    """sin and cos of the three angles of every agent of the row state ``x`` (N, 12) into
+    ``trig`` (:class:`RowTrig`): the angles copied into one array, then one loop over them
+    that LLVM vectorizes (:func:`quadswarm.elementary.sincos`)."""
+    angle, sin, cos = trig
+    n = x.shape[0]
+    for i in range(n):
+        for a in range(3):
+            angle[3 * i + a] = x[i, ATT + a]
+    for j in range(3 * n):
+        sin[j], cos[j] = sincos(angle[j])
 
 
 @jit

@@ -76,16 +76,18 @@ from .ground import Ground, ground_contact
 from .lanes import (
     Lanes,
     Rows,
+    attitude_trig,
     from_lanes,
     inputs_to_lanes,
     lane_work,
+    row_trig,
     swarm_derivative_lanes,
     to_lanes,
 )
 from .results import build_dataset, package_version
 from .sensors import Sensors, measure
 from .trajectory import SumOfSines, sum_of_sines
-from .vehicle import ATT, POS, apply_mixer, plant_derivative
+from .vehicle import ATT, POS, apply_mixer, plant_derivative_trig
 
 __all__ = [
     "STATUS_NAMES",
@@ -360,13 +362,18 @@ def _attribute_access(array: np.ndarray) -> np.ndarray:
 
 
 @jit_inline
-def swarm_derivative(t, x, u, omega_r, plant, dist, shared, scratch, dx):
+def swarm_derivative(t, x, u, omega_r, plant, dist, shared, scratch, trig, dx):
     """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent) and
-    the disturbances of :mod:`quadswarm.disturbances` (``shared``: their time-only part)."""
+    the disturbances of :mod:`quadswarm.disturbances` (``shared``: their time-only part);
+    ``trig`` is the row layout's scratch (:class:`~quadswarm.lanes.RowTrig`)."""
     accel, wnd = scratch[1, :6], scratch[2, :3]
+    attitude_trig(x, trig)
+    sin, cos = trig.sin, trig.cos
     for i in range(x.shape[0]):
         agent_disturbance(t, i, x[i], dist, shared, wnd, accel)
-        plant_derivative(x[i], u[i], omega_r[i], accel, plant.params[i], dx[i])
+        j = 3 * i
+        plant_derivative_trig((sin[j], cos[j], sin[j + 1], cos[j + 1], sin[j + 2], cos[j + 2]),
+                              x[i], u[i], omega_r[i], accel, plant.params[i], dx[i])
 
 
 @jit_inline
@@ -401,14 +408,15 @@ def rk4_update(x, h, k):
 def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch. ``layout`` and
-    ``lanes`` (None) are not used: the signature is the one :func:`rk4_advance` gives both
-    layouts."""
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and ``lanes`` the
+    layout's (:func:`layout_work`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
+    used: the signature is the one :func:`rk4_advance` gives both layouts."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
         src = x if stage == 0 else xt
-        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, k[stage])
+        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, lanes,
+                         k[stage])
         if stage < 3:
             rk4_stage_state(x, dt if stage == 2 else 0.5 * dt, k[stage], xt)
     rk4_update(x, dt / 6.0, k)
@@ -434,17 +442,18 @@ def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, 
     from_lanes(w.x, x)
 
 
-def lane_work_of(layout, params):
-    """The lane scratch of a run in ``layout`` whose agents have the plant records ``params``
-    (N,): a :class:`~quadswarm.lanes.LaneWork` in lanes, None in rows."""
-    return lane_work(params) if isinstance(layout, Lanes) else None
+def layout_work(layout, params):
+    """The layout's scratch of a run whose agents have the plant records ``params`` (N,): a
+    :class:`~quadswarm.lanes.LaneWork` in lanes, a :class:`~quadswarm.lanes.RowTrig` in
+    rows."""
+    return lane_work(params) if isinstance(layout, Lanes) else row_trig(params.shape[0])
 
 
-@overload(lane_work_of)
-def _lane_work_of_compiled(layout, params):
+@overload(layout_work)
+def _layout_work_compiled(layout, params):
     if layout.instance_class is Lanes:
         return lambda layout, params: lane_work(params)
-    return lambda layout, params: None
+    return lambda layout, params: row_trig(params.shape[0])
 
 
 def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
@@ -571,15 +580,16 @@ def run_loop(tag, inputs, live, records, b, stop):
             select(inputs.network, b), select(inputs.leader, b),
             select(inputs.disturbances, b), select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
-            s, select(records, b), work, lane_work_of(plant.layout, plant.params), stop)
+            s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
 
 @jit_borrowing
 def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors, losses, s,
             rec, work, lw, stop):
-    """The loop of :func:`run_loop` on one run's bundles, its scratch ``work`` and its lane
-    scratch ``lw`` (None in rows). Compiled without reference counting (every array is
-    borrowed from :func:`run_loop`, which outlives the call): see ``_jit.jit_borrowing``."""
+    """The loop of :func:`run_loop` on one run's bundles, its scratch ``work`` and its
+    layout's scratch ``lw`` (:func:`layout_work`). Compiled without reference counting
+    (every array is borrowed from :func:`run_loop`, which outlives the call): see
+    ``_jit.jit_borrowing``."""
     numba.literally(tag)
     prog = s.progress
     x, dt = s.x, tm.dt_s

@@ -34,6 +34,7 @@ __all__ = [
     "body_constants",
     "mixer_matrix",
     "plant_derivative",
+    "plant_derivative_trig",
     "rigid_body_accelerations",
     "rotation_matrix",
 ]
@@ -314,6 +315,13 @@ def plant_derivative(x, u, omega_r, accel_dist, p, out):
     phi, theta, psi = x[ATT], x[ATT + 1], x[ATT + 2]
     trig = (math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta), math.sin(psi),
             math.cos(psi))
+    plant_derivative_trig(trig, x, u, omega_r, accel_dist, p, out)
+
+
+@jit_inline
+def plant_derivative_trig(trig, x, u, omega_r, accel_dist, p, out):
+    """:func:`plant_derivative` with the sines and cosines of the agent's angles given,
+    ``trig`` = (sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ)."""
     a = rigid_body_accelerations(
         trig, (x[VEL], x[VEL + 1], x[VEL + 2]), (x[RATE], x[RATE + 1], x[RATE + 2]),
         (u[0], u[1], u[2], u[3]), omega_r, body_constants(p),
