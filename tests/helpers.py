@@ -1,5 +1,6 @@
 """Small scenario builders shared by the tests."""
 
+import re
 from pathlib import Path
 
 from quadswarm.config import Scenario
@@ -43,3 +44,14 @@ def drifting(duration_s, dt_s=0.001, controller=PROBE, n=3, **extra):
          "safety": {"flyaway_m": 1e4}}
     d.update(extra)
     return Scenario.model_validate(d)
+
+
+LIBM_NAMES = frozenset({"sin", "cos", "sincos", "tan", "exp", "log", "pow", "atan", "atan2",
+                        "asin", "acos"})
+
+
+def libm_calls(asm: str) -> set[str]:
+    """The libm functions a compiled function's machine code calls. numba's JIT code loads a
+    callee's address into a register (``movabsq $sin, %rbx``) and calls through it, so the
+    names are in the loads, not in the ``call`` lines."""
+    return {name for name in re.findall(r"\$(\w+)", asm) if name in LIBM_NAMES}

@@ -151,6 +151,11 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
     assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)
+    # and nothing else counts but what selects the run and makes its scratch
+    allowed = r"(9simulator8run_loop|9simulator9run_range|6select|11layout_work|9row_trig|" \
+              r"9lane_work|^cpython\.|^cfunc\.|NRT_)"
+    extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
+    assert not extra, extra
 
 
 def test_pure_python_records_read_and_write_like_numpy_records():
@@ -176,5 +181,6 @@ def test_pure_python_records_read_and_write_like_numpy_records():
     assert (data["m"][1] == 1.0).all() and (data["m"][0] == 0.0).all()
     assert fast[-1].deg == 3.0 and np.array_equal(fast.deg, data["deg"])
     assert np.array_equal(fast[1:].deg, [5.0, 3.0])
+    assert fast[True].shape == plain[True].shape == (1, 3)  # a mask, not element 1
     with pytest.raises(AttributeError):
         row.no_such_field = 1.0

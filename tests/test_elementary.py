@@ -23,6 +23,8 @@ from hypothesis import strategies as st
 from quadswarm import elementary as el
 from quadswarm import smc
 
+from .helpers import libm_calls
+
 if el.LIBM:
     pytest.skip("QUADSWARM_LIBM=1: the functions are libm's", allow_module_level=True)
 
@@ -430,5 +432,4 @@ def test_a_loop_calling_it_is_vectorized(name):
     asm = compiled.inspect_asm(signature)
     packed = [line for line in asm.splitlines() if PACKED.search(line)]
     assert len(packed) >= 10, "no packed AVX arithmetic in the machine code"
-    calls = set(re.findall(r"\bcall\w*\s+\*?(\S+)", asm))
-    assert not {c for c in calls if re.search(r"sin|cos|exp|log|pow|atan|asin", c)}
+    assert not libm_calls(asm)

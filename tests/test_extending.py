@@ -90,6 +90,10 @@ BAD_FILES = {
         "step takes 9 parameters"),
     "does_not_compile": (EXAMPLE.read_text().replace("p.kd * w.de1[a]", "p.kq * w.de1[a]"),
                          "its step does not compile: it reads a record field 'kq'"),
+    "returns": (EXAMPLE.read_text().replace(  # the loop would never release what it returned
+        "                p.kp_att * error - p.kd_att * sensed[i, RATE + a])\n",
+        "                p.kp_att * error - p.kd_att * sensed[i, RATE + a])\n    return cmd.u\n"),
+        "its step returns array(float64, 2d, C): a step returns nothing"),
 }
 
 

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 import quadswarm as qs
-from quadswarm import lanes, simulator
+from quadswarm import _jit, lanes, simulator
 from quadswarm.vehicle import ATT, VEL, QuadParams, plant_derivative
+
+from .helpers import libm_calls
 
 
 @numba.njit(error_model="numpy")
@@ -88,6 +90,7 @@ def _host_has_avx2() -> bool:
 
 
 @pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
+@pytest.mark.skipif(_jit.LIBM, reason="QUADSWARM_LIBM=1: sin and cos are libm's")
 def test_the_plant_loop_over_lanes_is_vectorized():
     fresh = numba.njit(error_model="numpy")(lanes.plant_lanes.py_func)  # cached code has no IR
     params, x, u, omega_r, accel = _agents(16, np.random.default_rng(0))
@@ -98,8 +101,7 @@ def test_the_plant_loop_over_lanes_is_vectorized():
     assert re.search(r"<(4|8) x double>", fresh.inspect_llvm(signature))
     asm = fresh.inspect_asm(signature)
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 50
-    calls = set(re.findall(r"\bcall\w*\s+\*?(\S+)", asm))
-    assert not {c for c in calls if re.search(r"sin|cos", c)}, "libm in the lane loop"
+    assert not libm_calls(asm), "libm in the lane loop"
 
 
 def test_transposes_are_inverse():
@@ -138,11 +140,10 @@ def test_the_row_layout_takes_sines_and_cosines_in_one_vectorized_loop():
     angles = x[:, ATT:ATT + 3].ravel()  # agent by agent: φ, θ, ψ
     np.testing.assert_allclose(trig.sin, np.sin(angles), rtol=0, atol=1e-15)
     np.testing.assert_allclose(trig.cos, np.cos(angles), rtol=0, atol=1e-15)
-    if _host_has_avx2():
+    if _host_has_avx2() and not _jit.LIBM:
         asm = fresh.inspect_asm(fresh.signatures[0])
         assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
-        calls = set(re.findall(r"\bcall\w*\s+\*?(\S+)", asm))
-        assert not {c for c in calls if re.search(r"sin|cos", c)}, "libm in the loop"
+        assert not libm_calls(asm), "libm in the loop"
 
 
 def test_a_batch_does_not_mix_layouts():

@@ -46,9 +46,11 @@ Reference counting
     (``simulator.advance``) and everything it calls borrow their arrays from
     ``simulator.run_loop``, which selects the run and makes the scratch. Such code cannot
     allocate (numba refuses to compile an allocation there) and must not return an array
-    (``tests/test_batch_and_jit.py`` checks the loop's machine code for counts and that a run
-    leaves none behind). A controller's step from a user's file is compiled with
-    :func:`jit_counting`, so that it may allocate.
+    (``tests/test_batch_and_jit.py`` checks the loop's LLVM IR for counts and that a run
+    leaves none behind). The functions of the loop are decorated with it themselves, so that
+    they are compiled without counting whoever compiles them first (numba keeps one machine
+    code per signature, and its cache key does not hold the flag). A controller's step from a
+    user's file is compiled with :func:`jit_counting`, so that it may allocate.
 
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
@@ -108,7 +110,7 @@ def _core_hash() -> str:
                             + " ".join(VECTORIZER_OPTIONS).encode())
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
-        if b"@jit" in text:
+        if b"@jit" in text or b"@overload" in text:  # what compiles, and how calls resolve
             digest.update(path.relative_to(_PACKAGE).as_posix().encode() + text)
     return digest.hexdigest()[:16]
 
@@ -273,11 +275,11 @@ def jit_borrowing(fn):
     return _made(numba.njit(**_OPTIONS, _nrt=False)(fn))
 
 
-def jit_counting(fn):
-    """Like :func:`jit`, with numba's reference counting on whoever calls it: for code that
-    may allocate, such as a controller's step from a user's file, which the loop
-    (:func:`jit_borrowing`) would otherwise compile without it."""
-    return _made(numba.njit(**_OPTIONS, _nrt=True)(fn))
+def jit_counting(fn, **options: Any):
+    """Like :func:`jit` (``options`` added to or replacing its own), with numba's reference
+    counting whoever calls it: for code that may allocate, such as a controller's step from a
+    user's file, which the loop (:func:`jit_borrowing`) would otherwise compile without it."""
+    return _made(numba.njit(**{**_OPTIONS, **options, "_nrt": True})(fn))
 
 
 def _made(dispatcher):

@@ -96,15 +96,11 @@ class FieldRows(np.recarray):
 
     def __getitem__(self, index: Any) -> Any:
         rows = self._qs_rows
-        if rows is not None:
-            try:
-                return rows[index]
-            except KeyError:
-                if (isinstance(index, int | np.integer) and self.ndim == 1
-                        and self.dtype.names is not None
-                        and -self.shape[0] <= index < self.shape[0]):
-                    row = rows[index] = _row(self, int(index))
-                    return row
-            except TypeError:  # unhashable: a slice, an index array
-                pass
+        if rows is not None and isinstance(index, int | np.integer) and not isinstance(
+                index, bool | np.bool_):  # an element (True would be a mask)
+            row = rows.get(index)
+            if row is None and -self.shape[0] <= index < self.shape[0]:
+                row = rows[index] = _row(self, int(index))
+            if row is not None:
+                return row
         return np.recarray.__getitem__(self, index)

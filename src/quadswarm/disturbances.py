@@ -11,9 +11,10 @@ which the paper prints them), is evaluated in one place per RK4 stage:
    gain, the direct accelerations, plus the wind drag of eq 64 with the wind at that agent
    (its turbulence stream plus the discrete gusts' wind).
 
-A new disturbance is one compiled function called from one of these two, one field in the
-:class:`Disturbances` bundle, and its scenario fields (``docs/extending.md``). The turbulence
-itself (Dryden, MIL-F-8785C) is generated ahead of the run as a wind series by
+A new disturbance is one compiled function called from one of these two (compiled without
+reference counting, ``_jit.jit_borrowing``: it must not allocate nor return an array), one
+field in the :class:`Disturbances` bundle, and its scenario fields (``docs/extending.md``).
+The turbulence itself (Dryden, MIL-F-8785C) is generated ahead of the run as a wind series by
 :mod:`quadswarm.wind` and interpolated here.
 """
 
@@ -24,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit, jit_inline
+from ._jit import jit_borrowing, jit_inline
 from .trajectory import SumOfSines, sum_of_sines
 from .vehicle import VEL
 
@@ -137,7 +138,7 @@ SHARED_WIDTH = 15
 (6), wind (3)."""
 
 
-@jit
+@jit_borrowing
 def shared_disturbances(t, gusts_active, dist, scratch, out):
     """The time-only disturbances at ``t``, the same for every agent, into ``out``
     (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (when ``gusts_active``;

@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit, jit_inline
+from ._jit import jit_borrowing, jit_inline
 from .vehicle import ATT, RATE, VEL
 
 __all__ = [
@@ -106,7 +106,7 @@ def effectiveness(faults, i, r, t):
     return 1.0 - (1.0 - faults.factor[i, r]) * s
 
 
-@jit
+@jit_borrowing
 def apply_rotor_faults(i, t, faults, mixer, mixer_inv, limited, u_cmd, u_out, omega_out):
     """Agent ``i``'s applied inputs ``u_out`` and rotor speeds ``omega_out`` (from
     :func:`quadswarm.vehicle.apply_mixer`) with its rotor faults at time ``t``; returns the
@@ -141,7 +141,7 @@ def apply_rotor_faults(i, t, faults, mixer, mixer_inv, limited, u_cmd, u_out, om
     return omega_out[0] - omega_out[1] + omega_out[2] - omega_out[3]
 
 
-@jit
+@jit_borrowing
 def landing_command(i, sensed, nominal, speed, on_ground, u, att):
     """The failsafe landing of a lost agent ``i`` from its own measurement: commanded
     acceleration f = −k_v (ν − (0, 0, −speed)), tilt ≤ 20°, thrust m (f + g e_z) and η_d
@@ -174,7 +174,7 @@ def landing_command(i, sensed, nominal, speed, on_ground, u, att):
                                                  - kd * sensed[i, RATE + a])
 
 
-@jit
+@jit_borrowing
 def mark_lost(losses, c, state, lost, frozen):
     """Flag the agents lost at control instant ``c`` (``lost[i]`` = the flag their receivers
     see) and keep their controller state records as they are (``frozen`` (N, bytes))."""
@@ -187,7 +187,7 @@ def mark_lost(losses, c, state, lost, frozen):
                 frozen[i, b] = flat[i * width + b]
 
 
-@jit
+@jit_borrowing
 def command_lost(losses, sensed, nominal, state, lost, frozen, contact, cmd):
     """After the controller's step: lost agents get their frozen controller state back and
     the inputs of their fate (zero: they fall; or :func:`landing_command`); they broadcast no

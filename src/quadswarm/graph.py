@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import rng
-from ._jit import jit, jit_inline
+from ._jit import jit_borrowing, jit_inline
 from .vehicle import POS, VEL
 
 __all__ = [
@@ -188,7 +188,7 @@ def links_state(delivery: Delivery, n_edges: int) -> Links:
                  np.ones(e, np.int64))
 
 
-@jit
+@jit_borrowing
 def broadcast(network, delivery, links, lost, sensed, cmd, c):
     """Deliver this control instant's packets (instant ``c``) into ``network.rx``.
 
@@ -306,7 +306,7 @@ def current_phase(delivery, c):
     return phase
 
 
-@jit
+@jit_borrowing
 def active_graph(network, delivery, links, lost, c):
     """The weights and pinning in effect at instant ``c``, into ``network.weight`` and
     ``network.pinning``: the schedule's graph, without the edges that are down and those of

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from ._jit import jit
+from ._jit import jit_borrowing
 from .vehicle import ATT, POS, RATE, VEL
 
 __all__ = ["Ground", "ground_contact", "no_ground"]
@@ -46,7 +46,7 @@ def no_ground() -> Ground:
     return Ground(False, 0.0, 0.0, math.inf)
 
 
-@jit
+@jit_borrowing
 def ground_contact(x, before, ground, contact, impact, lost):
     """Apply the ground to the states ``x`` (N, 12) at the end of a step; ``before`` (N, 3)
     holds x, y, ψ at the start of the step. Updates ``contact`` (N,) (1: on the ground) and

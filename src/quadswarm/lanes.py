@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit, jit_inline
+from ._jit import jit, jit_borrowing, jit_inline
 from .disturbances import agent_disturbance
 from .elementary import sincos
 from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
@@ -134,7 +134,7 @@ def from_lanes(xs, x):
             x[i, j] = xs[j, i]
 
 
-@jit
+@jit_borrowing
 def plant_lanes(xs, inputs, accel, body, out):
     """Eq 11 for every lane: ``out`` (12, N) = d/dt of ``xs`` (12, N) with the held
     ``inputs`` (5, N) (thrust [N], three torques [N m], residual rotor speed [rad/s]), the

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import rng
-from ._jit import jit
+from ._jit import jit_borrowing
 
 __all__ = ["Sensors", "measure", "perfect_sensors"]
 
@@ -41,7 +41,7 @@ def perfect_sensors() -> Sensors:
     return Sensors(False, np.uint64(0), np.zeros(12), np.zeros(12))
 
 
-@jit
+@jit_borrowing
 def measure(sensors, c, x, out):
     """The measurements of control instant ``c`` of the true states ``x`` (N, 12) into ``out``
     (a zero bias or σ adds nothing: with both zero ``out`` equals ``x`` bit for bit)."""

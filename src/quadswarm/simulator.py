@@ -1,9 +1,10 @@
 """The closed-loop simulation: fixed-step RK4 plant, sampled-and-held controller, exit status.
 
-The whole time loop (:func:`run_loop`, whose loop proper is :func:`advance`, compiled without
-reference counting: ``_jit.jit_borrowing``) is one compiled function: plant (eq 11), mixer
-(eq 10), disturbances (:mod:`quadswarm.disturbances`), the network, the controller and the
-records, with the state stacked over agents. Its inputs are a few named, immutable bundles
+The whole time loop is compiled (:func:`run_loop`, which selects a run and makes its scratch,
+and :func:`advance`, the loop proper, compiled without reference counting:
+``_jit.jit_borrowing``): plant (eq 11), mixer (eq 10), disturbances
+(:mod:`quadswarm.disturbances`), the network, the controller and the records, with the state
+stacked over agents. Its inputs are a few named, immutable bundles
 (:class:`Inputs`) built once from a scenario (:mod:`quadswarm.config`); every bundle holds
 arrays with a leading *run* axis, so one loop serves a single run (one run) and a batch (B
 runs of one structure, :func:`simulate_batch`, slices of runs on threads of all cores: the
@@ -404,7 +405,7 @@ def rk4_update(x, h, k):
             x[i, j] += h * (k[0, i, j] + 2.0 * k[1, i, j] + 2.0 * k[2, i, j] + k[3, i, j])
 
 
-@jit
+@jit_borrowing
 def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
@@ -422,7 +423,7 @@ def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes)
     rk4_update(x, dt / 6.0, k)
 
 
-@jit
+@jit_borrowing
 def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
     """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``lanes``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
@@ -464,7 +465,7 @@ def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lan
     and the call costs what a direct call costs. Measured alternatives, each worse: an
     implementation that calls the step (one more call per plant step: the whole run about 8 %
     slower); the step handed to the loop as a first-class function (the first compile about
-    10 % slower); and an overload inlined into :func:`run_loop` (``inline="always"``), which
+    10 % slower); and an overload inlined into the loop (``inline="always"``), which
     made the compiled loop compute wrong states from the first step (``docs/performance.md``,
     "Lanes")."""
     (rk4_step_lanes if isinstance(layout, Lanes) else rk4_step)(
@@ -498,10 +499,10 @@ def check_state(x, leader_pos, safety, lost):
     return OK, -1
 
 
-@jit
+@jit_borrowing
 def record(rec, k, s, leader, dist, t, shared):
     """Write record ``k``: states, inputs, η_d, rotor speeds, leader, the wind at each agent
-    (controller states are written before the control update, see :func:`run_loop`)."""
+    (controller states are written before the control update, see :func:`advance`)."""
     w = dist.wind
     for i in range(s.x.shape[0]):
         copy_into(rec.state[k, i], s.x[i])
@@ -516,7 +517,7 @@ def record(rec, k, s, leader, dist, t, shared):
         rec.leader[k, 3 + a] = leader[1, a]
 
 
-@jit
+@jit_borrowing
 def record_imperfections(rec, k, s, network, faults, t_control):
     """Write record ``k`` of the imperfections that are on (their records have rows)."""
     n = s.x.shape[0]
@@ -547,7 +548,7 @@ def copy_into(out, values):
         out[j] = values[j]
 
 
-@jit
+@jit_borrowing
 def record_controller(rec, k, state):
     """The recorded entries of every agent's controller state into record ``k``."""
     flat = state.view(np.float64)

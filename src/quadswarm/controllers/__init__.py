@@ -70,7 +70,9 @@ def register(spec: Controller, tag: str | None = None) -> Controller:
     spec.check()
     fn = getattr(spec.step, "py_func", spec.step)
     if not fn.__module__.startswith(f"{__name__}."):  # a step of yours may allocate
-        spec = replace(spec, step=jit_counting(fn))
+        options = {k: v for k, v in getattr(spec.step, "targetoptions", {}).items()
+                   if k != "nopython" and v is not None}  # yours, if you compiled it
+        spec = replace(spec, step=jit_counting(fn, **options))
     tag = tag or _builtin_tag(spec)
     known = REGISTRY.get(spec.name)
     if known is not None and known.tag != tag and not known.source:
@@ -180,6 +182,12 @@ def _controller_step_compiled(tag, *args):
     if spec is None:
         raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
     step = spec.step
+    if spec.source:  # what a step returned would never be released in the loop
+        step.compile(tuple(args))
+        returned = step.overloads[tuple(args)].signature.return_type
+        if returned != types.none:
+            raise ControllerError(f"its step returns {returned}: a step returns nothing (it "
+                                  "writes its commands into cmd)")
 
     def impl(tag, *args):
         step(*args)

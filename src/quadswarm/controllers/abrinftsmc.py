@@ -38,7 +38,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .._jit import jit, jit_inline
+from .._jit import jit_borrowing, jit_inline
 from ..smc import adaptive_gain_rates, power_rate, reaching_law
 from ..vehicle import ATT, RATE, VEL
 from .base import Controller
@@ -190,7 +190,7 @@ def advance_surface(a, int1, int2, k1, k2, r1, r2, s, gamma1, gamma2, lam, leak,
     k2[a] += period * dk2
 
 
-@jit
+@jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""

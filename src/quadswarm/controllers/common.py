@@ -33,7 +33,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from pydantic import Field
 
-from .._jit import jit, jit_inline
+from .._jit import jit_borrowing, jit_inline
 from ..errors import ScenarioWarning
 from ..vehicle import ATT, POS, RATE, VEL
 from .base import ControllerOptions
@@ -201,7 +201,7 @@ def formation_errors(i, x, leader, network, e1, de1, nu_ref):
     return d
 
 
-@jit
+@jit_borrowing
 def consensus_pass(x, leader, network, work):
     """:func:`formation_errors` for all agents into their ``work`` records (``e1``, ``de1``,
     ``nu_ref`` and d_i in ``deg``), and the leader term b_i ν̇_0 of eq 32 into ``lead_acc``
@@ -224,7 +224,7 @@ def predict_leader(z, tau, out):
         out[2, a] = z[2, a]
 
 
-@jit
+@jit_borrowing
 def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
     """Every agent's estimate of the leader's state at this instant into ``work[i].leader_ref``,
     and its prediction for the next instant into ``cs[i].leader_est`` and the broadcast
@@ -290,7 +290,7 @@ def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
                 cmd.leader_estimate[i, r, a] = c.leader_est[r, a]
 
 
-@jit
+@jit_borrowing
 def tracking_pass(x, network, work):
     """The errors of every agent against its own leader estimate ``work[i].leader_ref``, as if
     it were pinned to it alone (d_i = 1): e1 = ξ_i − ξ̂_0 − δ_i0, ė1 = ν_i − ν̂_0,
@@ -306,7 +306,7 @@ def tracking_pass(x, network, work):
             wi.lead_acc[a] = ref[2, a]
 
 
-@jit
+@jit_borrowing
 def formation_pass(period, x, leader, network, p, cs, work, cmd):
     """The first pass of every built-in formation controller's step: what its law acts on,
     into ``work`` (``e1``, ``de1``, ``nu_ref``, ``lead_acc``, ``deg``), by the information model
@@ -474,7 +474,7 @@ def check_graph_supported(adjacency: np.ndarray, pinning: np.ndarray, options,
                 "followers"), stacklevel=3)
 
 
-@jit
+@jit_borrowing
 def neighbour_accelerations(network, p, cs, work):
     """Accelerations f_i = own_i + (Σ_j a_ij f_j) / d_i of all agents, into ``cs[i].f``.
 
@@ -576,7 +576,7 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, t
     return uz, limited
 
 
-@jit
+@jit_borrowing
 def cap_thrust(uz, f, g, thrust_max, m):
     """Thrust cap u_z ≤ T_max (+inf: none) keeping the thrust direction.
 
@@ -608,7 +608,7 @@ def thrust_command(i, nominal, p, use_atan2, cs, cmd):
     return limited or capped
 
 
-@jit
+@jit_borrowing
 def clip(x, limit):
     """x clipped to [−limit, limit] (+inf: unchanged)."""
     if x > limit:
@@ -649,7 +649,7 @@ def command_filter_step(phi_gamma, pos, vel, ref):
     return p, v
 
 
-@jit
+@jit_borrowing
 def filtered_reference(wn, zeta, pos, vel, target):
     """(η_d, η̇_d, η̈_d) from the command-filter state (pos, vel) driven towards ``target``."""
     return pos, vel, wn * wn * (target - pos) - 2.0 * zeta * wn * vel
@@ -671,7 +671,7 @@ def advance_filter(i, a, p, cs, att):
                                                            c.filter_vel[a], att[i, a])
 
 
-@jit
+@jit_borrowing
 def nominal_coupling(x, jx, jy, jz, axis):
     """Nominal gyroscopic coupling f_η of eq 16 on ``axis`` (0 φ, 1 θ, 2 ψ) [rad/s²]."""
     dphi, dth, dpsi = x[RATE], x[RATE + 1], x[RATE + 2]

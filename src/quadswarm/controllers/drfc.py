@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit
+from .._jit import jit_borrowing
 from ..smc import saturation
 from ..vehicle import ATT, RATE
 from .base import Controller
@@ -93,7 +93,7 @@ def build(options: DRFCOptions, x0: np.ndarray, period_s: float):
     return params, filter_at(x0)
 
 
-@jit
+@jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""

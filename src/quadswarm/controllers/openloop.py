@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit
+from .._jit import jit_borrowing
 from .base import Controller, ControllerOptions
 
 
@@ -25,7 +25,7 @@ def build(options: OpenLoopOptions, x0: np.ndarray, period_s: float):
     return {"inputs": options.inputs, "hover_trim": options.hover_trim}, {}
 
 
-@jit
+@jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """Constant inputs for every agent."""
     for i in range(sensed.shape[0]):

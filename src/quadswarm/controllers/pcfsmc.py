@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit
+from .._jit import jit_borrowing
 from ..smc import sig
 from ..vehicle import ATT, RATE
 from .base import Controller
@@ -125,7 +125,7 @@ def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
 # --- this controller's pieces ------------------------------------------------------------------
 
 
-@jit
+@jit_borrowing
 def fixed_time_surface(e1, e2, alpha1, alpha2, p, q, eps):
     """Non-singular fixed-time surface s = e2 + α1 φ_p(e1) + α2 sig^q(e1) and ∂s/∂e1.
 
@@ -146,7 +146,7 @@ def fixed_time_surface(e1, e2, alpha1, alpha2, p, q, eps):
     return s, alpha1 * dphi + alpha2 * q * ae ** (q - 1.0)
 
 
-@jit
+@jit_borrowing
 def predicted_reaching_rate(s, k1, k2, a, b, h):
     """ṡ that makes the Taylor prediction s + h ṡ equal the reaching-law reference s*(t + h).
 
@@ -163,7 +163,7 @@ def predicted_reaching_rate(s, k1, k2, a, b, h):
 # --- the controller ---------------------------------------------------------------------------
 
 
-@jit
+@jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""

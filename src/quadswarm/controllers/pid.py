@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit
+from .._jit import jit_borrowing
 from ..vehicle import ATT, RATE, VEL
 from .base import Controller
 from .common import (
@@ -100,7 +100,7 @@ def build(options: PIDOptions, x0: np.ndarray, period_s: float):
     return params, filter_at(x0)
 
 
-@jit
+@jit_borrowing
 def integrate_clamped(value, rate, period, gain, limit):
     """value + period·rate, with |gain·value| ≤ limit (gain 0: the integral is held at 0)."""
     if gain <= 0.0:
@@ -109,7 +109,7 @@ def integrate_clamped(value, rate, period, gain, limit):
     return max(-bound, min(bound, value + period * rate))
 
 
-@jit
+@jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds."""
