@@ -182,5 +182,7 @@ def test_pure_python_records_read_and_write_like_numpy_records():
     assert fast[-1].deg == 3.0 and np.array_equal(fast.deg, data["deg"])
     assert np.array_equal(fast[1:].deg, [5.0, 3.0])
     assert fast[True].shape == plain[True].shape == (1, 3)  # a mask, not element 1
+    floats = np.arange(6.0).view([("a", float), ("b", float, 2)]).view(FieldRows)
+    assert floats.view(np.float64)[3] == 3.0  # a view as plain floats indexes as floats
     with pytest.raises(AttributeError):
         row.no_such_field = 1.0

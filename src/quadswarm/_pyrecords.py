@@ -96,8 +96,9 @@ class FieldRows(np.recarray):
 
     def __getitem__(self, index: Any) -> Any:
         rows = self._qs_rows
-        if rows is not None and isinstance(index, int | np.integer) and not isinstance(
-                index, bool | np.bool_):  # an element (True would be a mask)
+        if (rows is not None and isinstance(index, int | np.integer)
+                and not isinstance(index, bool | np.bool_)  # True would be a mask
+                and self.ndim == 1 and self.dtype.names is not None):  # (views keep the dict)
             row = rows.get(index)
             if row is None and -self.shape[0] <= index < self.shape[0]:
                 row = rows[index] = _row(self, int(index))
