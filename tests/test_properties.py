@@ -64,6 +64,15 @@ def invalid_fields(draw):
     return path, draw(_invalid(NUMBERS[path]))
 
 
+class _QuotedStrings(yaml.SafeDumper):
+    """Writes every string quoted: a drawn text such as ``0E0`` stays a string (unquoted, YAML
+    1.2 reads it as the number 0)."""
+
+
+_QuotedStrings.add_representer(
+    str, lambda dumper, text: dumper.represent_scalar("tag:yaml.org,2002:str", text, style="'"))
+
+
 def _nested(path, value):
     data = {"disturbances": {"wind": {}, "gusts": {}}}
     node = data
@@ -78,7 +87,7 @@ def _nested(path, value):
 def test_invalid_values_are_refused_with_one_line(tmp_path, case):
     path, value = case
     f = tmp_path / "bad.yaml"
-    f.write_text(yaml.safe_dump(_nested(path, value)))
+    f.write_text(yaml.dump(_nested(path, value), Dumper=_QuotedStrings))
     with pytest.raises(ScenarioError) as info:
         load_scenario(f)
     message = str(info.value)
