@@ -406,30 +406,31 @@ def rk4_update(x, h, k):
 
 
 @jit_borrowing
-def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and ``lanes`` the
-    layout's (:func:`layout_work`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
-    used: the signature is the one :func:`rk4_advance` gives both layouts."""
+    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and
+    ``layout_scratch`` the layout's (:func:`layout_work`: here a
+    :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not used: the signature is the one
+    :func:`rk4_advance` gives both layouts."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
         src = x if stage == 0 else xt
-        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch, lanes,
-                         k[stage])
+        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch,
+                         layout_scratch, k[stage])
         if stage < 3:
             rk4_stage_state(x, dt if stage == 2 else 0.5 * dt, k[stage], xt)
     rk4_update(x, dt / 6.0, k)
 
 
 @jit_borrowing
-def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
-    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``lanes``: a
+def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
+    """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``layout_scratch``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
     ``plant``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
     transposed state, the plant's derivative vectorized over agents."""
-    w = lanes
+    w = layout_scratch
     to_lanes(x, w.x)
     inputs_to_lanes(s.u, s.omega_r, w.inputs)
     for stage in range(4):
@@ -457,7 +458,7 @@ def _layout_work_compiled(layout, params):
     return lambda layout, params: row_trig(params.shape[0])
 
 
-def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
     """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
 
     In compiled code the step is chosen when the loop compiles, by the layout's type: the
@@ -469,11 +470,12 @@ def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lan
     made the compiled loop compute wrong states from the first step (``docs/performance.md``,
     "Lanes")."""
     (rk4_step_lanes if isinstance(layout, Lanes) else rk4_step)(
-        layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes)
+        layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch)
 
 
 @overload(rk4_advance)
-def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lanes):
+def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch,
+                          layout_scratch):
     return (rk4_step_lanes if layout.instance_class is Lanes else rk4_step).py_func
 
 
