@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import math
 
+from . import elementary
 from ._jit import jit_inline
 
-__all__ = ["adaptive_gain_rates", "power_rate", "reaching_law", "saturation", "sig"]
+__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_terms", "power_rate",
+           "power_rate_from", "power_term", "reaching_law", "reaching_law_from", "saturation",
+           "sig", "sig_term"]
 
 
 @jit_inline
@@ -31,13 +34,25 @@ def sig(x: float, lam: float, eps: float) -> float:
 @jit_inline
 def power_rate(x: float, alpha: float, beta: float, lam: float, eps: float) -> float:
     """α x + β sig^λ(x): the integrand of the recursive surfaces (eqs 26, 38)."""
-    return alpha * x + beta * sig(x, lam, eps)
+    return power_rate_from(x, alpha, beta, sig(x, lam, eps))
+
+
+@jit_inline
+def power_rate_from(x: float, alpha: float, beta: float, sig_x: float) -> float:
+    """:func:`power_rate` with sig^λ(x) given (``sig_x``, e.g. from :func:`evaluate_terms`)."""
+    return alpha * x + beta * sig_x
 
 
 @jit_inline
 def reaching_law(s: float, k1: float, k2: float, lam: float, eps: float) -> float:
     """Power-rate reaching term −k1 s − k2 sig^λ(s) (eqs 29, 36, 39)."""
-    return -(k1 * s + k2 * sig(s, lam, eps))
+    return reaching_law_from(s, k1, k2, sig(s, lam, eps))
+
+
+@jit_inline
+def reaching_law_from(s: float, k1: float, k2: float, sig_s: float) -> float:
+    """:func:`reaching_law` with sig^λ(s) given (``sig_s``)."""
+    return -(k1 * s + k2 * sig_s)
 
 
 @jit_inline
@@ -48,10 +63,58 @@ def adaptive_gain_rates(s: float, gamma1: float, gamma2: float, lam: float, leak
     ``leak > 0`` adds an optional σ-modification −leak (k̂ − k̂_ref) (not in the paper: with
     law 40 alone the gains only grow).
     """
+    return adaptive_gain_rates_from(s, abs(s) ** (lam + 1.0), gamma1, gamma2, leak, k1, k2,
+                                    k1_ref, k2_ref)
+
+
+@jit_inline
+def adaptive_gain_rates_from(s: float, power_s: float, gamma1: float, gamma2: float,
+                             leak: float, k1: float, k2: float, k1_ref: float, k2_ref: float):
+    """:func:`adaptive_gain_rates` (eq 40) with |s|^(λ+1) given (``power_s``)."""
     a = abs(s)
     dk1 = gamma1 * a * a - leak * (k1 - k1_ref)
-    dk2 = gamma2 * a ** (lam + 1.0) - leak * (k2 - k2_ref)
+    dk2 = gamma2 * power_s - leak * (k2 - k2_ref)
     return dk1, dk2
+
+
+# --- powers in lanes: gather the terms of many surfaces, evaluate them in one loop -------------
+#
+# A controller with many fractional powers per step (ABRINFTSMC: 24 per agent) stores each as a
+# column (factor, base, exponent) of a terms array, then evaluates all columns in one loop that
+# LLVM vectorizes (elementary.power has no libm call); one power at a time, libm is faster
+# (docs/performance.md, "Lanes"). With QUADSWARM_LIBM=1 the results are those of sig and
+# adaptive_gain_rates above bit for bit: the same pow of the same base, times x or ±1.
+
+
+@jit_inline
+def sig_term(x: float, lam: float, eps: float, terms, k: int) -> None:
+    """Store sig^λ(x) of :func:`sig` (both forms) as column ``k`` of ``terms`` (rows factor,
+    base, exponent): x · (x² + ε²)^((λ−1)/2), or sign(x) · |x|^λ (0 at x = 0)."""
+    if eps > 0.0:
+        terms[0, k] = x
+        terms[1, k] = x * x + eps * eps
+        terms[2, k] = 0.5 * (lam - 1.0)
+    else:
+        terms[0, k] = 0.0 if x == 0.0 else math.copysign(1.0, x)
+        terms[1, k] = abs(x)
+        terms[2, k] = lam
+
+
+@jit_inline
+def power_term(base: float, exponent: float, terms, k: int) -> None:
+    """Store base^exponent (base ≥ 0) as column ``k`` of ``terms``, e.g. the |s|^(λ+1) of
+    eq 40."""
+    terms[0, k] = 1.0
+    terms[1, k] = base
+    terms[2, k] = exponent
+
+
+@jit_inline
+def evaluate_terms(terms) -> None:
+    """Replace row 0 of ``terms`` (3, K) by factor · base^exponent, column by column, in one
+    loop over the columns (vectorized when compiled)."""
+    for k in range(terms.shape[1]):
+        terms[0, k] = terms[0, k] * elementary.power(terms[1, k], terms[2, k])
 
 
 @jit_inline

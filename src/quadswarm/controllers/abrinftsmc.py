@@ -39,7 +39,14 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .._jit import jit_borrowing, jit_inline
-from ..smc import adaptive_gain_rates, power_rate, reaching_law
+from ..smc import (
+    adaptive_gain_rates_from,
+    evaluate_terms,
+    power_rate_from,
+    power_term,
+    reaching_law_from,
+    sig_term,
+)
 from ..vehicle import ATT, RATE, VEL
 from .base import Controller
 from .common import (
@@ -155,9 +162,15 @@ STATE = (
 RECORDED = record_entries(("k1", "k1", XYZ), ("k2", "k2", XYZ), ("q1", "k1", ANGLES),
                           ("q2", "k2", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the adaptive gains k̂1, k̂2 of both loops (eq 40)."""
-WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3))
+TERMS = 12
+"""Powers per agent and loop: sig^λ of e2, σ, s per axis (columns 0-2, 3-5, 6-8) and
+|s|^(λ+1) (9-11)."""
+WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3), ("e2", 3), ("sigma", 3),
+        ("outer_power", 3), ("inner", (5, 3)), ("limited", float), ("terms", (3, TERMS)))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
-then the two outer surface integrands α e + β sig(e) (eq 26) and s."""
+then the two outer surface integrands α e + β sig(e) (eq 26), s, e2, σ and |s|^(λ+1) of the
+outer loop, the inner loop's η̈_d, ė1η, e2η, σ_η and s_η (rows), whether the thrust was
+limited (1.0) and the gathered powers of one loop (:func:`~quadswarm.smc.sig_term`)."""
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
@@ -178,72 +191,111 @@ def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
 
 
 @jit_inline
-def advance_surface(a, int1, int2, k1, k2, r1, r2, s, gamma1, gamma2, lam, leak, k1_ref,
+def advance_surface(a, int1, int2, k1, k2, r1, r2, s, s_power, gamma1, gamma2, leak, k1_ref,
                     k2_ref, period):
     """Advance the two surface integrals (eq 26/38) and the adaptive gains (eq 40) of one axis
     ``a`` over one period (forward Euler); ``int1``, ``int2``, ``k1``, ``k2`` are the agent's
-    state fields (per axis)."""
+    state fields (per axis), ``s_power`` = |s|^(λ+1)."""
     int1[a] += period * r1
     int2[a] += period * r2
-    dk1, dk2 = adaptive_gain_rates(s, gamma1, gamma2, lam, leak, k1[a], k2[a], k1_ref, k2_ref)
+    dk1, dk2 = adaptive_gain_rates_from(s, s_power, gamma1, gamma2, leak, k1[a], k2[a], k1_ref,
+                                        k2_ref)
     k1[a] += period * dk1
     k2[a] += period * dk2
+
+
+@jit_inline
+def surface_terms(a, e2, sg, s, lam, eps, terms):
+    """The four powers of axis ``a`` as columns of ``terms`` (:data:`TERMS`): sig^λ of e2, σ
+    and s (eqs 26, 29 / 36-38) and |s|^(λ+1) (eq 40)."""
+    sig_term(e2, lam, eps, terms, a)
+    sig_term(sg, lam, eps, terms, 3 + a)
+    sig_term(s, lam, eps, terms, 6 + a)
+    power_term(abs(s), lam + 1.0, terms, 9 + a)
+
+
+@jit_inline
+def evaluate_all(work):
+    """Every agent's gathered powers, in one loop over lanes per agent."""
+    for i in range(work.shape[0]):
+        evaluate_terms(work[i].terms)
 
 
 @jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
-    and advances the controller state ``cs`` by ``period`` seconds."""
+    and advances the controller state ``cs`` by ``period`` seconds.
+
+    Each loop's 12 powers per agent are gathered first and evaluated together
+    (:func:`~quadswarm.smc.evaluate_terms`); the order of every agent's own operations is that
+    of the equations."""
     x = sensed
+    n = x.shape[0]
     lam, eps, lam_e, eps_e = p.lam, p.eps, p.lam_eta, p.eps_eta
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
     formation_pass(period, x, leader, network, p, cs, work, cmd)
-    for i in range(x.shape[0]):
+    for i in range(n):
         c, wi = cs[i], work[i]
         d = wi.deg
         for a in range(3):
-            kxi = p.k_xi[a]
-            e2 = x[i, VEL + a] - (wi.nu_ref[a] - kxi * wi.e1[a]) / d
+            e2 = x[i, VEL + a] - (wi.nu_ref[a] - p.k_xi[a] * wi.e1[a]) / d
             sg = e2 + c.i1[a]
             s = sg + c.i2[a]
-            r1 = power_rate(e2, p.alpha1[a], p.beta1[a], lam, eps)
-            r2 = power_rate(sg, p.alpha2[a], p.beta2[a], lam, eps)
-            wi.rate1[a], wi.rate2[a], wi.s[a] = r1, r2, s
-            wi.own[a] = ((wi.lead_acc[a] - kxi * wi.de1[a]) / d
-                         - r1 - r2 + reaching_law(s, c.k1[a], c.k2[a], lam, eps))
-    neighbour_accelerations(network, p, cs, work)
-    for i in range(x.shape[0]):
+            wi.e2[a], wi.sigma[a], wi.s[a] = e2, sg, s
+            surface_terms(a, e2, sg, s, lam, eps, wi.terms)
+    evaluate_all(work)
+    for i in range(n):
         c, wi = cs[i], work[i]
-        limited = thrust_command(i, nominal, p, p.atan2, cs, cmd)
-        # inner loop (eqs 34-38) with the nominal coupling f_η of eq 16
+        d, sig = wi.deg, wi.terms[0]
+        for a in range(3):
+            kxi = p.k_xi[a]
+            r1 = power_rate_from(wi.e2[a], p.alpha1[a], p.beta1[a], sig[a])
+            r2 = power_rate_from(wi.sigma[a], p.alpha2[a], p.beta2[a], sig[3 + a])
+            wi.rate1[a], wi.rate2[a], wi.outer_power[a] = r1, r2, sig[9 + a]
+            wi.own[a] = ((wi.lead_acc[a] - kxi * wi.de1[a]) / d
+                         - r1 - r2 + reaching_law_from(wi.s[a], c.k1[a], c.k2[a], sig[6 + a]))
+    neighbour_accelerations(network, p, cs, work)
+    # inner loop (eqs 34-38): the attitude errors of every agent, then their powers
+    for i in range(n):
+        c, wi = cs[i], work[i]
+        wi.limited = 1.0 if thrust_command(i, nominal, p, p.atan2, cs, cmd) else 0.0
         for a in range(3):
             if p.filtered:
                 ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
             else:
                 ref, dref, ddref = cmd.att[i, a], 0.0, 0.0
-            keta = p.k_eta[a]
-            e1e = x[i, ATT + a] - ref
             de1e = x[i, RATE + a] - dref
-            e2e = de1e + keta * e1e
+            e2e = de1e + p.k_eta[a] * (x[i, ATT + a] - ref)
             sge = e2e + c.j1[a]
             se = sge + c.j2[a]
-            r1 = power_rate(e2e, p.alpha1_eta[a], p.beta1_eta[a], lam_e, eps_e)
-            r2 = power_rate(sge, p.alpha2_eta[a], p.beta2_eta[a], lam_e, eps_e)
-            ctrl = (ddref - keta * de1e - r1 - r2 - agent_coupling(i, a, x, nominal)
-                    + reaching_law(se, c.q1[a], c.q2[a], lam_e, eps_e))
+            wi.inner[0, a], wi.inner[1, a], wi.inner[2, a] = ddref, de1e, e2e
+            wi.inner[3, a], wi.inner[4, a] = sge, se
+            surface_terms(a, e2e, sge, se, lam_e, eps_e, wi.terms)
+            advance_filter(i, a, p, cs, cmd.att)
+    evaluate_all(work)
+    for i in range(n):
+        c, wi = cs[i], work[i]
+        sig = wi.terms[0]
+        # the torques with the nominal coupling f_η of eq 16
+        for a in range(3):
+            ddref, de1e, e2e, sge, se = (wi.inner[0, a], wi.inner[1, a], wi.inner[2, a],
+                                         wi.inner[3, a], wi.inner[4, a])
+            r1 = power_rate_from(e2e, p.alpha1_eta[a], p.beta1_eta[a], sig[a])
+            r2 = power_rate_from(sge, p.alpha2_eta[a], p.beta2_eta[a], sig[3 + a])
+            ctrl = (ddref - p.k_eta[a] * de1e - r1 - r2 - agent_coupling(i, a, x, nominal)
+                    + reaching_law_from(se, c.q1[a], c.q2[a], sig[6 + a]))
             clipped = torque_command(i, a, ctrl, nominal, p, cmd)
             # advance the inner-loop states over the control period
             if not (p.anti_windup and clipped):
-                advance_surface(a, c.j1, c.j2, c.q1, c.q2, r1, r2, se, p.gamma1_eta[a],
-                                p.gamma2_eta[a], lam_e, p.leak, p.k1_eta[a], p.k2_eta[a],
-                                period)
-            advance_filter(i, a, p, cs, cmd.att)
+                advance_surface(a, c.j1, c.j2, c.q1, c.q2, r1, r2, se, sig[9 + a],
+                                p.gamma1_eta[a], p.gamma2_eta[a], p.leak, p.k1_eta[a],
+                                p.k2_eta[a], period)
         # advance the outer-loop states
-        if not (p.anti_windup and limited):
+        if not (p.anti_windup and wi.limited != 0.0):
             for a in range(3):
                 advance_surface(a, c.i1, c.i2, c.k1, c.k2, wi.rate1[a], wi.rate2[a], wi.s[a],
-                                p.gamma1[a], p.gamma2[a], lam, p.leak, p.k1[a], p.k2[a],
-                                period)
+                                wi.outer_power[a], p.gamma1[a], p.gamma2[a], p.leak, p.k1[a],
+                                p.k2[a], period)
 
 
 CONTROLLER = Controller(
