@@ -3,13 +3,17 @@ blocks."""
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
 import quadswarm as qs
+from quadswarm import _jit
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.disturbances import (
     SHARED_WIDTH,
+    gust_accelerations,
+    gust_scratch_size,
     gusts_active,
     one_minus_cosine,
     quadratic_drag,
@@ -18,6 +22,9 @@ from quadswarm.disturbances import (
 )
 from quadswarm.smc import adaptive_gain_rates, reaching_law, saturation, sig
 from quadswarm.trajectory import SumOfSines, circle, figure_eight
+
+from .helpers import libm_calls
+from .test_elementary import PACKED, _host_has_avx2
 
 
 @pytest.mark.parametrize("traj", [circle(), figure_eight(),
@@ -42,7 +49,7 @@ def test_paper_trajectories():
 
 def _shared(dist, t):
     out = np.zeros(SHARED_WIDTH)
-    shared_disturbances(t, gusts_active(dist, t), dist, np.zeros((3, 6)), out)
+    shared_disturbances(t, gusts_active(dist, t), dist, np.zeros(gust_scratch_size(dist)), out)
     return out[:6], out[12:]
 
 
@@ -62,6 +69,31 @@ def test_gusts_eq62_switch_on_and_off():
         disturbances={"gusts": {"on_s": 15.0, "off_s": 25.0}})).inputs.disturbances
     assert gusts_active(off, 24.999) and not gusts_active(off, 25.0)
     assert np.all(_shared(off, 25.0)[0] == 0)
+
+
+@numba.njit(error_model="numpy")
+def _gust_values(gusts, times, sines):
+    out = np.empty((times.size, gusts.base.shape[0]))
+    for n in range(times.size):
+        gust_accelerations(gusts, times[n], sines, out[n])
+    return out
+
+
+def test_gust_accelerations_are_the_sum_of_sines_value():
+    # the loop's value-only form, its sines in lanes, against SumOfSines.evaluate (libm)
+    gusts = build_setup(load_scenario("paper-s1")).inputs.disturbances.gusts
+    times = np.concatenate([np.linspace(0.0, 100.0, 301), [1e4, 3.6e5]])
+    got = _gust_values(gusts, times, np.empty(gusts.terms.shape[0] * gusts.terms.shape[1]))
+    path = SumOfSines(gusts.base, gusts.terms)
+    want = np.array([path.evaluate(t)[0] for t in times])
+    if _jit.LIBM:
+        np.testing.assert_array_equal(got, want)  # the same terms in the same order
+    else:  # elementary.sin: within a few units in the last place
+        np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
+    if _host_has_avx2() and not _jit.LIBM:
+        asm = _gust_values.inspect_asm(_gust_values.signatures[0])
+        assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
+        assert not libm_calls(asm), "libm in the gusts' loop"
 
 
 def test_one_minus_cosine_profile():

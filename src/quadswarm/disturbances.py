@@ -25,8 +25,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import elementary
 from ._jit import jit_borrowing, jit_inline
-from .trajectory import SumOfSines, sum_of_sines
+from .trajectory import SumOfSines
 from .vehicle import VEL
 
 __all__ = [
@@ -40,6 +41,8 @@ __all__ = [
     "paper_gusts",
     "quadratic_drag",
     "SHARED_WIDTH",
+    "gust_accelerations",
+    "gust_scratch_size",
     "shared_disturbances",
     "wind_at",
 ]
@@ -138,19 +141,38 @@ SHARED_WIDTH = 15
 (6), wind (3)."""
 
 
+@jit_inline
+def gust_accelerations(gusts, t, sines, out):
+    """The eq 62 gust accelerations at ``t`` into ``out`` (n_axes,): the value of the sum of
+    sines (:func:`~quadswarm.trajectory.sum_of_sines`, the same terms and summation order),
+    its sines taken first in one loop over all axes' terms (``sines``, n_axes × n_terms;
+    :func:`quadswarm.elementary.sin`, vectorized when compiled)."""
+    terms, nk = gusts.terms, gusts.terms.shape[1]
+    for a in range(terms.shape[0]):
+        for k in range(nk):
+            sines[a * nk + k] = terms[a, k, 1] * t + terms[a, k, 2]
+    for j in range(sines.shape[0]):  # one contiguous array: LLVM vectorizes this loop
+        sines[j] = elementary.sin(sines[j])
+    for a in range(terms.shape[0]):
+        p = gusts.base[a, 0] + gusts.base[a, 1] * t
+        for k in range(nk):
+            amp = terms[a, k, 0]
+            if amp != 0.0:  # zero padding
+                p += amp * sines[a * nk + k]
+        out[a] = p
+
+
 @jit_borrowing
-def shared_disturbances(t, gusts_active, dist, scratch, out):
+def shared_disturbances(t, gusts_active, dist, sines, out):
     """The time-only disturbances at ``t``, the same for every agent, into ``out``
     (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (when ``gusts_active``;
     scaled per agent by the gust gain), ``[6:12]`` the discrete gusts' accelerations,
-    ``[12:15]`` the discrete gusts' wind [m/s]. ``scratch`` is (3, 6)."""
+    ``[12:15]`` the discrete gusts' wind [m/s]. ``sines`` is scratch of
+    :func:`gust_scratch_size` floats."""
     for k in range(SHARED_WIDTH):
         out[k] = 0.0
-    g = dist.gusts
     if gusts_active:
-        sum_of_sines(g.base, g.terms, t, scratch)
-        for k in range(6):
-            out[k] = scratch[0, k]
+        gust_accelerations(dist.gusts, t, sines, out[:6])
     d = dist.discrete
     for j in range(d.on_s.shape[0]):
         f = one_minus_cosine(t, d.on_s[j], d.length_s[j])
@@ -159,6 +181,12 @@ def shared_disturbances(t, gusts_active, dist, scratch, out):
                 out[6 + k] += f * d.accel[j, k]
             for a in range(3):
                 out[12 + a] += f * d.wind_mps[j, a]
+
+
+@jit_inline
+def gust_scratch_size(dist):
+    """Floats of scratch :func:`shared_disturbances` needs: one per gust term slot."""
+    return dist.gusts.terms.shape[0] * dist.gusts.terms.shape[1]
 
 
 @jit_inline

@@ -60,6 +60,7 @@ from .disturbances import (
     SHARED_WIDTH,
     Disturbances,
     agent_disturbance,
+    gust_scratch_size,
     gusts_active,
     shared_disturbances,
     wind_at,
@@ -263,7 +264,7 @@ class LoopWork(NamedTuple):
     scratch: np.ndarray
     """(3, 6) the plant derivative's scratch."""
     tmp: np.ndarray
-    """(3, 6) the time-only disturbances' scratch."""
+    """The time-only disturbances' scratch (``disturbances.gust_scratch_size`` floats)."""
     shared: np.ndarray
     """(3, SHARED_WIDTH) time-only disturbances at t, t + dt/2, t + dt."""
     before: np.ndarray
@@ -576,12 +577,12 @@ def run_loop(tag, inputs, live, records, b, stop):
     if s.progress[STATUS] != OK:
         return
     n = s.x.shape[0]
+    dist = select(inputs.disturbances, b)
     work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
-                    np.zeros((3, 6)), np.zeros((3, 6)), np.zeros((3, SHARED_WIDTH)),
-                    np.zeros((n, 3)))
+                    np.zeros((3, 6)), np.zeros(gust_scratch_size(dist)),
+                    np.zeros((3, SHARED_WIDTH)), np.zeros((n, 3)))
     advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
-            select(inputs.network, b), select(inputs.leader, b),
-            select(inputs.disturbances, b), select(inputs.safety, b),
+            select(inputs.network, b), select(inputs.leader, b), dist, select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
             s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
