@@ -145,20 +145,25 @@ SHARED_WIDTH = 15
 def gust_accelerations(gusts, t, sines, out):
     """The eq 62 gust accelerations at ``t`` into ``out`` (n_axes,): the value of the sum of
     sines (:func:`~quadswarm.trajectory.sum_of_sines`, the same terms and summation order),
-    its sines taken first in one loop over all axes' terms (``sines``, n_axes × n_terms;
-    :func:`quadswarm.elementary.sin`, vectorized when compiled)."""
-    terms, nk = gusts.terms, gusts.terms.shape[1]
+    the sines of its nonzero terms taken first in one loop (``sines``, scratch of at least
+    n_axes × n_terms; :func:`quadswarm.elementary.sin`, vectorized when compiled)."""
+    terms = gusts.terms
+    m = 0
     for a in range(terms.shape[0]):
-        for k in range(nk):
-            sines[a * nk + k] = terms[a, k, 1] * t + terms[a, k, 2]
-    for j in range(sines.shape[0]):  # one contiguous array: LLVM vectorizes this loop
+        for k in range(terms.shape[1]):
+            if terms[a, k, 0] != 0.0:  # zero padding has no sine
+                sines[m] = terms[a, k, 1] * t + terms[a, k, 2]
+                m += 1
+    for j in range(m):  # one contiguous array: LLVM vectorizes this loop
         sines[j] = elementary.sin(sines[j])
+    j = 0
     for a in range(terms.shape[0]):
         p = gusts.base[a, 0] + gusts.base[a, 1] * t
-        for k in range(nk):
+        for k in range(terms.shape[1]):
             amp = terms[a, k, 0]
-            if amp != 0.0:  # zero padding
-                p += amp * sines[a * nk + k]
+            if amp != 0.0:
+                p += amp * sines[j]
+                j += 1
         out[a] = p
 
 

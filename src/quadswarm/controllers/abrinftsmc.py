@@ -214,9 +214,10 @@ def surface_terms(a, e2, sg, s, lam, eps, terms):
     power_term(abs(s), lam + 1.0, terms, 9 + a)
 
 
-@jit_inline
+@jit_borrowing
 def evaluate_all(work):
-    """Every agent's gathered powers, in one loop over lanes per agent."""
+    """Every agent's gathered powers, in one loop over lanes per agent (a call, not inlined:
+    the step calls it twice, and one compiled copy of the power keeps the compile short)."""
     for i in range(work.shape[0]):
         evaluate_terms(work[i].terms)
 
