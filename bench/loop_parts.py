@@ -77,7 +77,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
             simulator.rk4_step_lanes(plant.layout, 0, dt, x, s, plant, dist, shared, k, xt,
                                      scratch, lw)
         elif which == 5:
-            acc += simulator.check_state(x, leader[0], safety, s.lost)[0]
+            acc += simulator.check_state(x, leader[0], safety, s.lost, trig)[0]
         elif which == 6:
             sum_of_sines(path.base, path.terms, it * dt, leader)
         else:  # the power terms of one agent's two loops: 6 axes x (2 rates, reach, gain)

@@ -78,6 +78,7 @@ from .ground import Ground, ground_contact
 from .lanes import (
     Lanes,
     Rows,
+    RowTrig,
     attitude_trig,
     from_lanes,
     inputs_to_lanes,
@@ -269,6 +270,8 @@ class LoopWork(NamedTuple):
     """(3, SHARED_WIDTH) time-only disturbances at t, t + dt/2, t + dt."""
     before: np.ndarray
     """(N, 3) x, y, ψ at the start of a step (the ground's friction)."""
+    tilt: RowTrig
+    """The divergence check's sines and cosines (:func:`check_state`)."""
 
 
 class Records(NamedTuple):
@@ -480,17 +483,20 @@ def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, k, xt, sc
     return (rk4_step_lanes if layout.instance_class is Lanes else rk4_step).py_func
 
 
-@jit_inline
-def check_state(x, leader_pos, safety, lost):
+@jit_borrowing
+def check_state(x, leader_pos, safety, lost, trig):
     """Exit status of the stacked state: (status code, agent index); lost agents are not
-    checked."""
+    checked. ``trig`` (:class:`~quadswarm.lanes.RowTrig`) is scratch: the tilt test takes the
+    cosines of all agents' angles first, in one vectorized loop (:func:`~.lanes.attitude_trig`;
+    a call, so that no elementary function is inlined into the loop's own body)."""
+    attitude_trig(x, trig)
     for i in range(x.shape[0]):
         if lost[i] != 0:
             continue
         for k in range(12):
             if not math.isfinite(x[i, k]):
                 return DIVERGED_NAN, i
-        if math.cos(x[i, ATT]) * math.cos(x[i, ATT + 1]) < safety.cos_tilt_limit:
+        if trig.cos[3 * i] * trig.cos[3 * i + 1] < safety.cos_tilt_limit:  # cos φ cos θ
             return DIVERGED_TILT, i
         if x[i, POS + 2] < safety.ground_z_m:
             return DIVERGED_CRASH, i
@@ -580,7 +586,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     dist = select(inputs.disturbances, b)
     work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
                     np.zeros((3, 6)), np.zeros(gust_scratch_size(dist)),
-                    np.zeros((3, SHARED_WIDTH)), np.zeros((n, 3)))
+                    np.zeros((3, SHARED_WIDTH)), np.zeros((n, 3)), row_trig(n))
     advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
             select(inputs.network, b), select(inputs.leader, b), dist, select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
@@ -598,7 +604,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt, k, leader, scratch, tmp, shared, before = work
+    xt, k, leader, scratch, tmp, shared, before, tilt = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
@@ -670,7 +676,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         if crash >= 0:
             status, agent = DIVERGED_IMPACT, crash
         else:
-            status, agent = check_state(x, leader[0], safety, s.lost)
+            status, agent = check_state(x, leader[0], safety, s.lost, tilt)
         if status != OK:
             prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
             return
