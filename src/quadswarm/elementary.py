@@ -173,14 +173,17 @@ _LARGE_ANGLE = 2.0**50
 
 # --- bits of a double -----------------------------------------------------------------------
 
+_DOUBLE, _INT64, _UINT64 = struct.Struct("<d"), struct.Struct("<q"), struct.Struct("<Q")
+
+
 def _bits(x: float) -> int:
     """The IEEE 754 bits of the double x as a signed 64-bit integer."""
-    return struct.unpack("<q", struct.pack("<d", x))[0]
+    return _INT64.unpack(_DOUBLE.pack(x))[0]
 
 
 def _from_bits(i: int) -> float:
     """The double whose bits are the low 64 bits of i (integers wrap as in compiled code)."""
-    return struct.unpack("<d", struct.pack("<Q", i & 0xFFFF_FFFF_FFFF_FFFF))[0]
+    return _DOUBLE.unpack(_UINT64.pack(i & 0xFFFF_FFFF_FFFF_FFFF))[0]
 
 
 @intrinsic
