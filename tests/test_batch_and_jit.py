@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import quadswarm as qs
+from quadswarm import _jit
 from quadswarm.config import load_scenario
 
 VARIED = {"uncertainty": {"random_mass": [-0.3, 0.3], "random_inertia": [-0.3, 0.3]},
@@ -124,12 +125,15 @@ qs.run("paper-s2", duration_s=1.0)
 qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
 after = rtsys.get_allocation_stats()
 ir = run_range.inspect_llvm(next(iter(run_range.signatures)))
-counted = {}
+counted, libm = {}, {}
+LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos)(?:\\.f64)?\\("
 for match in re.finditer(r"^define [^\\n]*?@(\\S+?)\\((.*?)^}", ir, re.S | re.M):
     name, body = match.groups()
     counted[name] = body.count("@NRT_incref") + body.count("@NRT_decref")
+    libm[name] = sorted(set(re.findall(LIBM, body)))
 print(json.dumps({"mi_alloc": after.mi_alloc - before.mi_alloc,
-                  "mi_free": after.mi_free - before.mi_free, "counted": counted}))
+                  "mi_free": after.mi_free - before.mi_free, "counted": counted,
+                  "libm": libm}))
 """
 
 
@@ -156,6 +160,17 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
               r"9lane_work|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
+    # the powers of ABRINFTSMC, the gusts' sines and the check's cosines are in lanes
+    # (elementary), not libm calls; the regex does find libm calls (the leader's path)
+    libm = got["libm"]
+    assert any(libm[name] for name in loop), {n: libm[n] for n in loop}
+    if not _jit.LIBM:
+        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
+                                (r"shared_disturbances", {"sin", "sincos"}),
+                                (r"11check_state", {"cos", "sincos"})):
+            names = [n for n in libm if re.search(pattern, n)]
+            assert names, pattern
+            assert not any(banned & set(libm[n]) for n in names), {n: libm[n] for n in names}
 
 
 def test_pure_python_records_read_and_write_like_numpy_records():

@@ -75,9 +75,11 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
             yield client
         return
     try:
+        # CRITICAL: a worker whose heartbeat meets the scheduler closing (Ctrl-C, SIGTERM) logs
+        # an ERROR with a traceback; a task's own error comes back through its future
         cluster = LocalCluster(
             n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
-            dashboard_address=None, silence_logs=logging.ERROR)
+            dashboard_address=None, silence_logs=logging.CRITICAL)
     except RuntimeError as exc:  # typically a script without a __main__ guard
         raise SweepError(f"cannot start a Dask LocalCluster ({exc}); in a script, call "
                          "qs.sweep under 'if __name__ == \"__main__\":' (its worker "
