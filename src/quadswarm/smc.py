@@ -13,7 +13,7 @@ from ._jit import jit_inline
 
 __all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_terms", "power_rate",
            "power_rate_from", "power_term", "reaching_law", "reaching_law_from", "saturation",
-           "sig", "sig_term"]
+           "sig", "sig_parts", "sig_term"]
 
 
 @jit_inline
@@ -24,11 +24,18 @@ def sig(x: float, lam: float, eps: float) -> float:
     x (x² + ε²)^((λ−1)/2): identical far from zero, finite slope ε^(λ−1) at zero (the literal
     form has infinite gain there and chatters in a sampled loop, paper-notes §10).
     """
+    factor, base, exponent = sig_parts(x, lam, eps)
+    return factor * base**exponent
+
+
+@jit_inline
+def sig_parts(x: float, lam: float, eps: float):
+    """sig^λ(x) of :func:`sig` as (factor, base, exponent), sig = factor · base^exponent (λ > 0):
+    (x, x² + ε², (λ−1)/2) in the smooth form, (sign(x), |x|, λ) in the literal one (sign 0 at
+    x = 0). The one place where the two forms are written."""
     if eps > 0.0:
-        return x * (x * x + eps * eps) ** (0.5 * (lam - 1.0))
-    if x == 0.0:
-        return 0.0
-    return math.copysign(abs(x) ** lam, x)
+        return x, x * x + eps * eps, 0.5 * (lam - 1.0)
+    return (0.0 if x == 0.0 else math.copysign(1.0, x)), abs(x), lam
 
 
 @jit_inline
@@ -88,16 +95,9 @@ def adaptive_gain_rates_from(s: float, power_s: float, gamma1: float, gamma2: fl
 
 @jit_inline
 def sig_term(x: float, lam: float, eps: float, terms, k: int) -> None:
-    """Store sig^λ(x) of :func:`sig` (both forms) as column ``k`` of ``terms`` (rows factor,
-    base, exponent): x · (x² + ε²)^((λ−1)/2), or sign(x) · |x|^λ (0 at x = 0)."""
-    if eps > 0.0:
-        terms[0, k] = x
-        terms[1, k] = x * x + eps * eps
-        terms[2, k] = 0.5 * (lam - 1.0)
-    else:
-        terms[0, k] = 0.0 if x == 0.0 else math.copysign(1.0, x)
-        terms[1, k] = abs(x)
-        terms[2, k] = lam
+    """Store sig^λ(x) of :func:`sig` (both forms, :func:`sig_parts`) as column ``k`` of
+    ``terms`` (rows factor, base, exponent)."""
+    terms[0, k], terms[1, k], terms[2, k] = sig_parts(x, lam, eps)
 
 
 @jit_inline
