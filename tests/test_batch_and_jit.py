@@ -125,15 +125,16 @@ qs.run("paper-s2", duration_s=1.0)
 qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
 after = rtsys.get_allocation_stats()
 ir = run_range.inspect_llvm(next(iter(run_range.signatures)))
-counted, libm = {}, {}
+counted, libm, fused = {}, {}, {}
 LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos)(?:\\.f64)?\\("
 for match in re.finditer(r"^define [^\\n]*?@(\\S+?)\\((.*?)^}", ir, re.S | re.M):
     name, body = match.groups()
     counted[name] = body.count("@NRT_incref") + body.count("@NRT_decref")
     libm[name] = sorted(set(re.findall(LIBM, body)))
+    fused[name] = len(re.findall(r"= f(?:mul|add|sub) contract ", body))
 print(json.dumps({"mi_alloc": after.mi_alloc - before.mi_alloc,
                   "mi_free": after.mi_free - before.mi_free, "counted": counted,
-                  "libm": libm}))
+                  "libm": libm, "fused": fused}))
 """
 
 
@@ -171,6 +172,9 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
             names = [n for n in libm if re.search(pattern, n)]
             assert names, pattern
             assert not any(banned & set(libm[n]) for n in names), {n: libm[n] for n in names}
+    # the plant's and the controller's arithmetic may fuse multiply-adds (QUADSWARM_FMA)
+    fused = {name: got["fused"][name] for name in hot}
+    assert all(n > 0 for n in fused.values()) if _jit.FMA else not any(fused.values()), fused
 
 
 def test_pure_python_records_read_and_write_like_numpy_records():

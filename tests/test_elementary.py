@@ -20,8 +20,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from quadswarm import _jit, smc
 from quadswarm import elementary as el
-from quadswarm import smc
 
 from .helpers import libm_calls
 
@@ -42,9 +42,10 @@ BINARY = ("power", "atan2")
 
 
 @functools.cache
-def loop(name: str):
+def loop(name: str, fused: bool = _jit.FMA):
     """A compiled loop over arrays calling ``elementary.<name>`` elementwise, as the lane
-    kernel will (error_model="numpy" as quadswarm._jit.jit)."""
+    kernel does (error_model="numpy" and, by default, the fused multiply-adds of
+    quadswarm._jit.jit)."""
     f = getattr(el, name)
     if name == "sig":
         def body(x, lam, eps, out):
@@ -63,13 +64,13 @@ def loop(name: str):
         def body(x, out):
             for i in range(x.size):
                 out[i] = f(x[i])
-    return numba.njit(error_model="numpy")(body)
+    return numba.njit(error_model="numpy", fastmath={"contract"} if fused else False)(body)
 
 
-def ours(name, *args):
+def ours(name, *args, fused=_jit.FMA):
     args = [np.ascontiguousarray(a, dtype=float) for a in np.broadcast_arrays(*args)]
     out = np.empty_like(args[0])
-    loop(name)(*args, out)
+    loop(name, fused)(*args, out)
     return out
 
 
@@ -326,19 +327,40 @@ print(json.dumps({k: [float(v).hex() for v in vals] for k, vals in out.items()})
 """
 
 
-def test_pure_python_path_gives_the_same_bits():
+def test_pure_python_path_gives_the_same_bits_as_code_compiled_without_fma():
+    # Python rounds every product and sum; compiled without fused multiply-adds
+    # (QUADSWARM_FMA=0) the same operations give the same bits; with them (the default), the
+    # error bounds above are tested on the fused code
     x = np.concatenate([signed(log_uniform(1e-300, 1e3, 400)), rng.uniform(-1, 1, 400),
                         [0.0, -0.0, 1.0, -1.0, 1e-310]])
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
     out = subprocess.run([sys.executable, "-c", PURE, json.dumps(x.tolist())], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
     python = json.loads(out.stdout.strip().splitlines()[-1])
-    compiled = {n: ours(n, x) for n in UNARY}
-    compiled["power"] = ours("power", np.abs(x), 0.73)
-    compiled["atan2"] = ours("atan2", x, 0.5 - x)
-    compiled["sig"] = ours("sig", x, 0.6, 0.0)
+    compiled = {n: ours(n, x, fused=False) for n in UNARY}
+    compiled["power"] = ours("power", np.abs(x), 0.73, fused=False)
+    compiled["atan2"] = ours("atan2", x, 0.5 - x, fused=False)
+    compiled["sig"] = ours("sig", x, 0.6, 0.0, fused=False)
     for name, values in compiled.items():
         assert [float(v).hex() for v in values] == python[name], name
+
+
+@pytest.mark.skipif(not _jit.FMA, reason="QUADSWARM_FMA=0")
+def test_fused_code_differs_from_unfused_only_in_the_last_bits():
+    # the fusion is real (some results change) and harmless (within 2 units in the last place
+    # of the unfused result, whose own bounds are tested above)
+    x = np.concatenate([signed(log_uniform(1e-300, 1e3, 20_000)), rng.uniform(-3, 3, 20_000)])
+    changed = 0
+    for name, args in (*((n, (x,)) for n in UNARY), ("power", (np.abs(x), 0.73)),
+                       ("atan2", (x, 0.5 - x)), ("sig", (x, 0.6, 0.0))):
+        fused, plain = ours(name, *args), ours(name, *args, fused=False)
+        assert np.array_equal(np.isnan(fused), np.isnan(plain)), name
+        differ = (fused != plain) & ~np.isnan(plain)
+        assert np.all(np.isfinite(plain[differ])), name  # overflow and 0 alike
+        gap = np.abs(fused[differ] - plain[differ]) / np.spacing(np.abs(plain[differ]))
+        assert np.all(gap <= 2), (name, gap.max())
+        changed += int(np.sum(differ))
+    assert changed > 0
 
 
 # --- the libm switch ---------------------------------------------------------------------------
@@ -393,6 +415,35 @@ def test_libm_switch_with_a_bad_value_says_so_in_one_line(tmp_path):
     result, stderr = _switched("yes please", tmp_path, "import")
     assert not result["libm"]
     lines = [line for line in stderr.splitlines() if "QUADSWARM_LIBM" in line]
+    assert len(lines) == 1 and "Traceback" not in stderr
+
+
+FMA_SWITCH = """
+import json
+from quadswarm import _jit
+print(json.dumps({"fma": _jit.FMA, "fastmath": sorted(_jit.FASTMATH or []),
+                  "cache": _jit.cache_dir().name}))
+"""
+
+
+def _fma_switched(value: str | None, cache: Path) -> tuple[dict, str]:
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": str(cache)}
+    env.pop("QUADSWARM_FMA", None)
+    if value is not None:
+        env["QUADSWARM_FMA"] = value
+    out = subprocess.run([sys.executable, "-c", FMA_SWITCH], env=env, capture_output=True,
+                         text=True, check=True, timeout=600)
+    return json.loads(out.stdout.strip().splitlines()[-1]), out.stderr
+
+
+def test_fma_switch_turns_fusion_off_with_a_cache_of_its_own(tmp_path):
+    default, _ = _fma_switched(None, tmp_path)
+    off, _ = _fma_switched("0", tmp_path)
+    bad, stderr = _fma_switched("maybe", tmp_path)
+    assert default["fma"] and default["fastmath"] == ["contract"]
+    assert not off["fma"] and off["fastmath"] == [] and off["cache"] != default["cache"]
+    assert bad == default
+    lines = [line for line in stderr.splitlines() if "QUADSWARM_FMA" in line]
     assert len(lines) == 1 and "Traceback" not in stderr
 
 

@@ -71,7 +71,7 @@ def test_gusts_eq62_switch_on_and_off():
     assert np.all(_shared(off, 25.0)[0] == 0)
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)  # as the loop compiles it
 def _gust_values(gusts, times, sines):
     out = np.empty((times.size, gusts.base.shape[0]))
     for n in range(times.size):
@@ -86,9 +86,9 @@ def test_gust_accelerations_are_the_sum_of_sines_value():
     got = _gust_values(gusts, times, np.empty(gusts.terms.shape[0] * gusts.terms.shape[1]))
     path = SumOfSines(gusts.base, gusts.terms)
     want = np.array([path.evaluate(t)[0] for t in times])
-    if _jit.LIBM:
+    if _jit.LIBM and not _jit.FMA:
         np.testing.assert_array_equal(got, want)  # the same terms in the same order
-    else:  # elementary.sin: within a few units in the last place
+    else:  # elementary.sin, fused multiply-adds: within a few units in the last place
         np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
     if _host_has_avx2() and not _jit.LIBM:
         asm = _gust_values.inspect_asm(_gust_values.signatures[0])

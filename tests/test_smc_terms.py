@@ -14,7 +14,7 @@ from .helpers import libm_calls
 from .test_elementary import PACKED, _host_has_avx2
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
 def _gathered_sig(x, lam, eps):
     terms = np.empty((3, x.size))
     for k in range(x.size):
@@ -23,7 +23,7 @@ def _gathered_sig(x, lam, eps):
     return terms[0].copy()
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
 def _scalar_sig(x, lam, eps):
     out = np.empty(x.size)
     for k in range(x.size):
@@ -31,7 +31,7 @@ def _scalar_sig(x, lam, eps):
     return out
 
 
-@numba.njit(error_model="numpy")
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
 def _gathered_power(s, lam):
     terms = np.empty((3, s.size))
     for k in range(s.size):
@@ -84,7 +84,7 @@ def test_the_powers_of_a_work_record_are_evaluated_in_packed_avx():
     work["terms"][:, 2] = -0.4
     want = work["terms"][:, 0] * work["terms"][:, 1] ** -0.4
 
-    @numba.njit(error_model="numpy")
+    @numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
     def evaluate(work):
         for i in range(work.shape[0]):
             smc.evaluate_terms(work[i].terms)

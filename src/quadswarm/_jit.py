@@ -9,11 +9,12 @@ The cache directory
     numba's cache of a function is invalidated only when *its own* source file changes, not
     when a function it calls (in another module) does. The cache therefore lives in a directory
     keyed by a hash of every compiled module of the package: any change to the numerical core
-    gets a fresh cache, and so does ``QUADSWARM_LIBM=1`` (:mod:`quadswarm.elementary` then
-    calls libm: same sources, other machine code). The directory is ``$QUADSWARM_CACHE_DIR`` or
-    ``$XDG_CACHE_HOME/quadswarm`` (default ``~/.cache/quadswarm``), with one ``numba-<hash>``
-    folder per version of the core. A controller from a user's file is compiled under a tag
-    that carries the hash of that file (:mod:`quadswarm.controllers`), so an edit recompiles.
+    gets a fresh cache, and so do ``QUADSWARM_LIBM=1`` (:mod:`quadswarm.elementary` then calls
+    libm) and ``QUADSWARM_FMA=0`` (no fused multiply-add): same sources, other machine code.
+    The directory is ``$QUADSWARM_CACHE_DIR`` or ``$XDG_CACHE_HOME/quadswarm`` (default
+    ``~/.cache/quadswarm``), with one ``numba-<hash>`` folder per version of the core. A
+    controller from a user's file is compiled under a tag that carries the hash of that file
+    (:mod:`quadswarm.controllers`), so an edit recompiles.
 
 Trust
     * If that directory cannot be used (not creatable, not writable, a file), the process says
@@ -36,6 +37,18 @@ Vectorizing
     :data:`VECTORIZER_OPTIONS` raise it for the process when the package is imported. They
     change only whether LLVM may vectorize (behind the checks, with the scalar loop where they
     fail), not what any loop computes; they are part of the cache key.
+
+Fused multiply-add
+    Every function is compiled with LLVM's ``contract`` flag (numba's ``fastmath={"contract"}``,
+    and only that one of the fast-math flags): a product followed by a sum may become one FMA
+    instruction, rounded once instead of twice. No other rewriting is allowed (no
+    reassociation, no assumption about NaN, inf or signed zeros), so no result gets less
+    accurate; but results change in the last bits against code without it, such as the
+    pure-Python path (``NUMBA_DISABLE_JIT=1``), which cannot fuse. The RK4 stages, the plant,
+    the controllers and the polynomials of :mod:`quadswarm.elementary` are chains of such
+    products and sums: fusing them made paper-s1 to a 16-run batch 8-27 % faster
+    (``docs/performance.md``). ``QUADSWARM_FMA=0`` compiles without it (and then the compiled
+    elementary functions give the pure-Python path's bits); it is part of the cache key.
 
 Reference counting
     numba counts the references to every array it passes on or views (an atomic increment and
@@ -86,17 +99,26 @@ __all__ = [
 ]
 
 
-def _libm_switch() -> bool:
-    """``QUADSWARM_LIBM=1``: :mod:`quadswarm.elementary` calls libm (read once, at import)."""
-    value = os.environ.get("QUADSWARM_LIBM", "").strip()
+def _switch(name: str, default: bool, what: str) -> bool:
+    """The 0/1 environment switch ``name`` (read once, at import); ``what`` says what its
+    default does, for the notice about a value that is neither."""
+    value = os.environ.get(name, "").strip()
     if value not in ("", "0", "1"):
-        log.warning("quadswarm: QUADSWARM_LIBM=%r is neither 0 nor 1; the package's own "
-                    "elementary functions are used", value)
-    return value == "1"
+        log.warning("quadswarm: %s=%r is neither 0 nor 1; %s", name, value, what)
+        return default
+    return default if value == "" else value == "1"
 
 
-LIBM = _libm_switch()
-"""Whether the elementary functions call libm; part of the cache key (see below)."""
+LIBM = _switch("QUADSWARM_LIBM", False, "the package's own elementary functions are used")
+"""``QUADSWARM_LIBM=1``: :mod:`quadswarm.elementary` calls libm; part of the cache key."""
+
+FMA = _switch("QUADSWARM_FMA", True, "multiplies and adds are fused where LLVM finds them")
+"""``QUADSWARM_FMA=0`` forbids fused multiply-adds (see *Fused multiply-add* above); part of
+the cache key."""
+
+FASTMATH = {"contract"} if FMA else False
+"""numba's ``fastmath`` option for every compiled function of the core (tests that compile
+loops over its functions use it too, to test the code the simulation runs)."""
 
 VECTORIZER_OPTIONS = ("-runtime-memory-check-threshold=1024",
                       "-vectorize-memory-check-threshold=1024")
@@ -107,6 +129,7 @@ for _option in VECTORIZER_OPTIONS:
 
 def _core_hash() -> str:
     digest = hashlib.sha256(numba.__version__.encode() + (b" libm" if LIBM else b"")
+                            + (b"" if FMA else b" no-fma")
                             + " ".join(VECTORIZER_OPTIONS).encode())
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
@@ -242,7 +265,7 @@ caching.IndexDataCacheFile._load_index = _load_index_checked
 
 # --- decorators -----------------------------------------------------------------------------
 
-_OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True}
+_OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True, "fastmath": FASTMATH}
 _DISPATCHERS: list[Any] = []
 """Every dispatcher made by the decorators below (their caches can be switched off)."""
 
