@@ -41,11 +41,15 @@ UNARY = ("exp", "log", "sin", "cos", "asin")
 BINARY = ("power", "atan2")
 
 
-@functools.cache
 def loop(name: str, fused: bool = _jit.FMA):
     """A compiled loop over arrays calling ``elementary.<name>`` elementwise, as the lane
     kernel does (error_model="numpy" and, by default, the fused multiply-adds of
     quadswarm._jit.jit)."""
+    return _loop(name, fused)
+
+
+@functools.cache
+def _loop(name: str, fused: bool):
     f = getattr(el, name)
     if name == "sig":
         def body(x, lam, eps, out):
