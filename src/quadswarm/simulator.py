@@ -367,10 +367,11 @@ def _attribute_access(array: np.ndarray) -> np.ndarray:
 
 
 @jit_inline
-def swarm_derivative(t, x, u, omega_r, plant, dist, shared, scratch, trig, dx):
-    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent) and
-    the disturbances of :mod:`quadswarm.disturbances` (``shared``: their time-only part);
-    ``trig`` is the row layout's scratch (:class:`~quadswarm.lanes.RowTrig`)."""
+def swarm_derivative(t, x, u, omega_r, params, dist, shared, scratch, trig, dx):
+    """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent, the
+    plant records ``params`` (N,)) and the disturbances of :mod:`quadswarm.disturbances`
+    (``shared``: their time-only part); ``trig`` is the row layout's scratch
+    (:class:`~quadswarm.lanes.RowTrig`)."""
     accel, wnd = scratch[1, :6], scratch[2, :3]
     attitude_trig(x, trig)
     sin, cos = trig.sin, trig.cos
@@ -378,7 +379,7 @@ def swarm_derivative(t, x, u, omega_r, plant, dist, shared, scratch, trig, dx):
         agent_disturbance(t, i, x[i], dist, shared, wnd, accel)
         j = 3 * i
         plant_derivative_trig((sin[j], cos[j], sin[j + 1], cos[j + 1], sin[j + 2], cos[j + 2]),
-                              x[i], u[i], omega_r[i], accel, plant.params[i], dx[i])
+                              x[i], u[i], omega_r[i], accel, params[i], dx[i])
 
 
 @jit_inline
@@ -410,18 +411,21 @@ def rk4_update(x, h, k):
 
 
 @jit_borrowing
-def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
+def rk4_step(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
+             layout_scratch):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
-    RK4 with the inputs of ``s`` held; ``shared`` (3, SHARED_WIDTH) holds the time-only
-    disturbances at the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and
-    ``layout_scratch`` the layout's (:func:`layout_work`: here a
-    :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not used: the signature is the one
-    :func:`rk4_advance` gives both layouts."""
+    RK4 with the inputs ``u`` (N, 4) and ``omega_r`` (N,) held, for agents with the plant
+    records ``params`` (N,); ``shared`` (3, SHARED_WIDTH) holds the time-only disturbances at
+    the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and ``layout_scratch`` the
+    layout's (:func:`layout_work`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
+    used: the signature is the one :func:`rk4_advance` gives both layouts. It takes the arrays
+    it reads, not their bundles: numba passes every array of a bundle as 7 to 11 machine
+    arguments, and the loop's state and plant bundles were 300 of the 425 this call took."""
     for stage in range(4):
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
         src = x if stage == 0 else xt
-        swarm_derivative(ts, src, s.u, s.omega_r, plant, dist, shared[row], scratch,
+        swarm_derivative(ts, src, u, omega_r, params, dist, shared[row], scratch,
                          layout_scratch, k[stage])
         if stage < 3:
             rk4_stage_state(x, dt if stage == 2 else 0.5 * dt, k[stage], xt)
@@ -429,14 +433,15 @@ def rk4_step(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout
 
 
 @jit_borrowing
-def rk4_step_lanes(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
+def rk4_step_lanes(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
+                   layout_scratch):
     """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``layout_scratch``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
-    ``plant``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
+    ``params``, ``k``, ``xt`` and ``scratch`` are not used): the same stages and sums on the
     transposed state, the plant's derivative vectorized over agents."""
     w = layout_scratch
     to_lanes(x, w.x)
-    inputs_to_lanes(s.u, s.omega_r, w.inputs)
+    inputs_to_lanes(u, omega_r, w.inputs)
     for stage in range(4):
         row = (stage + 1) // 2
         ts = stage_time(step, dt, row)
@@ -462,7 +467,8 @@ def _layout_work_compiled(layout, params):
     return lambda layout, params: row_trig(params.shape[0])
 
 
-def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch):
+def rk4_advance(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
+                layout_scratch):
     """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
 
     In compiled code the step is chosen when the loop compiles, by the layout's type: the
@@ -474,11 +480,11 @@ def rk4_advance(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lay
     made the compiled loop compute wrong states from the first step (``docs/performance.md``,
     "Lanes")."""
     (rk4_step_lanes if isinstance(layout, Lanes) else rk4_step)(
-        layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, layout_scratch)
+        layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch, layout_scratch)
 
 
 @overload(rk4_advance)
-def _rk4_advance_compiled(layout, step, dt, x, s, plant, dist, shared, k, xt, scratch,
+def _rk4_advance_compiled(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
                           layout_scratch):
     return (rk4_step_lanes if layout.instance_class is Lanes else rk4_step).py_func
 
@@ -665,7 +671,8 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        rk4_advance(plant.layout, step, dt, x, s, plant, dist, shared, k, xt, scratch, lw)
+        rk4_advance(plant.layout, step, dt, x, s.u, s.omega_r, plant.params, dist, shared, k, xt,
+                    scratch, lw)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
