@@ -151,7 +151,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     counted = got["counted"]
     loop = [name for name in counted if "9simulator7advance" in name]
     hot = [name for name in counted
-           if re.search(r"(abrinftsmc4step|5graph9broadcast|shared_disturbances|8rk4_step)",
+           if re.search(r"(abrinftsmc4step|5graph15deliver_perfect|shared_disturbances|8rk4_step)",
                         name)]
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}

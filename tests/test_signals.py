@@ -49,7 +49,8 @@ def test_paper_trajectories():
 
 def _shared(dist, t):
     out = np.zeros(SHARED_WIDTH)
-    shared_disturbances(t, gusts_active(dist, t), dist, np.zeros(gust_scratch_size(dist)), out)
+    shared_disturbances(t, gusts_active(dist, t), dist.gusts, dist.discrete,
+                        np.zeros(gust_scratch_size(dist)), out)
     return out[:6], out[12:]
 
 

@@ -168,17 +168,18 @@ def gust_accelerations(gusts, t, sines, out):
 
 
 @jit_borrowing
-def shared_disturbances(t, gusts_active, dist, sines, out):
+def shared_disturbances(t, gusts_active, gusts, discrete, sines, out):
     """The time-only disturbances at ``t``, the same for every agent, into ``out``
-    (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (when ``gusts_active``;
-    scaled per agent by the gust gain), ``[6:12]`` the discrete gusts' accelerations,
-    ``[12:15]`` the discrete gusts' wind [m/s]. ``sines`` is scratch of
-    :func:`gust_scratch_size` floats."""
+    (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (``gusts``, when
+    ``gusts_active``; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
+    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``). ``sines`` is
+    scratch of :func:`gust_scratch_size` floats. It takes the two bundles it reads, not the
+    run's :class:`Disturbances` (numba passes each array as 7 to 11 machine arguments)."""
     for k in range(SHARED_WIDTH):
         out[k] = 0.0
     if gusts_active:
-        gust_accelerations(dist.gusts, t, sines, out[:6])
-    d = dist.discrete
+        gust_accelerations(gusts, t, sines, out[:6])
+    d = discrete
     for j in range(d.on_s.shape[0]):
         f = one_minus_cosine(t, d.on_s[j], d.length_s[j])
         if f != 0.0:

@@ -188,24 +188,38 @@ def links_state(delivery: Delivery, n_edges: int) -> Links:
                  np.ones(e, np.int64))
 
 
-@jit_borrowing
+@jit_inline
 def broadcast(network, delivery, links, lost, sensed, cmd, c):
-    """Deliver this control instant's packets (instant ``c``) into ``network.rx``.
+    """Deliver this control instant's packets (instant ``c``) into ``network.rx``: over the
+    perfect network (:func:`deliver_perfect`), or with :class:`Delivery` on
+    (:func:`deliver`). Two calls, so that the perfect network's carries only the arrays it
+    reads (numba passes every array of a bundle as 7 to 11 machine arguments)."""
+    if delivery.on:
+        deliver(network, delivery, links, lost, sensed, cmd, c)
+    else:
+        deliver_perfect(network, sensed, cmd)
 
-    The perfect network: every edge delivers what its sender sends now (:func:`compose_packet`,
-    age 0). With :class:`Delivery` on: the edge weights and pinning of this instant are set
-    (:func:`active_graph`); every sender that is not lost (``lost[j]`` = 0) sends over every
-    edge that is up; a packet is lost by the loss model or travels D + jitter control periods
-    (in order); the receiver keeps the last packet that arrived, and ``rx[k]`` is that packet
-    with ``age`` = c − its send instant. At c = 0 every receiver starts with the senders'
-    packets of that instant (the agents know each other's start).
-    """
+
+@jit_borrowing
+def deliver_perfect(network, sensed, cmd):
+    """The perfect network: every edge delivers what its sender sends now
+    (:func:`compose_packet`, age 0)."""
     ptr, idx = network.ptr, network.idx
-    if not delivery.on:
-        for i in range(ptr.shape[0] - 1):
-            for k in range(ptr[i], ptr[i + 1]):
-                compose_packet(network.rx[k], idx[k], sensed, cmd)
-        return
+    for i in range(ptr.shape[0] - 1):
+        for k in range(ptr[i], ptr[i + 1]):
+            compose_packet(network.rx[k], idx[k], sensed, cmd)
+
+
+@jit_borrowing
+def deliver(network, delivery, links, lost, sensed, cmd, c):
+    """:func:`broadcast` with :class:`Delivery` on: the edge weights and pinning of this
+    instant are set (:func:`active_graph`); every sender that is not lost (``lost[j]`` = 0)
+    sends over every edge that is up; a packet is lost by the loss model or travels D + jitter
+    control periods (in order); the receiver keeps the last packet that arrived, and ``rx[k]``
+    is that packet with ``age`` = c − its send instant. At c = 0 every receiver starts with the
+    senders' packets of that instant (the agents know each other's start).
+    """
+    idx = network.idx
     n_edges = idx.shape[0]
     if c == 0:
         for k in range(n_edges):

@@ -617,12 +617,12 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     step = prog[STEP]
     sum_of_sines(path.base, path.terms, step * dt, leader)
     was_active = gusts_active(dist, step * dt)
-    shared_disturbances(step * dt, was_active, dist, tmp, shared[0])
+    shared_disturbances(step * dt, was_active, dist.gusts, dist.discrete, tmp, shared[0])
     while step < stop:
         t = step * dt
         active = gusts_active(dist, t)
         if active != was_active:  # gusts switched on or off for this step: re-evaluate at t
-            shared_disturbances(t, active, dist, tmp, shared[0])
+            shared_disturbances(t, active, dist.gusts, dist.discrete, tmp, shared[0])
         r = prog[WRITTEN]
         due = step % tm.record_every == 0 and r < rec.state.shape[0]
         if due:  # controller states as they are at t, before this instant's update
@@ -667,7 +667,8 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         # classical RK4 with the inputs held over the step; the time-only disturbances are
         # evaluated once per distinct stage time (t, t + dt/2, t + dt) for all agents
         for row in range(1, 3):
-            shared_disturbances(stage_time(step, dt, row), active, dist, tmp, shared[row])
+            shared_disturbances(stage_time(step, dt, row), active, dist.gusts, dist.discrete,
+                                tmp, shared[row])
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]

@@ -306,11 +306,12 @@ def tracking_pass(x, network, work):
             wi.lead_acc[a] = ref[2, a]
 
 
-@jit_borrowing
+@jit_inline
 def formation_pass(period, x, leader, network, p, cs, work, cmd):
     """The first pass of every built-in formation controller's step: what its law acts on,
     into ``work`` (``e1``, ``de1``, ``nu_ref``, ``lead_acc``, ``deg``), by the information model
-    ``p.reference``.
+    ``p.reference``. Inlined: a choice between calls, which as a call of its own passed its
+    126 machine arguments on once more.
 
     ``leader-estimate``: the distributed leader estimate (:func:`leader_estimate_pass`, which
     also fills the broadcast ``cmd.leader_estimate``) and the errors against it
