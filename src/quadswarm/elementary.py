@@ -6,7 +6,9 @@ libm call), so that after inlining (:func:`quadswarm._jit.jit_inline`) LLVM can 
 over lanes that calls them into packed AVX2/AVX-512 code; a libm call in a loop body blocks
 that. ``math.sqrt`` and ``abs`` are LLVM intrinsics already and vectorize as they are. With
 ``NUMBA_DISABLE_JIT=1`` the same functions run as Python (bit access through ``struct``)
-and give the same bits.
+and give the bits of the compiled code without fused multiply-adds (``QUADSWARM_FMA=0``); the
+compiled default fuses them and differs from those by at most 2 units in the last place
+(:mod:`quadswarm._jit`; both tested).
 
 Method (the classical table-free ones; coefficients by ``tools/elementary_coefficients.py``,
 a Remez fit of each kernel's series remainder for minimal relative error, see there;

@@ -19,7 +19,9 @@ the default, is the reference it is measured and tested against (``bench/lanes.p
 
 Results: the same equations in the same order of operations, with the same sin and cos
 (:mod:`quadswarm.elementary`, within 2 units in the last place of libm's): the two layouts
-fly paper-s1 and paper-s2 alike, bit for bit over their 100 s (tested within 1e-9 m). Against
+flew paper-s1 and paper-s2 alike, bit for bit over their 100 s; with fused multiply-adds
+(:mod:`quadswarm._jit`, which LLVM finds in one layout's code and not always in the other's)
+their positions differ by at most 8.9e-16 m over those runs (tested within 1e-9 m). Against
 libm's sin and cos (the row layout before :func:`attitude_trig`, or ``QUADSWARM_LIBM=1``)
 positions move by at most 4.4e-16 m over those runs.
 """
@@ -174,14 +176,14 @@ def inputs_to_lanes(u, omega_r, out):
 
 
 @jit_inline
-def swarm_derivative_lanes(t, xs, dist, shared, w, dx):
+def swarm_derivative_lanes(t, xs, agent, shared, w, dx):
     """:func:`quadswarm.simulator.swarm_derivative` in lanes: d/dt of ``xs`` (12, N) into
     ``dx`` (12, N) at time ``t`` with the inputs ``w.inputs``; the disturbances agent by
     agent, the plant in lanes."""
     for i in range(xs.shape[1]):
         for j in range(12):
             w.row[j] = xs[j, i]
-        agent_disturbance(t, i, w.row, dist, shared, w.wind, w.acc_row)
+        agent_disturbance(t, i, w.row, agent, shared, w.wind, w.acc_row)
         for j in range(6):
             w.accel[j, i] = w.acc_row[j]
     plant_lanes(xs, w.inputs, w.accel, w.body, dx)
