@@ -30,7 +30,6 @@ import quadswarm as qs
 from quadswarm import _jit, lanes, simulator
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import Command, controller_step
-from quadswarm.disturbances import agent_part
 from quadswarm.graph import broadcast
 from quadswarm.smc import adaptive_gain_rates, power_rate, reaching_law
 from quadswarm.trajectory import sum_of_sines
@@ -71,12 +70,12 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
                                            s.omega[i])
         elif which == 3:  # as the loop calls it (the row layout)
             x[:] = x0
-            simulator.rk4_advance(plant.layout, 0, dt, x, s.u, s.omega_r, plant.params,
-                                  agent_part(dist), shared, k, xt, scratch, trig)
+            simulator.rk4_advance(plant.layout, 0, dt, x, s.u, s.omega_r, plant.params, dist,
+                                  shared, k, xt, scratch, trig)
         elif which == 4:
             x[:] = x0
             simulator.rk4_step_lanes(plant.layout, 0, dt, x, s.u, s.omega_r, plant.params,
-                                     agent_part(dist), shared, k, xt, scratch, lw)
+                                     dist, shared, k, xt, scratch, lw)
         elif which == 5:
             acc += simulator.check_state(x, leader[0], safety, s.lost, trig)[0]
         elif which == 6:

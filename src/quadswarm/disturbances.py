@@ -42,8 +42,6 @@ __all__ = [
     "quadratic_drag",
     "SHARED_WIDTH",
     "gust_accelerations",
-    "AgentDisturbances",
-    "agent_part",
     "gust_scratch_size",
     "shared_disturbances",
     "wind_at",
@@ -197,33 +195,16 @@ def gust_scratch_size(dist):
     return dist.gusts.terms.shape[0] * dist.gusts.terms.shape[1]
 
 
-class AgentDisturbances(NamedTuple):
-    """What the per-agent part of the disturbances reads (:func:`agent_disturbance`): a
-    smaller bundle than :class:`Disturbances` for the RK4 step's call (numba passes each array
-    as 7 to 11 machine arguments). Made by :func:`agent_part`."""
-
-    gain: np.ndarray
-    """(N, 6) :attr:`Gusts.gain`."""
-    wind: Wind
-
-
 @jit_inline
-def agent_part(dist):
-    """The :class:`AgentDisturbances` of ``dist`` (views, no copy)."""
-    return AgentDisturbances(dist.gusts.gain, dist.wind)
-
-
-@jit_inline
-def agent_disturbance(t, i, xi, agent, shared, wind_out, out):
+def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
     """External accelerations (6,) on agent ``i`` with state ``xi`` at time ``t``: the eq 62
     gusts scaled by the agent's gust gain, the direct accelerations, and the wind drag of
-    eq 64 with the total wind at the agent (written to ``wind_out`` (3,)); ``agent`` is the
-    run's :class:`AgentDisturbances`, ``shared`` the time-only part
-    (:func:`shared_disturbances`)."""
-    gain = agent.gain
+    eq 64 with the total wind at the agent (written to ``wind_out`` (3,)); ``shared`` is the
+    time-only part (:func:`shared_disturbances`)."""
+    gain = dist.gusts.gain
     for k in range(6):
         out[k] = shared[k] * gain[i, k] + shared[6 + k]
-    w = agent.wind
+    w = dist.wind
     wind_at(w.series, w.dt_s, t, w.stream[i], wind_out)
     for a in range(3):
         wind_out[a] += shared[12 + a]

@@ -176,14 +176,14 @@ def inputs_to_lanes(u, omega_r, out):
 
 
 @jit_inline
-def swarm_derivative_lanes(t, xs, agent, shared, w, dx):
+def swarm_derivative_lanes(t, xs, dist, shared, w, dx):
     """:func:`quadswarm.simulator.swarm_derivative` in lanes: d/dt of ``xs`` (12, N) into
     ``dx`` (12, N) at time ``t`` with the inputs ``w.inputs``; the disturbances agent by
     agent, the plant in lanes."""
     for i in range(xs.shape[1]):
         for j in range(12):
             w.row[j] = xs[j, i]
-        agent_disturbance(t, i, w.row, agent, shared, w.wind, w.acc_row)
+        agent_disturbance(t, i, w.row, dist, shared, w.wind, w.acc_row)
         for j in range(6):
             w.accel[j, i] = w.acc_row[j]
     plant_lanes(xs, w.inputs, w.accel, w.body, dx)

@@ -60,7 +60,6 @@ from .disturbances import (
     SHARED_WIDTH,
     Disturbances,
     agent_disturbance,
-    agent_part,
     gust_scratch_size,
     gusts_active,
     shared_disturbances,
@@ -368,7 +367,7 @@ def _attribute_access(array: np.ndarray) -> np.ndarray:
 
 
 @jit_inline
-def swarm_derivative(t, x, u, omega_r, params, agent, shared, scratch, trig, dx):
+def swarm_derivative(t, x, u, omega_r, params, dist, shared, scratch, trig, dx):
     """d/dt of the stacked state x (N, 12) at time t with held inputs (eq 11 per agent, the
     plant records ``params`` (N,)) and the disturbances of :mod:`quadswarm.disturbances`
     (``shared``: their time-only part); ``trig`` is the row layout's scratch
@@ -377,7 +376,7 @@ def swarm_derivative(t, x, u, omega_r, params, agent, shared, scratch, trig, dx)
     attitude_trig(x, trig)
     sin, cos = trig.sin, trig.cos
     for i in range(x.shape[0]):
-        agent_disturbance(t, i, x[i], agent, shared, wnd, accel)
+        agent_disturbance(t, i, x[i], dist, shared, wnd, accel)
         j = 3 * i
         plant_derivative_trig((sin[j], cos[j], sin[j + 1], cos[j + 1], sin[j + 2], cos[j + 2]),
                               x[i], u[i], omega_r[i], accel, params[i], dx[i])
@@ -412,7 +411,7 @@ def rk4_update(x, h, k):
 
 
 @jit_borrowing
-def rk4_step(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scratch,
+def rk4_step(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
              layout_scratch):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs ``u`` (N, 4) and ``omega_r`` (N,) held, for agents with the plant
@@ -426,7 +425,7 @@ def rk4_step(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scra
         row = (stage + 1) // 2  # stage times t, t + dt/2, t + dt/2, t + dt
         ts = stage_time(step, dt, row)
         src = x if stage == 0 else xt
-        swarm_derivative(ts, src, u, omega_r, params, agent, shared[row], scratch,
+        swarm_derivative(ts, src, u, omega_r, params, dist, shared[row], scratch,
                          layout_scratch, k[stage])
         if stage < 3:
             rk4_stage_state(x, dt if stage == 2 else 0.5 * dt, k[stage], xt)
@@ -434,7 +433,7 @@ def rk4_step(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scra
 
 
 @jit_borrowing
-def rk4_step_lanes(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scratch,
+def rk4_step_lanes(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
                    layout_scratch):
     """:func:`rk4_step` in the lane layout of :mod:`quadswarm.lanes` (``layout_scratch``: a
     :class:`~quadswarm.lanes.LaneWork`, which holds the plant's constants in lanes, so that
@@ -447,7 +446,7 @@ def rk4_step_lanes(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt
         row = (stage + 1) // 2
         ts = stage_time(step, dt, row)
         src = w.x if stage == 0 else w.xt
-        swarm_derivative_lanes(ts, src, agent, shared[row], w, w.k[stage])
+        swarm_derivative_lanes(ts, src, dist, shared[row], w, w.k[stage])
         if stage < 3:
             rk4_stage_state(w.x, dt if stage == 2 else 0.5 * dt, w.k[stage], w.xt)
     rk4_update(w.x, dt / 6.0, w.k)
@@ -468,7 +467,7 @@ def _layout_work_compiled(layout, params):
     return lambda layout, params: row_trig(params.shape[0])
 
 
-def rk4_advance(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scratch,
+def rk4_advance(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
                 layout_scratch):
     """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
 
@@ -481,12 +480,12 @@ def rk4_advance(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, s
     made the compiled loop compute wrong states from the first step (``docs/performance.md``,
     "Lanes")."""
     (rk4_step_lanes if isinstance(layout, Lanes) else rk4_step)(
-        layout, step, dt, x, u, omega_r, params, agent, shared, k, xt, scratch, layout_scratch)
+        layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch, layout_scratch)
 
 
 @overload(rk4_advance)
-def _rk4_advance_compiled(layout, step, dt, x, u, omega_r, params, agent, shared, k, xt,
-                          scratch, layout_scratch):
+def _rk4_advance_compiled(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
+                          layout_scratch):
     return (rk4_step_lanes if layout.instance_class is Lanes else rk4_step).py_func
 
 
@@ -613,7 +612,6 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     n = x.shape[0]
     xt, k, leader, scratch, tmp, shared, before, tilt = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
-    per_agent = agent_part(dist)  # what the RK4 step reads of the disturbances
     p = ctrl.params[0]
     period = tm.control_every * dt
     step = prog[STEP]
@@ -674,8 +672,8 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
-        rk4_advance(plant.layout, step, dt, x, s.u, s.omega_r, plant.params, per_agent, shared,
-                    k, xt, scratch, lw)
+        rk4_advance(plant.layout, step, dt, x, s.u, s.omega_r, plant.params, dist, shared, k, xt,
+                    scratch, lw)
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
