@@ -46,9 +46,10 @@ Fused multiply-add
     accurate; but results change in the last bits against code without it, such as the
     pure-Python path (``NUMBA_DISABLE_JIT=1``), which cannot fuse. The RK4 stages, the plant,
     the controllers and the polynomials of :mod:`quadswarm.elementary` are chains of such
-    products and sums: fusing them made paper-s1 to a 16-run batch 8-27 % faster
-    (``docs/performance.md``). ``QUADSWARM_FMA=0`` compiles without it (and then the compiled
-    elementary functions give the pure-Python path's bits); it is part of the cache key.
+    products and sums: fusing them made batches 2-27 % faster in three invocations and left
+    single runs level (``docs/performance.md``). ``QUADSWARM_FMA=0`` compiles without it (and
+    then the compiled elementary functions give the pure-Python path's bits); it is part of
+    the cache key.
 
 Reference counting
     numba counts the references to every array it passes on or views (an atomic increment and
