@@ -349,7 +349,13 @@ def test_pure_python_path_gives_the_same_bits_as_code_compiled_without_fma():
         assert [float(v).hex() for v in values] == python[name], name
 
 
+def _host_has_fma() -> bool:
+    import llvmlite.binding as llvm
+    return bool(llvm.get_host_cpu_features().get("fma", False))
+
+
 @pytest.mark.skipif(not _jit.FMA, reason="QUADSWARM_FMA=0")
+@pytest.mark.skipif(not _host_has_fma(), reason="the CPU has no FMA instruction: nothing fuses")
 def test_fused_code_differs_from_unfused_only_in_the_last_bits():
     # the fusion is real (some results change) and harmless (within 2 units in the last place
     # of the unfused result, whose own bounds are tested above)
