@@ -150,9 +150,10 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert got["mi_alloc"] > 0 and got["mi_free"] == got["mi_alloc"]
     counted = got["counted"]
     loop = [name for name in counted if "9simulator7advance" in name]
+    # (the perfect network's delivery, graph.deliver_perfect, is inlined by LLVM into the
+    # loop and checked with it; kept apart, it falls under `extra` below)
     hot = [name for name in counted
-           if re.search(r"(abrinftsmc4step|5graph15deliver_perfect|shared_disturbances|8rk4_step)",
-                        name)]
+           if re.search(r"(abrinftsmc4step|shared_disturbances|8rk4_step)", name)]
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
     assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)

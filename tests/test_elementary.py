@@ -71,6 +71,12 @@ def _loop(name: str, fused: bool):
     return numba.njit(error_model="numpy", fastmath={"contract"} if fused else False)(body)
 
 
+def _host_has(feature: str) -> bool:
+    """Whether this CPU has ``feature`` (an LLVM feature name: "avx2", "fma")."""
+    import llvmlite.binding as llvm
+    return bool(llvm.get_host_cpu_features().get(feature, False))
+
+
 def ours(name, *args, fused=_jit.FMA):
     args = [np.ascontiguousarray(a, dtype=float) for a in np.broadcast_arrays(*args)]
     out = np.empty_like(args[0])
@@ -349,13 +355,8 @@ def test_pure_python_path_gives_the_same_bits_as_code_compiled_without_fma():
         assert [float(v).hex() for v in values] == python[name], name
 
 
-def _host_has_fma() -> bool:
-    import llvmlite.binding as llvm
-    return bool(llvm.get_host_cpu_features().get("fma", False))
-
-
 @pytest.mark.skipif(not _jit.FMA, reason="QUADSWARM_FMA=0")
-@pytest.mark.skipif(not _host_has_fma(), reason="the CPU has no FMA instruction: nothing fuses")
+@pytest.mark.skipif(not _host_has("fma"), reason="the CPU has no FMA instruction: nothing fuses")
 def test_fused_code_differs_from_unfused_only_in_the_last_bits():
     # the fusion is real (some results change) and harmless (within 2 units in the last place
     # of the unfused result, whose own bounds are tested above)
@@ -474,8 +475,7 @@ def test_coefficients_are_the_generated_ones():
 # --- vectorization ---------------------------------------------------------------------------
 
 def _host_has_avx2() -> bool:
-    import llvmlite.binding as llvm
-    return bool(llvm.get_host_cpu_features().get("avx2", False))
+    return _host_has("avx2")
 
 
 PACKED = re.compile(r"\bv(?:mul|add|sub|fmadd\w*|div|blendv|cmp\w*)pd\s+.*%[yz]mm")
