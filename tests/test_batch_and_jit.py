@@ -159,7 +159,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)
     # and nothing else counts but what selects the run and makes its scratch
     allowed = r"(9simulator8run_loop|9simulator9run_range|6select|11layout_work|9row_trig|" \
-              r"9lane_work|^cpython\.|^cfunc\.|NRT_)"
+              r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
     # the powers of ABRINFTSMC, the gusts' sines and the check's cosines are in lanes

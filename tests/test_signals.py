@@ -11,12 +11,12 @@ import quadswarm as qs
 from quadswarm import _jit
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.disturbances import (
-    SHARED_WIDTH,
-    gust_accelerations,
-    gust_scratch_size,
+    BLOCK_STEPS,
+    gust_values,
     gusts_active,
     one_minus_cosine,
     quadratic_drag,
+    shared_block,
     shared_disturbances,
     wind_at,
 )
@@ -48,9 +48,11 @@ def test_paper_trajectories():
 
 
 def _shared(dist, t):
-    out = np.zeros(SHARED_WIDTH)
-    shared_disturbances(t, gusts_active(dist, t), dist.gusts, dist.discrete,
-                        np.zeros(gust_scratch_size(dist)), out)
+    block = shared_block(dist)
+    block.times[:3] = t
+    block.active[0] = gusts_active(dist, t)
+    shared_disturbances(1, dist.gusts, dist.discrete, block)
+    out = block.table[0, 0]
     return out[:6], out[12:]
 
 
@@ -73,18 +75,18 @@ def test_gusts_eq62_switch_on_and_off():
 
 
 @numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)  # as the loop compiles it
-def _gust_values(gusts, times, sines):
-    out = np.empty((times.size, gusts.base.shape[0]))
-    for n in range(times.size):
-        gust_accelerations(gusts, times[n], sines, out[n])
-    return out
+def _gust_values(gusts, times):
+    out = np.empty((gusts.base.shape[0], times.size))
+    gust_values(gusts, times, np.empty(gusts.terms.shape[0] * gusts.terms.shape[1] * times.size),
+                out)
+    return out.T
 
 
-def test_gust_accelerations_are_the_sum_of_sines_value():
+def test_gust_values_are_the_sum_of_sines_value():
     # the loop's value-only form, its sines in lanes, against SumOfSines.evaluate (libm)
     gusts = build_setup(load_scenario("paper-s1")).inputs.disturbances.gusts
     times = np.concatenate([np.linspace(0.0, 100.0, 301), [1e4, 3.6e5]])
-    got = _gust_values(gusts, times, np.empty(gusts.terms.shape[0] * gusts.terms.shape[1]))
+    got = _gust_values(gusts, times)
     path = SumOfSines(gusts.base, gusts.terms)
     want = np.array([path.evaluate(t)[0] for t in times])
     if _jit.LIBM and not _jit.FMA:
@@ -95,6 +97,38 @@ def test_gust_accelerations_are_the_sum_of_sines_value():
         asm = _gust_values.inspect_asm(_gust_values.signatures[0])
         assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
         assert not libm_calls(asm), "libm in the gusts' loop"
+
+
+def _tabulated(dist, first, count, dt=1e-3):
+    from quadswarm.simulator import tabulate_shared
+
+    block = shared_block(dist)
+    tabulate_shared(first, count, dt, dist, block)
+    return block.table[:count].copy()
+
+
+def test_tabulated_disturbances_do_not_depend_on_where_the_block_starts():
+    # the loop tabulates the time-only disturbances BLOCK_STEPS steps at a time from wherever
+    # it (re)starts: a step's rows are the same bits in any block, the gusts switch on at the
+    # step that starts at on_s (all three rows), and a step's t_k+1 row is the next one's t_k
+    sc = load_scenario("paper-s1").with_changes(disturbances={
+        "gusts": {"on_s": 0.0305, "off_s": 0.0705},
+        "discrete_gusts": [{"on_s": 0.02, "length_s": 0.05, "wind_mps": (1.0, -2.0, 0.5),
+                            "accel_mps2": (0.1, 0.0, -0.2)}]})
+    dist = build_setup(sc).inputs.disturbances
+    whole = _tabulated(dist, 0, BLOCK_STEPS)
+    for first in (1, 17, 31, 40):
+        part = _tabulated(dist, first, BLOCK_STEPS - first)
+        np.testing.assert_array_equal(part, whole[first:])
+    on = [bool(np.any(whole[j, :, :6])) for j in range(BLOCK_STEPS)]
+    assert on == [31 <= j <= 70 for j in range(BLOCK_STEPS)]  # 0.0305 s <= j ms < 0.0705 s
+    assert np.any(whole[25, :, 6:] != 0) and not np.any(whole[5, :, 6:])  # the 1-cosine gust
+    for j in range(BLOCK_STEPS - 1):
+        if on[j] == on[j + 1]:
+            np.testing.assert_array_equal(whole[j, 2], whole[j + 1, 0])
+    for j, row in ((31, 0), (45, 1), (63, 2)):
+        t = 1e-3 * (j + 0.5 * row)
+        np.testing.assert_array_equal(whole[j, row, :6], _shared(dist, t)[0])
 
 
 def test_one_minus_cosine_profile():

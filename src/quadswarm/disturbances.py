@@ -3,10 +3,11 @@
 Every external force and torque on an agent, as accelerations [m/s², rad/s²] (the units in
 which the paper prints them), is evaluated in one place per RK4 stage:
 
-1. :func:`shared_disturbances`, once per distinct stage time for all agents: the parts that
-   depend on time only — the sum-of-sines gusts of eq 62 (between their switch-on and
-   switch-off times, decided once per step so that the four RK4 stages agree) and the
-   1-cosine discrete gusts (MIL-F-8785C), as accelerations and as a wind velocity;
+1. :func:`shared_disturbances`, the same for all agents and tabulated ahead for a block of
+   plant steps at their distinct stage times: the parts that depend on time only — the
+   sum-of-sines gusts of eq 62 (between their switch-on and switch-off times, decided once per
+   step so that the four RK4 stages agree) and the 1-cosine discrete gusts (MIL-F-8785C), as
+   accelerations and as a wind velocity;
 2. :func:`agent_disturbance`, per agent and stage: the eq 62 gusts scaled by the agent's
    gain, the direct accelerations, plus the wind drag of eq 64 with the wind at that agent
    (its turbulence stream plus the discrete gusts' wind).
@@ -26,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import elementary
-from ._jit import jit_borrowing, jit_inline
+from ._jit import jit, jit_borrowing, jit_inline
 from .trajectory import SumOfSines
 from .vehicle import VEL
 
@@ -41,8 +42,11 @@ __all__ = [
     "paper_gusts",
     "quadratic_drag",
     "SHARED_WIDTH",
-    "gust_accelerations",
-    "gust_scratch_size",
+    "BLOCK_STEPS",
+    "SharedBlock",
+    "discrete_gusts_at",
+    "gust_values",
+    "shared_block",
     "shared_disturbances",
     "wind_at",
 ]
@@ -141,44 +145,76 @@ SHARED_WIDTH = 15
 (6), wind (3)."""
 
 
+BLOCK_STEPS = 64
+"""Plant steps whose time-only disturbances the loop tabulates at once
+(:func:`shared_disturbances`, :class:`SharedBlock`)."""
+
+
+class SharedBlock(NamedTuple):
+    """The time-only disturbances of up to :data:`BLOCK_STEPS` plant steps and their scratch
+    (:func:`shared_block`; filled by :func:`shared_disturbances`)."""
+
+    times: np.ndarray
+    """(2 B + 1,) the distinct stage times [s]: step j's t_j, t_j + dt/2, t_j+1 are
+    ``times[2 j]``, ``times[2 j + 1]``, ``times[2 j + 2]`` (t_j+1 is the next step's t)."""
+    active: np.ndarray
+    """(B,) whether the eq 62 gusts act over step j (:func:`gusts_active` at t_j)."""
+    values: np.ndarray
+    """(n_axes, 2 B + 1) scratch: the gust accelerations at every time (:func:`gust_values`)."""
+    sines: np.ndarray
+    """(n_slots (2 B + 1),) scratch: the sines of the gust terms at every time."""
+    table: np.ndarray
+    """(B, 3, SHARED_WIDTH) step j's time-only disturbances at its three stage times."""
+
+
+@jit
+def shared_block(dist):
+    """A :class:`SharedBlock` for the :class:`Disturbances` ``dist`` of a run."""
+    terms = dist.gusts.terms
+    n_times = 2 * BLOCK_STEPS + 1
+    return SharedBlock(np.zeros(n_times), np.zeros(BLOCK_STEPS, np.bool_),
+                       np.zeros((terms.shape[0], n_times)),
+                       np.zeros(terms.shape[0] * terms.shape[1] * n_times),
+                       np.zeros((BLOCK_STEPS, 3, SHARED_WIDTH)))
+
+
 @jit_inline
-def gust_accelerations(gusts, t, sines, out):
-    """The eq 62 gust accelerations at ``t`` into ``out`` (n_axes,): the value of the sum of
-    sines (:func:`~quadswarm.trajectory.sum_of_sines`, the same terms and summation order),
-    the sines of its nonzero terms taken first in one loop (``sines``, scratch of at least
-    n_axes × n_terms; :func:`quadswarm.elementary.sin`, vectorized when compiled)."""
+def gust_values(gusts, times, sines, out):
+    """The eq 62 gust accelerations at each of ``times`` (T,) into ``out`` (n_axes, T): the
+    value of the sum of sines (:func:`~quadswarm.trajectory.sum_of_sines`, the same terms and
+    summation order), the sines of its nonzero terms at all times taken first in one loop
+    (``sines``, scratch of at least n_axes × n_terms × T floats;
+    :func:`quadswarm.elementary.sin`, vectorized when compiled), then the sums in loops over
+    the times."""
     terms = gusts.terms
+    n = times.shape[0]
     m = 0
     for a in range(terms.shape[0]):
         for k in range(terms.shape[1]):
             if terms[a, k, 0] != 0.0:  # zero padding has no sine
-                sines[m] = terms[a, k, 1] * t + terms[a, k, 2]
+                w, phase = terms[a, k, 1], terms[a, k, 2]
+                for j in range(n):
+                    sines[m * n + j] = w * times[j] + phase
                 m += 1
-    for j in range(m):  # one contiguous array: LLVM vectorizes this loop
-        sines[j] = elementary.sin(sines[j])
-    j = 0
+    for q in range(m * n):  # one contiguous array: LLVM vectorizes this loop
+        sines[q] = elementary.sin(sines[q])
+    q = 0
     for a in range(terms.shape[0]):
-        p = gusts.base[a, 0] + gusts.base[a, 1] * t
+        offset, rate = gusts.base[a, 0], gusts.base[a, 1]
+        for j in range(n):
+            out[a, j] = offset + rate * times[j]
         for k in range(terms.shape[1]):
             amp = terms[a, k, 0]
             if amp != 0.0:
-                p += amp * sines[j]
-                j += 1
-        out[a] = p
+                for j in range(n):
+                    out[a, j] += amp * sines[q * n + j]
+                q += 1
 
 
-@jit_borrowing
-def shared_disturbances(t, gusts_active, gusts, discrete, sines, out):
-    """The time-only disturbances at ``t``, the same for every agent, into ``out``
-    (:data:`SHARED_WIDTH`,): ``[0:6]`` the gust accelerations of eq 62 (``gusts``, when
-    ``gusts_active``; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
-    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``). ``sines`` is
-    scratch of :func:`gust_scratch_size` floats. It takes the two bundles it reads, not the
-    run's :class:`Disturbances` (numba passes each array as 7 to 11 machine arguments)."""
-    for k in range(SHARED_WIDTH):
-        out[k] = 0.0
-    if gusts_active:
-        gust_accelerations(gusts, t, sines, out[:6])
+@jit_inline
+def discrete_gusts_at(t, discrete, out):
+    """Add the 1-cosine discrete gusts at ``t`` to ``out`` (SHARED_WIDTH,): their
+    accelerations to ``[6:12]``, their wind [m/s] to ``[12:15]``."""
     d = discrete
     for j in range(d.on_s.shape[0]):
         f = one_minus_cosine(t, d.on_s[j], d.length_s[j])
@@ -189,10 +225,33 @@ def shared_disturbances(t, gusts_active, gusts, discrete, sines, out):
                 out[12 + a] += f * d.wind_mps[j, a]
 
 
-@jit_inline
-def gust_scratch_size(dist):
-    """Floats of scratch :func:`shared_disturbances` needs: one per gust term slot."""
-    return dist.gusts.terms.shape[0] * dist.gusts.terms.shape[1]
+@jit_borrowing
+def shared_disturbances(count, gusts, discrete, block):
+    """The time-only disturbances of ``count`` plant steps, the same for every agent, into
+    ``block.table[:count]`` (:class:`SharedBlock`, its ``times`` and ``active`` given): for
+    step j and stage time r (t_j, t_j + dt/2, t_j+1), ``table[j, r, 0:6]`` the gust
+    accelerations of eq 62 (``gusts``, where ``active[j]``, decided once per step so that the
+    four RK4 stages agree; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
+    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``). Tabulated ahead
+    for a block of steps, so that the gusts' sines of all its stage times are one vectorized
+    loop. It takes the two bundles it reads, not the run's :class:`Disturbances` (numba
+    passes each array as 7 to 11 machine arguments)."""
+    n_times = 2 * count + 1
+    table, values = block.table, block.values
+    any_active = False
+    for j in range(count):
+        any_active = any_active or block.active[j]
+    if any_active:
+        gust_values(gusts, block.times[:n_times], block.sines, values)
+    for j in range(count):
+        for r in range(3):
+            row = table[j, r]
+            for k in range(SHARED_WIDTH):
+                row[k] = 0.0
+            if block.active[j]:
+                for a in range(6):
+                    row[a] = values[a, 2 * j + r]
+            discrete_gusts_at(block.times[2 * j + r], discrete, row)
 
 
 @jit_inline

@@ -57,11 +57,12 @@ from . import _jit
 from ._jit import jit, jit_borrowing, jit_inline
 from .controllers import Command, Controller, ControllerError, Network, controller_step
 from .disturbances import (
-    SHARED_WIDTH,
+    BLOCK_STEPS,
     Disturbances,
+    SharedBlock,
     agent_disturbance,
-    gust_scratch_size,
     gusts_active,
+    shared_block,
     shared_disturbances,
     wind_at,
 )
@@ -264,10 +265,8 @@ class LoopWork(NamedTuple):
     """(3, 3) the leader's position, velocity and acceleration at the step."""
     scratch: np.ndarray
     """(3, 6) the plant derivative's scratch."""
-    tmp: np.ndarray
-    """The time-only disturbances' scratch (``disturbances.gust_scratch_size`` floats)."""
-    shared: np.ndarray
-    """(3, SHARED_WIDTH) time-only disturbances at t, t + dt/2, t + dt."""
+    shared: SharedBlock
+    """The time-only disturbances of a block of steps (:func:`tabulate_shared`)."""
     before: np.ndarray
     """(N, 3) x, y, ψ at the start of a step (the ground's friction)."""
     tilt: RowTrig
@@ -392,6 +391,21 @@ def stage_time(step, dt, row):
     if row == 1:
         return step * dt + 0.5 * dt
     return (step + 1) * dt
+
+
+@jit_borrowing
+def tabulate_shared(step, count, dt, dist, block):
+    """The time-only disturbances of plant steps ``step`` … ``step + count − 1`` into
+    ``block`` (:class:`~quadswarm.disturbances.SharedBlock`): their stage times
+    (:func:`stage_time`; a step's t_k+1 is the next step's t_k, the same double), whether the
+    gusts act over each, then :func:`~quadswarm.disturbances.shared_disturbances`. Each value
+    is a function of its step index alone, wherever the block starts."""
+    for j in range(count):
+        block.times[2 * j] = stage_time(step + j, dt, 0)
+        block.times[2 * j + 1] = stage_time(step + j, dt, 1)
+        block.active[j] = gusts_active(dist, block.times[2 * j])
+    block.times[2 * count] = stage_time(step + count - 1, dt, 2)
+    shared_disturbances(count, dist.gusts, dist.discrete, block)
 
 
 @jit_inline
@@ -591,8 +605,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     n = s.x.shape[0]
     dist = select(inputs.disturbances, b)
     work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
-                    np.zeros((3, 6)), np.zeros(gust_scratch_size(dist)),
-                    np.zeros((3, SHARED_WIDTH)), np.zeros((n, 3)), row_trig(n))
+                    np.zeros((3, 6)), shared_block(dist), np.zeros((n, 3)), row_trig(n))
     advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
             select(inputs.network, b), select(inputs.leader, b), dist, select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
@@ -610,19 +623,19 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt, k, leader, scratch, tmp, shared, before, tilt = work
+    xt, k, leader, scratch, block, before, tilt = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
     step = prog[STEP]
     sum_of_sines(path.base, path.terms, step * dt, leader)
-    was_active = gusts_active(dist, step * dt)
-    shared_disturbances(step * dt, was_active, dist.gusts, dist.discrete, tmp, shared[0])
+    first, filled = step, 0  # the steps whose time-only disturbances block.table holds
     while step < stop:
         t = step * dt
-        active = gusts_active(dist, t)
-        if active != was_active:  # gusts switched on or off for this step: re-evaluate at t
-            shared_disturbances(t, active, dist.gusts, dist.discrete, tmp, shared[0])
+        if step - first >= filled:
+            first, filled = step, min(BLOCK_STEPS, stop - step)
+            tabulate_shared(step, filled, dt, dist, block)
+        shared = block.table[step - first]
         r = prog[WRITTEN]
         due = step % tm.record_every == 0 and r < rec.state.shape[0]
         if due:  # controller states as they are at t, before this instant's update
@@ -664,11 +677,8 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
                 if not math.isfinite(s.u[i, c]):
                     prog[STEP], prog[STATUS], prog[AGENT] = step, DIVERGED_NAN, i
                     return
-        # classical RK4 with the inputs held over the step; the time-only disturbances are
-        # evaluated once per distinct stage time (t, t + dt/2, t + dt) for all agents
-        for row in range(1, 3):
-            shared_disturbances(stage_time(step, dt, row), active, dist.gusts, dist.discrete,
-                                tmp, shared[row])
+        # classical RK4 with the inputs held over the step (the time-only disturbances at its
+        # stage times tabulated ahead, for all agents)
         if plant.ground.on:
             for i in range(n):
                 before[i, 0], before[i, 1], before[i, 2] = x[i, POS], x[i, POS + 1], x[i, ATT + 2]
@@ -677,8 +687,6 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         crash = -1
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
-        copy_into(shared[0], shared[2])
-        was_active = active
         step += 1
         sum_of_sines(path.base, path.terms, step * dt, leader)
         if crash >= 0:
