@@ -126,7 +126,7 @@ qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
 after = rtsys.get_allocation_stats()
 ir = run_range.inspect_llvm(next(iter(run_range.signatures)))
 counted, libm, fused = {}, {}, {}
-LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos)(?:\\.f64)?\\("
+LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos|atan2|asin)(?:\\.f64)?\\("
 for match in re.finditer(r"^define [^\\n]*?@(\\S+?)\\((.*?)^}", ir, re.S | re.M):
     name, body = match.groups()
     counted[name] = body.count("@NRT_incref") + body.count("@NRT_decref")
@@ -162,12 +162,16 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
               r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
-    # the powers of ABRINFTSMC, the gusts' sines and the check's cosines are in lanes
-    # (elementary), not libm calls; the regex does find libm calls (the leader's path)
+    # the powers of ABRINFTSMC, its eq 33 trigonometry, the gusts' sines, the leader's path
+    # and the check's cosines are elementary functions, not libm calls (the loop keeps libm's
+    # cos for the Box-Muller draws of sensor noise, quadswarm.rng); the regex does find libm
+    # calls (the discrete gusts' 1-cosine profile takes libm's cos)
     libm = got["libm"]
-    assert any(libm[name] for name in loop), {n: libm[n] for n in loop}
+    assert any("cos" in libm[n] for n in libm if "shared_disturbances" in n), libm
     if not _jit.LIBM:
-        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
+        trig = {"sin", "cos", "sincos", "atan2", "asin"}
+        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"} | trig),
+                                (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),
                                 (r"11check_state", {"cos", "sincos"})):
             names = [n for n in libm if re.search(pattern, n)]

@@ -12,7 +12,6 @@ from quadswarm import _jit
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.disturbances import (
     BLOCK_STEPS,
-    gust_values,
     gusts_active,
     one_minus_cosine,
     quadratic_drag,
@@ -21,7 +20,7 @@ from quadswarm.disturbances import (
     wind_at,
 )
 from quadswarm.smc import adaptive_gain_rates, reaching_law, saturation, sig
-from quadswarm.trajectory import SumOfSines, circle, figure_eight
+from quadswarm.trajectory import SumOfSines, circle, figure_eight, sum_of_sines, sum_of_sines_work
 
 from .helpers import libm_calls
 from .test_elementary import PACKED, _host_has_avx2
@@ -75,51 +74,65 @@ def test_gusts_eq62_switch_on_and_off():
 
 
 @numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)  # as the loop compiles it
-def _gust_values(gusts, times):
-    out = np.empty((gusts.base.shape[0], times.size))
-    gust_values(gusts, times, np.empty(gusts.terms.shape[0] * gusts.terms.shape[1] * times.size),
-                out)
-    return out.T
+def _sum_of_sines(base, terms, times, derivatives):
+    out = np.zeros((3, base.shape[0], times.size))
+    sum_of_sines(base, terms, times, derivatives, sum_of_sines_work(terms, times.size), out)
+    return out
 
 
-def test_gust_values_are_the_sum_of_sines_value():
-    # the loop's value-only form, its sines in lanes, against SumOfSines.evaluate (libm)
+@pytest.mark.parametrize("derivatives", [False, True])
+def test_the_loops_sum_of_sines_over_many_times_is_the_closed_form(derivatives):
+    # the loop's form (all times at once, the sines in lanes) against the closed form with
+    # libm: the gusts (their value only) and the figure-eight (value and two derivatives)
     gusts = build_setup(load_scenario("paper-s1")).inputs.disturbances.gusts
+    path = gusts if not derivatives else figure_eight()
     times = np.concatenate([np.linspace(0.0, 100.0, 301), [1e4, 3.6e5]])
-    got = _gust_values(gusts, times)
-    path = SumOfSines(gusts.base, gusts.terms)
-    want = np.array([path.evaluate(t)[0] for t in times])
-    if _jit.LIBM and not _jit.FMA:
-        np.testing.assert_array_equal(got, want)  # the same terms in the same order
-    else:  # elementary.sin, fused multiply-adds: within a few units in the last place
-        np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-15)
+    got = _sum_of_sines(path.base, path.terms, times, derivatives)
+    amp, w, phase = (path.terms[:, :, c][:, :, None] for c in range(3))
+    arg = w * times + phase
+    want = np.stack([path.base[:, :1] + path.base[:, 1:] * times + (amp * np.sin(arg)).sum(1),
+                     path.base[:, 1:] + (amp * w * np.cos(arg)).sum(1),
+                     -(amp * w * w * np.sin(arg)).sum(1)])
+    rows = 3 if derivatives else 1
+    # within a few units in the last place of each term's argument ω t + φ (rounded alike or
+    # not, with a multiply-add fused or not) and of the sums
+    tol = np.stack([(np.abs(amp * w**r) * (np.abs(arg) + 1.0)).sum(1) for r in range(3)])
+    assert np.all(np.abs(got[:rows] - want[:rows]) <= 4e-16 * tol[:rows] + 1e-15)
+    assert not derivatives or np.abs(got[1:]).max() > 0.1  # the derivatives were computed
+    one = SumOfSines(path.base, path.terms).evaluate(times[7])  # the same code at one time
+    np.testing.assert_allclose(got[:rows, :, 7], one[:rows], rtol=0.0, atol=1e-15)
     if _host_has_avx2() and not _jit.LIBM:
-        asm = _gust_values.inspect_asm(_gust_values.signatures[0])
+        asm = _sum_of_sines.inspect_asm(_sum_of_sines.signatures[-1])
         assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
-        assert not libm_calls(asm), "libm in the gusts' loop"
+        assert not libm_calls(asm), "libm in the sum of sines"
 
 
-def _tabulated(dist, first, count, dt=1e-3):
-    from quadswarm.simulator import tabulate_shared
+def _tabulated(inputs, first, count, dt=1e-3):
+    from quadswarm.simulator import path_block, tabulate
 
-    block = shared_block(dist)
-    tabulate_shared(first, count, dt, dist, block)
-    return block.table[:count].copy()
+    block, lead = shared_block(inputs.disturbances), path_block(inputs.leader)
+    tabulate(first, count, dt, inputs.leader, inputs.disturbances, block, lead)
+    return block.table[:count].copy(), lead.values[:, :, :count + 1].copy()
 
 
 def test_tabulated_disturbances_do_not_depend_on_where_the_block_starts():
     # the loop tabulates the time-only disturbances BLOCK_STEPS steps at a time from wherever
-    # it (re)starts: a step's rows are the same bits in any block, the gusts switch on at the
-    # step that starts at on_s (all three rows), and a step's t_k+1 row is the next one's t_k
+    # it (re)starts: a step's rows (and the leader's path at its t_k) are the same bits in any
+    # block, the gusts switch on at the step that starts at on_s (all three rows), and a
+    # step's t_k+1 row is the next one's t_k
     sc = load_scenario("paper-s1").with_changes(disturbances={
         "gusts": {"on_s": 0.0305, "off_s": 0.0705},
         "discrete_gusts": [{"on_s": 0.02, "length_s": 0.05, "wind_mps": (1.0, -2.0, 0.5),
                             "accel_mps2": (0.1, 0.0, -0.2)}]})
-    dist = build_setup(sc).inputs.disturbances
-    whole = _tabulated(dist, 0, BLOCK_STEPS)
+    inputs = build_setup(sc).inputs
+    dist = inputs.disturbances
+    whole, path = _tabulated(inputs, 0, BLOCK_STEPS)
     for first in (1, 17, 31, 40):
-        part = _tabulated(dist, first, BLOCK_STEPS - first)
+        part, part_path = _tabulated(inputs, first, BLOCK_STEPS - first)
         np.testing.assert_array_equal(part, whole[first:])
+        np.testing.assert_array_equal(part_path, path[:, :, first:])
+    leader = SumOfSines(inputs.leader.base, inputs.leader.terms)
+    np.testing.assert_allclose(path[:, :, 40], leader.evaluate(0.04), rtol=0.0, atol=1e-15)
     on = [bool(np.any(whole[j, :, :6])) for j in range(BLOCK_STEPS)]
     assert on == [31 <= j <= 70 for j in range(BLOCK_STEPS)]  # 0.0305 s <= j ms < 0.0705 s
     assert np.any(whole[25, :, 6:] != 0) and not np.any(whole[5, :, 6:])  # the 1-cosine gust

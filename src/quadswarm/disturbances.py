@@ -26,9 +26,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import elementary
 from ._jit import jit, jit_borrowing, jit_inline
-from .trajectory import SumOfSines
+from .trajectory import SumOfSines, sum_of_sines, sum_of_sines_work
 from .vehicle import VEL
 
 __all__ = [
@@ -45,7 +44,6 @@ __all__ = [
     "BLOCK_STEPS",
     "SharedBlock",
     "discrete_gusts_at",
-    "gust_values",
     "shared_block",
     "shared_disturbances",
     "wind_at",
@@ -160,9 +158,9 @@ class SharedBlock(NamedTuple):
     active: np.ndarray
     """(B,) whether the eq 62 gusts act over step j (:func:`gusts_active` at t_j)."""
     values: np.ndarray
-    """(n_axes, 2 B + 1) scratch: the gust accelerations at every time (:func:`gust_values`)."""
-    sines: np.ndarray
-    """(n_slots (2 B + 1),) scratch: the sines of the gust terms at every time."""
+    """(1, n_axes, 2 B + 1) scratch: the gust accelerations at every time."""
+    work: np.ndarray
+    """Scratch of :func:`~quadswarm.trajectory.sum_of_sines` for the gusts at every time."""
     table: np.ndarray
     """(B, 3, SHARED_WIDTH) step j's time-only disturbances at its three stage times."""
 
@@ -173,42 +171,8 @@ def shared_block(dist):
     terms = dist.gusts.terms
     n_times = 2 * BLOCK_STEPS + 1
     return SharedBlock(np.zeros(n_times), np.zeros(BLOCK_STEPS, np.bool_),
-                       np.zeros((terms.shape[0], n_times)),
-                       np.zeros(terms.shape[0] * terms.shape[1] * n_times),
+                       np.zeros((1, terms.shape[0], n_times)), sum_of_sines_work(terms, n_times),
                        np.zeros((BLOCK_STEPS, 3, SHARED_WIDTH)))
-
-
-@jit_inline
-def gust_values(gusts, times, sines, out):
-    """The eq 62 gust accelerations at each of ``times`` (T,) into ``out`` (n_axes, T): the
-    value of the sum of sines (:func:`~quadswarm.trajectory.sum_of_sines`, the same terms and
-    summation order), the sines of its nonzero terms at all times taken first in one loop
-    (``sines``, scratch of at least n_axes × n_terms × T floats;
-    :func:`quadswarm.elementary.sin`, vectorized when compiled), then the sums in loops over
-    the times."""
-    terms = gusts.terms
-    n = times.shape[0]
-    m = 0
-    for a in range(terms.shape[0]):
-        for k in range(terms.shape[1]):
-            if terms[a, k, 0] != 0.0:  # zero padding has no sine
-                w, phase = terms[a, k, 1], terms[a, k, 2]
-                for j in range(n):
-                    sines[m * n + j] = w * times[j] + phase
-                m += 1
-    for q in range(m * n):  # one contiguous array: LLVM vectorizes this loop
-        sines[q] = elementary.sin(sines[q])
-    q = 0
-    for a in range(terms.shape[0]):
-        offset, rate = gusts.base[a, 0], gusts.base[a, 1]
-        for j in range(n):
-            out[a, j] = offset + rate * times[j]
-        for k in range(terms.shape[1]):
-            amp = terms[a, k, 0]
-            if amp != 0.0:
-                for j in range(n):
-                    out[a, j] += amp * sines[q * n + j]
-                q += 1
 
 
 @jit_inline
@@ -234,15 +198,16 @@ def shared_disturbances(count, gusts, discrete, block):
     four RK4 stages agree; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
     accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``). Tabulated ahead
     for a block of steps, so that the gusts' sines of all its stage times are one vectorized
-    loop. It takes the two bundles it reads, not the run's :class:`Disturbances` (numba
-    passes each array as 7 to 11 machine arguments)."""
+    loop (the value of the sum of sines, :func:`~quadswarm.trajectory.sum_of_sines`). It
+    takes the two bundles it reads, not the run's :class:`Disturbances` (numba passes each
+    array as 7 to 11 machine arguments)."""
     n_times = 2 * count + 1
     table, values = block.table, block.values
     any_active = False
     for j in range(count):
         any_active = any_active or block.active[j]
     if any_active:
-        gust_values(gusts, block.times[:n_times], block.sines, values)
+        sum_of_sines(gusts.base, gusts.terms, block.times[:n_times], False, block.work, values)
     for j in range(count):
         for r in range(3):
             row = table[j, r]
@@ -250,7 +215,7 @@ def shared_disturbances(count, gusts, discrete, block):
                 row[k] = 0.0
             if block.active[j]:
                 for a in range(6):
-                    row[a] = values[a, 2 * j + r]
+                    row[a] = values[0, a, 2 * j + r]
             discrete_gusts_at(block.times[2 * j + r], discrete, row)
 
 

@@ -90,7 +90,7 @@ from .lanes import (
 )
 from .results import build_dataset, package_version
 from .sensors import Sensors, measure
-from .trajectory import SumOfSines, sum_of_sines
+from .trajectory import SumOfSines, sum_of_sines, sum_of_sines_work
 from .vehicle import ATT, POS, apply_mixer, plant_derivative_trig
 
 __all__ = [
@@ -266,11 +266,40 @@ class LoopWork(NamedTuple):
     scratch: np.ndarray
     """(3, 6) the plant derivative's scratch."""
     shared: SharedBlock
-    """The time-only disturbances of a block of steps (:func:`tabulate_shared`)."""
+    """The time-only disturbances of a block of steps (:func:`tabulate`)."""
+    path: PathBlock
+    """The leader's path over that block (:func:`tabulate`)."""
     before: np.ndarray
     """(N, 3) x, y, ψ at the start of a step (the ground's friction)."""
     tilt: RowTrig
     """The divergence check's sines and cosines (:func:`check_state`)."""
+
+
+class PathBlock(NamedTuple):
+    """The leader's path at the starts of a block of plant steps (:func:`tabulate`)."""
+
+    times: np.ndarray
+    """(B + 1,) t_k of the block's steps and of the step after it [s]."""
+    work: np.ndarray
+    """Scratch of :func:`~quadswarm.trajectory.sum_of_sines`."""
+    values: np.ndarray
+    """(3, 3, B + 1) position, velocity, acceleration (rows) per axis at those times."""
+
+
+@jit_inline
+def path_block(path):
+    """A :class:`PathBlock` for the leader's path ``path`` (:class:`Leader`)."""
+    n = BLOCK_STEPS + 1
+    return PathBlock(np.zeros(n), sum_of_sines_work(path.terms, n),
+                     np.zeros((3, path.base.shape[0], n)))
+
+
+@jit_inline
+def leader_at(block, j, leader):
+    """``leader`` (3, 3) = the leader's state at step j of the block (:class:`PathBlock`)."""
+    for r in range(3):
+        for a in range(3):
+            leader[r, a] = block.values[r, a, j]
 
 
 class Records(NamedTuple):
@@ -394,18 +423,23 @@ def stage_time(step, dt, row):
 
 
 @jit_borrowing
-def tabulate_shared(step, count, dt, dist, block):
-    """The time-only disturbances of plant steps ``step`` … ``step + count − 1`` into
-    ``block`` (:class:`~quadswarm.disturbances.SharedBlock`): their stage times
-    (:func:`stage_time`; a step's t_k+1 is the next step's t_k, the same double), whether the
-    gusts act over each, then :func:`~quadswarm.disturbances.shared_disturbances`. Each value
-    is a function of its step index alone, wherever the block starts."""
+def tabulate(step, count, dt, path, dist, block, lead):
+    """The time-only signals of plant steps ``step`` … ``step + count − 1``, tabulated ahead:
+    the disturbances into ``block`` (:class:`~quadswarm.disturbances.SharedBlock`: their
+    stage times (:func:`stage_time`; a step's t_k+1 is the next step's t_k, the same double),
+    whether the gusts act over each, then
+    :func:`~quadswarm.disturbances.shared_disturbances`) and the leader's path ``path`` at
+    each step's t_k and the next one's into ``lead`` (:class:`PathBlock`). Each value is a
+    function of its step index alone, wherever the block starts."""
     for j in range(count):
         block.times[2 * j] = stage_time(step + j, dt, 0)
         block.times[2 * j + 1] = stage_time(step + j, dt, 1)
         block.active[j] = gusts_active(dist, block.times[2 * j])
     block.times[2 * count] = stage_time(step + count - 1, dt, 2)
     shared_disturbances(count, dist.gusts, dist.discrete, block)
+    for j in range(count + 1):
+        lead.times[j] = block.times[2 * j]
+    sum_of_sines(path.base, path.terms, lead.times[:count + 1], True, lead.work, lead.values)
 
 
 @jit_inline
@@ -604,10 +638,12 @@ def run_loop(tag, inputs, live, records, b, stop):
         return
     n = s.x.shape[0]
     dist = select(inputs.disturbances, b)
+    path = select(inputs.leader, b)
     work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
-                    np.zeros((3, 6)), shared_block(dist), np.zeros((n, 3)), row_trig(n))
+                    np.zeros((3, 6)), shared_block(dist), path_block(path), np.zeros((n, 3)),
+                    row_trig(n))
     advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
-            select(inputs.network, b), select(inputs.leader, b), dist, select(inputs.safety, b),
+            select(inputs.network, b), path, dist, select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
             s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
@@ -623,18 +659,18 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt, k, leader, scratch, block, before, tilt = work
+    xt, k, leader, scratch, block, lead, before, tilt = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
     step = prog[STEP]
-    sum_of_sines(path.base, path.terms, step * dt, leader)
-    first, filled = step, 0  # the steps whose time-only disturbances block.table holds
+    first, filled = step, 0  # the steps whose time-only signals block and lead hold
     while step < stop:
         t = step * dt
         if step - first >= filled:
             first, filled = step, min(BLOCK_STEPS, stop - step)
-            tabulate_shared(step, filled, dt, dist, block)
+            tabulate(step, filled, dt, path, dist, block, lead)
+            leader_at(lead, 0, leader)
         shared = block.table[step - first]
         r = prog[WRITTEN]
         due = step % tm.record_every == 0 and r < rec.state.shape[0]
@@ -688,7 +724,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         if plant.ground.on:
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
         step += 1
-        sum_of_sines(path.base, path.terms, step * dt, leader)
+        leader_at(lead, step - first, leader)
         if crash >= 0:
             status, agent = DIVERGED_IMPACT, crash
         else:

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import elementary
 from ._jit import jit_inline
 
-__all__ = ["SumOfSines", "circle", "figure_eight", "hover", "sum_of_sines"]
+__all__ = ["SumOfSines", "circle", "figure_eight", "hover", "sum_of_sines", "sum_of_sines_work"]
 
 
 @dataclass(frozen=True)
@@ -59,33 +60,67 @@ class SumOfSines:
 
     def evaluate(self, t_s: float) -> np.ndarray:
         """(3, n_axes) array of value, first and second time derivative at ``t_s``."""
-        out = np.zeros((3, self.base.shape[0]))
-        sum_of_sines(self.base, self.terms, t_s, out)
-        return out
+        out = np.zeros((3, self.base.shape[0], 1))
+        sum_of_sines(self.base, self.terms, np.array([float(t_s)]), True,
+                     sum_of_sines_work(self.terms, 1), out)
+        return out[:, :, 0]
 
 
 @jit_inline
-def sum_of_sines(base, terms, t, out):
-    """Value, derivative and second derivative of a :class:`SumOfSines` at time ``t``.
+def sum_of_sines(base, terms, times, derivatives, work, out):
+    """Value, and with ``derivatives`` the first and second time derivative, of a
+    :class:`SumOfSines` at each of ``times`` (T,) [s] into ``out`` (3, n_axes, T): rows value,
+    d/dt, d²/dt² (row 0 only without ``derivatives``).
 
-    ``out`` has shape (3, n_axes): rows value, d/dt, d²/dt².
+    The sines (and cosines) of the nonzero terms at all times are taken first, in one loop
+    over a contiguous array (:func:`quadswarm.elementary.sincos`, vectorized when compiled;
+    ``work``: scratch of at least 2 n_axes K T floats), then the sums, each a loop over the
+    times, per axis in the order of the terms.
     """
-    for a in range(base.shape[0]):
-        p = base[a, 0] + base[a, 1] * t
-        v = base[a, 1]
-        acc = 0.0
+    n = times.shape[0]
+    m = 0
+    for a in range(terms.shape[0]):
         for k in range(terms.shape[1]):
-            amp, w, ph = terms[a, k, 0], terms[a, k, 1], terms[a, k, 2]
-            if amp == 0.0:  # zero padding
+            if terms[a, k, 0] != 0.0:  # zero padding has no sine
+                w, phase = terms[a, k, 1], terms[a, k, 2]
+                for j in range(n):
+                    work[m * n + j] = w * times[j] + phase
+                m += 1
+    cosines = m * n  # where the cosines start in work
+    if derivatives:
+        for q in range(m * n):
+            work[q], work[cosines + q] = elementary.sincos(work[q])
+    else:
+        for q in range(m * n):
+            work[q] = elementary.sin(work[q])
+    q = 0
+    for a in range(terms.shape[0]):
+        offset, rate = base[a, 0], base[a, 1]
+        for j in range(n):
+            out[0, a, j] = offset + rate * times[j]
+        if derivatives:
+            for j in range(n):
+                out[1, a, j] = rate
+                out[2, a, j] = 0.0
+        for k in range(terms.shape[1]):
+            amp, w = terms[a, k, 0], terms[a, k, 1]
+            if amp == 0.0:
                 continue
-            arg = w * t + ph
-            s, c = math.sin(arg), math.cos(arg)
-            p += amp * s
-            v += amp * w * c
-            acc -= amp * w * w * s
-        out[0, a] = p
-        out[1, a] = v
-        out[2, a] = acc
+            sines = work[q * n : (q + 1) * n]
+            for j in range(n):
+                out[0, a, j] += amp * sines[j]
+            if derivatives:
+                cos = work[cosines + q * n : cosines + (q + 1) * n]
+                for j in range(n):
+                    out[1, a, j] += amp * w * cos[j]
+                    out[2, a, j] -= amp * w * w * sines[j]
+            q += 1
+
+
+@jit_inline
+def sum_of_sines_work(terms: np.ndarray, n_times: int) -> np.ndarray:
+    """Scratch for :func:`sum_of_sines` of ``terms`` (n_axes, K, 3) at ``n_times`` times."""
+    return np.zeros(2 * terms.shape[0] * terms.shape[1] * n_times)
 
 
 def circle(radius_m: float = 2.5, omega_rad_s: float = 0.2, altitude_m: float = 3.0,
