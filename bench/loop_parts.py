@@ -27,17 +27,17 @@ import numba
 import numpy as np
 
 import quadswarm as qs
-from quadswarm import _jit, lanes, simulator
+from quadswarm import _jit, disturbances, lanes, simulator
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import Command, controller_step
 from quadswarm.graph import broadcast
 from quadswarm.smc import adaptive_gain_rates, power_rate, reaching_law
-from quadswarm.trajectory import sum_of_sines
 from quadswarm.vehicle import apply_mixer
 
 PARTS = ("broadcast (per control step)", "controller step (per control step)",
          "mixer (per control step)", "RK4 step, rows (4 stages, disturbances included)",
-         "RK4 step, lanes", "divergence check", "leader path (sum of sines)",
+         "RK4 step, lanes", "divergence check",
+         "time-only signals (gusts, leader path; tabulated, per step)",
          "24 sig^λ power terms (for scale)")
 
 
@@ -52,10 +52,12 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
     x, dt, na = s.x, tm.dt_s, s.x.shape[0]
     x0, xt, k = x.copy(), np.empty_like(x), np.empty((4, na, 12))
     leader, scratch = np.zeros((3, 3)), np.zeros((3, 6))
-    shared = np.zeros((3, simulator.SHARED_WIDTH))
+    shared = np.zeros((3, disturbances.SHARED_WIDTH))
+    block, lead = disturbances.shared_block(dist), simulator.path_block(path)
     trig = lanes.row_trig(na)  # the row layout's scratch
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
-    sum_of_sines(path.base, path.terms, 0.0, leader)
+    simulator.tabulate(0, 1, dt, path, dist, block, lead)
+    simulator.leader_at(lead, 0, leader)
     acc = 0.0
     for it in range(n):
         if which == 0:
@@ -78,8 +80,12 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
                                      dist, shared, k, xt, scratch, lw)
         elif which == 5:
             acc += simulator.check_state(x, leader[0], safety, s.lost, trig)[0]
-        elif which == 6:
-            sum_of_sines(path.base, path.terms, it * dt, leader)
+        elif which == 6:  # as the loop does: a block every BLOCK_STEPS steps
+            j = it % disturbances.BLOCK_STEPS
+            if j == 0:
+                simulator.tabulate(it, disturbances.BLOCK_STEPS, dt, path, dist, block, lead)
+            simulator.leader_at(lead, j, leader)
+            acc += block.table[j, 1, 0]
         else:  # the power terms of one agent's two loops: 6 axes x (2 rates, reach, gain)
             for i in range(na):
                 for a in range(6):
