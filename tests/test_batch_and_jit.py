@@ -162,15 +162,14 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
               r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
-    # the powers of ABRINFTSMC, its eq 33 trigonometry, the gusts' sines, the leader's path
-    # and the check's cosines are elementary functions, not libm calls (the loop keeps libm's
-    # cos for the Box-Muller draws of sensor noise, quadswarm.rng); the regex does find libm
-    # calls (the discrete gusts' 1-cosine profile takes libm's cos)
+    # the powers of ABRINFTSMC, the gusts' sines, the leader's path and the check's cosines
+    # are elementary functions, not libm calls (the loop keeps libm's cos for the Box-Muller
+    # draws of sensor noise, quadswarm.rng; eq 33 keeps libm's trigonometry: it compiled
+    # 11 s longer with ours); the regex does find libm calls (eq 33's atan2)
     libm = got["libm"]
-    assert any("cos" in libm[n] for n in libm if "shared_disturbances" in n), libm
+    assert any("atan2" in names for names in libm.values()), libm
     if not _jit.LIBM:
-        trig = {"sin", "cos", "sincos", "atan2", "asin"}
-        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"} | trig),
+        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
                                 (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),
                                 (r"11check_state", {"cos", "sincos"})):

@@ -33,7 +33,6 @@ import scipy.sparse
 import scipy.sparse.linalg
 from pydantic import Field
 
-from .. import elementary
 from .._jit import jit_borrowing, jit_inline
 from ..errors import ScenarioWarning
 from ..vehicle import ATT, POS, RATE, VEL
@@ -567,11 +566,11 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, t
     if limited:  # f holds what is commanded: the value neighbours read as ν̇_j
         f[0], f[1], f[2] = fx, fy, fzg - g
     uz = m * math.sqrt(fx * fx + fy * fy + fzg * fzg)
-    sp, cp = elementary.sincos(psi_d)
+    sp, cp = math.sin(psi_d), math.cos(psi_d)
     arg = m * (fx * sp - fy * cp) / uz if uz > 0.0 else 0.0
-    att_out[0] = elementary.asin(max(-1.0, min(1.0, arg)))
+    att_out[0] = math.asin(max(-1.0, min(1.0, arg)))
     if use_atan2:
-        att_out[1] = elementary.atan2(fx * cp + fy * sp, fzg)
+        att_out[1] = math.atan2(fx * cp + fy * sp, fzg)
     else:
         att_out[1] = math.atan((fx * cp + fy * sp) / fzg)
     att_out[2] = psi_d
