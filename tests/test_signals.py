@@ -50,7 +50,7 @@ def _shared(dist, t):
     block = shared_block(dist)
     block.times[:3] = t
     block.active[0] = gusts_active(dist, t)
-    shared_disturbances(1, dist.gusts, dist.discrete, block)
+    shared_disturbances(1, dist.gusts, dist.discrete, dist.wind, block)
     out = block.table[0, 0]
     return out[:6], out[12:]
 
@@ -142,6 +142,28 @@ def test_tabulated_disturbances_do_not_depend_on_where_the_block_starts():
     for j, row in ((31, 0), (45, 1), (63, 2)):
         t = 1e-3 * (j + 0.5 * row)
         np.testing.assert_array_equal(whole[j, row, :6], _shared(dist, t)[0])
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_a_wind_stream_shared_by_all_agents_is_tabulated(shared):
+    # one stream for all agents: its wind at every stage time is in the block's [15:18]
+    # (the agents then read it there); a stream per agent: zero there, each interpolates its own
+    sc = load_scenario("paper-s2").with_changes(
+        disturbances={"wind": {"mean_mps": (3.0, 2.0, 0.0), "dryden": {"w20_mps": 8.0},
+                               "shared": shared}})
+    inputs = build_setup(sc).inputs
+    table, _ = _tabulated(inputs, 1000, BLOCK_STEPS)
+    w = inputs.disturbances.wind
+    got = table[:, :, 15:18]
+    if not shared:
+        assert w.series.shape[1] == 3 and not np.any(got)
+        return
+    want = np.empty_like(got)
+    for j in range(BLOCK_STEPS):
+        for r in range(3):
+            wind_at(w.series, w.dt_s, 1e-3 * (1000 + j) + 0.5e-3 * r, 0, want[j, r])
+    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-14)
+    assert np.abs(got).max() > 1.0
 
 
 def test_one_minus_cosine_profile():

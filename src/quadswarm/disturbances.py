@@ -138,9 +138,10 @@ def one_minus_cosine(t, on, length):
     return 0.5 * (1.0 - math.cos(2.0 * math.pi * s))
 
 
-SHARED_WIDTH = 15
+SHARED_WIDTH = 18
 """Width of the shared (time-only) disturbance vector: eq 62 gusts (6), direct accelerations
-(6), wind (3)."""
+(6), the discrete gusts' wind (3), the wind series' own wind where all agents fly in its one
+stream (3; zero otherwise)."""
 
 
 BLOCK_STEPS = 64
@@ -190,17 +191,19 @@ def discrete_gusts_at(t, discrete, out):
 
 
 @jit_borrowing
-def shared_disturbances(count, gusts, discrete, block):
+def shared_disturbances(count, gusts, discrete, wind, block):
     """The time-only disturbances of ``count`` plant steps, the same for every agent, into
     ``block.table[:count]`` (:class:`SharedBlock`, its ``times`` and ``active`` given): for
     step j and stage time r (t_j, t_j + dt/2, t_j+1), ``table[j, r, 0:6]`` the gust
     accelerations of eq 62 (``gusts``, where ``active[j]``, decided once per step so that the
     four RK4 stages agree; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
-    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``). Tabulated ahead
-    for a block of steps, so that the gusts' sines of all its stage times are one vectorized
-    loop (the value of the sum of sines, :func:`~quadswarm.trajectory.sum_of_sines`). It
-    takes the two bundles it reads, not the run's :class:`Disturbances` (numba passes each
-    array as 7 to 11 machine arguments)."""
+    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``), ``[15:18]`` the
+    wind series' wind [m/s] when it has one stream for all agents (``wind``; with a stream per
+    agent each agent interpolates its own, :func:`agent_disturbance`). Tabulated ahead for a
+    block of steps, so that the gusts' sines of all its stage times are one vectorized loop
+    (the value of the sum of sines, :func:`~quadswarm.trajectory.sum_of_sines`). It takes the
+    bundles it reads, not the run's :class:`Disturbances` (numba passes each array as 7 to 11
+    machine arguments)."""
     n_times = 2 * count + 1
     table, values = block.table, block.values
     any_active = False
@@ -217,6 +220,8 @@ def shared_disturbances(count, gusts, discrete, block):
                 for a in range(6):
                     row[a] = values[0, a, 2 * j + r]
             discrete_gusts_at(block.times[2 * j + r], discrete, row)
+            if wind.series.shape[1] == 1:
+                wind_at(wind.series, wind.dt_s, block.times[2 * j + r], 0, row[15:18])
 
 
 @jit_inline
@@ -229,9 +234,13 @@ def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
     for k in range(6):
         out[k] = shared[k] * gain[i, k] + shared[6 + k]
     w = dist.wind
-    wind_at(w.series, w.dt_s, t, w.stream[i], wind_out)
-    for a in range(3):
-        wind_out[a] += shared[12 + a]
+    if w.series.shape[1] == 1:  # one stream for all: tabulated with the time-only part
+        for a in range(3):
+            wind_out[a] = shared[15 + a] + shared[12 + a]
+    else:
+        wind_at(w.series, w.dt_s, t, w.stream[i], wind_out)
+        for a in range(3):
+            wind_out[a] += shared[12 + a]
     quadratic_drag(xi[VEL : VEL + 3], wind_out, w.drag_per_m, out)
 
 

@@ -436,7 +436,7 @@ def tabulate(step, count, dt, path, dist, block, lead):
         block.times[2 * j + 1] = stage_time(step + j, dt, 1)
         block.active[j] = gusts_active(dist, block.times[2 * j])
     block.times[2 * count] = stage_time(step + count - 1, dt, 2)
-    shared_disturbances(count, dist.gusts, dist.discrete, block)
+    shared_disturbances(count, dist.gusts, dist.discrete, dist.wind, block)
     for j in range(count + 1):
         lead.times[j] = block.times[2 * j]
     sum_of_sines(path.base, path.terms, lead.times[:count + 1], True, lead.work, lead.values)
