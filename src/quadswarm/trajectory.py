@@ -72,8 +72,8 @@ def sum_of_sines(base, terms, times, derivatives, work, out):
     :class:`SumOfSines` at each of ``times`` (T,) [s] into ``out`` (3, n_axes, T): rows value,
     d/dt, d²/dt² (row 0 only without ``derivatives``).
 
-    The sines (and cosines) of the nonzero terms at all times are taken first, in one loop
-    over a contiguous array (:func:`quadswarm.elementary.sincos`, vectorized when compiled;
+    The sines and cosines of the nonzero terms at all times are taken first, in one loop over
+    a contiguous array (:func:`quadswarm.elementary.sincos`, vectorized when compiled;
     ``work``: scratch of at least 2 n_axes K T floats), then the sums, each a loop over the
     times, per axis in the order of the terms.
     """
@@ -87,12 +87,8 @@ def sum_of_sines(base, terms, times, derivatives, work, out):
                     work[m * n + j] = w * times[j] + phase
                 m += 1
     cosines = m * n  # where the cosines start in work
-    if derivatives:
-        for q in range(m * n):
-            work[q], work[cosines + q] = elementary.sincos(work[q])
-    else:
-        for q in range(m * n):
-            work[q] = elementary.sin(work[q])
+    for q in range(m * n):  # one loop for both forms (two compiled about 1.5 s longer)
+        work[q], work[cosines + q] = elementary.sincos(work[q])
     q = 0
     for a in range(terms.shape[0]):
         offset, rate = base[a, 0], base[a, 1]
