@@ -1,0 +1,58 @@
+"""Where a first compile goes: numba's compile events, per compiled function, in a fresh cache.
+
+Usage::
+
+    python bench/compile_events.py [--scenario paper-s1] [--top 14]
+
+Flies the scenario for 10 ms in a child process with an empty compile cache of its own and
+prints the seconds numba spent compiling each function (numba's ``numba:compile`` events).
+A function's time includes the functions it compiles on the way (``run_range`` holds nearly
+all of it), so read the rows as nested, not as parts that add up. One process, one machine
+state: compare two trees in turn, several times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+
+CHILD = r"""
+import sys, time
+from numba.core import event
+import quadswarm as qs
+
+recorder = event.RecordingListener()
+event.register("numba:compile", recorder)
+t0 = time.perf_counter()
+qs.run(sys.argv[1], duration_s=0.01)
+total = time.perf_counter() - t0
+open_at, spent = {}, []
+for ts, ev in recorder.buffer:
+    fn = ev.data["dispatcher"].py_func
+    key = (fn, id(ev.data.get("args")))
+    if ev.is_start:
+        open_at[key] = ts
+    else:
+        spent.append((ts - open_at.pop(key, ts), f"{fn.__module__}.{fn.__qualname__}"))
+print(f"first run of {sys.argv[1]} (compile included): {total:.1f} s")
+for seconds, name in sorted(spent, reverse=True)[: int(sys.argv[2])]:
+    print(f"{seconds:8.2f} s  {name}")
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="paper-s1")
+    ap.add_argument("--top", type=int, default=14)
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "QUADSWARM_CACHE_DIR": cache}
+        subprocess.run([sys.executable, "-c", CHILD, a.scenario, str(a.top)], env=env,
+                       check=True)
+
+
+if __name__ == "__main__":
+    main()
