@@ -36,6 +36,7 @@ __all__ = [
     "Gusts",
     "Wind",
     "agent_disturbance",
+    "agent_wind",
     "no_gusts",
     "one_minus_cosine",
     "paper_gusts",
@@ -233,15 +234,22 @@ def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
     gain = dist.gusts.gain
     for k in range(6):
         out[k] = shared[k] * gain[i, k] + shared[6 + k]
-    w = dist.wind
-    if w.series.shape[1] == 1:  # one stream for all: tabulated with the time-only part
+    agent_wind(t, i, dist.wind, shared, wind_out)
+    quadratic_drag(xi[VEL : VEL + 3], wind_out, dist.wind.drag_per_m, out)
+
+
+@jit_inline
+def agent_wind(t, i, wind, shared, out):
+    """The total wind [m/s] at agent ``i`` at time ``t`` into ``out`` (3,): its stream of the
+    series ``wind`` (read from the time-only part ``shared`` when all agents fly in its one
+    stream) plus the discrete gusts' wind."""
+    if wind.series.shape[1] == 1:  # one stream for all: tabulated with the time-only part
         for a in range(3):
-            wind_out[a] = shared[15 + a] + shared[12 + a]
+            out[a] = shared[15 + a] + shared[12 + a]
     else:
-        wind_at(w.series, w.dt_s, t, w.stream[i], wind_out)
+        wind_at(wind.series, wind.dt_s, t, wind.stream[i], out)
         for a in range(3):
-            wind_out[a] += shared[12 + a]
-    quadratic_drag(xi[VEL : VEL + 3], wind_out, w.drag_per_m, out)
+            out[a] += shared[12 + a]
 
 
 @jit_inline

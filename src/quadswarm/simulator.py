@@ -61,10 +61,10 @@ from .disturbances import (
     Disturbances,
     SharedBlock,
     agent_disturbance,
+    agent_wind,
     gusts_active,
     shared_block,
     shared_disturbances,
-    wind_at,
 )
 from .faults import (
     AgentLosses,
@@ -566,15 +566,12 @@ def check_state(x, leader_pos, safety, lost, trig):
 def record(rec, k, s, leader, dist, t, shared):
     """Write record ``k``: states, inputs, η_d, rotor speeds, leader, the wind at each agent
     (controller states are written before the control update, see :func:`advance`)."""
-    w = dist.wind
     for i in range(s.x.shape[0]):
         copy_into(rec.state[k, i], s.x[i])
         copy_into(rec.control[k, i], s.u[i])
         copy_into(rec.desired_attitude[k, i], s.att[i])
         copy_into(rec.rotor_speed[k, i], s.omega[i])
-        wind_at(w.series, w.dt_s, t, w.stream[i], rec.wind[k, i])
-        for a in range(3):
-            rec.wind[k, i, a] += shared[12 + a]
+        agent_wind(t, i, dist.wind, shared, rec.wind[k, i])
     for a in range(3):
         rec.leader[k, a] = leader[0, a]
         rec.leader[k, 3 + a] = leader[1, a]
