@@ -7,7 +7,8 @@ Usage::
 
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
-cores, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
+cores, metrics only), each optionally with ``@CONTROLLER`` (``paper-s1@pcfsmc``; default
+the preset's). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
 processes with a compile cache of its own (empty at the start), the trees in turn for
 ``--rounds`` rounds; each case keeps the best loop wall time over the repeats and rounds. The
 parent prints, per case, both times, their ratio and the largest position difference of the
@@ -38,20 +39,23 @@ DRAWS = {"random_mass": [-0.3, 0.3], "random_inertia": [-0.3, 0.3]}
 repeats, out = int(sys.argv[1]), {}
 qs.run("paper-s1", duration_s=0.01)
 for case in sys.argv[2:]:
-    name, *rest = case.split(":")
+    spec, _, controller = case.partition("@")
+    name, *rest = spec.split(":")
+    controller = controller or None
     best = float("inf")
     if name == "batch":
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):
-            b = qs.run_batch("paper-s2", range(runs), keep_datasets=False, duration_s=seconds,
-                             uncertainty=DRAWS)
+            b = qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
+                             duration_s=seconds, uncertainty=DRAWS)
             best = min(best, float(b.metrics["wall_time_s"].sum()))
     else:
         changes = {"duration_s": float(rest[0])} if rest else {}
         for _ in range(repeats):
-            r = qs.run(name, **changes)
+            r = qs.run(name, controller, **changes)
             best = min(best, r.wall_time_s)
-        np.save(f"position-{case.replace(':', '-')}.npy", r.dataset["position"].values)
+        np.save(f"position-{case.replace(':', '-').replace('@', '-')}.npy",
+                r.dataset["position"].values)
     out[case] = best
 print(json.dumps(out))
 """
@@ -104,7 +108,7 @@ def main() -> None:
         for case in a.cases:
             diff = "(metrics only)"
             if not case.startswith("batch"):
-                name = f"position-{case.replace(':', '-')}.npy"
+                name = f"position-{case.replace(':', '-').replace('@', '-')}.npy"
                 pa, pb = (np.load(w / name) for w in work)
                 diff = f"{float(np.nanmax(np.abs(pa - pb))):.1e} m"
             ta, tb = best[0][case], best[1][case]

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from quadswarm import _jit, smc
 from quadswarm.config import build_setup, load_scenario
-from quadswarm.controllers import get_controller
+from quadswarm.controllers import get_controller, pcfsmc
 from quadswarm.controllers.common import cap_thrust
 from quadswarm.controllers.pcfsmc import fixed_time_surface, predicted_reaching_rate
 from quadswarm.metrics import compute_metrics
@@ -72,6 +74,49 @@ def test_predicted_reaching_never_crosses_the_manifold():
         law = -(k1 * math.copysign(abs(s) ** a, s) + k2 * math.copysign(abs(s) ** b, s))
         assert rate == pytest.approx(law if h * abs(law) <= abs(s) else -s / h)
     assert predicted_reaching_rate(0.0, k1, k2, a, b, h) == 0.0
+
+
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
+def _gathered_pcfsmc(e1, e2, a1, a2, p, q, eps, k1, k2, a, b, h):
+    """The PCFSMC step's two rounds of gathered powers, three axes at a time."""
+    l1, l2 = pcfsmc.patch_coefficients(p, eps)
+    terms = np.empty((3, pcfsmc.TERMS))
+    out = np.empty((3, e1.size))
+    for start in range(0, e1.size, 3):
+        for a_ in range(3):
+            pcfsmc.fixed_time_terms(a_, e1[start + a_], p, q, terms)
+        smc.evaluate_terms(terms)
+        for a_ in range(3):
+            k = start + a_
+            out[0, k], out[1, k] = pcfsmc.fixed_time_surface_from(
+                e1[k], e2[k], a1, a2, p, q, eps, l1, l2, terms[0, a_], terms[0, 3 + a_])
+        for a_ in range(3):
+            pcfsmc.reaching_terms(a_, out[0, start + a_], a, b, terms)
+        smc.evaluate_terms(terms)
+        for a_ in range(3):
+            k = start + a_
+            out[2, k] = pcfsmc.predicted_reaching_rate_from(out[0, k], k1, k2, h, terms[0, a_],
+                                                            terms[0, 3 + a_])
+    return out
+
+
+def test_the_steps_gathered_powers_give_the_scalar_surface_and_reaching_rate():
+    # what PCFSMC's step computes (powers gathered per round, elementary.power, derivatives
+    # from the powers) against the scalar building blocks (libm's **), across the patch edge
+    rng = np.random.default_rng(5)
+    eps = 0.05
+    e1 = np.concatenate([rng.normal(0, 1, 300), rng.normal(0, eps, 300),
+                         eps * np.array([1.0, -1.0, 1 - 1e-12, 1 + 1e-12, 0.0, 1e-300]),
+                         10.0 ** rng.uniform(-8, 3, 90)])
+    e2 = rng.normal(0, 1, e1.size)
+    args = (1.3, 0.7, 0.7, 1.4, eps)
+    reach = (3.0, 2.0, 0.7, 1.3, 0.02)
+    got = _gathered_pcfsmc(e1, e2, *args, *reach)
+    want = np.array([[*fixed_time_surface(x, y, *args)] for x, y in zip(e1, e2, strict=True)]).T
+    rates = [predicted_reaching_rate(s, *reach) for s in want[0]]
+    np.testing.assert_allclose(got[:2], want, rtol=1e-13, atol=1e-300)
+    np.testing.assert_allclose(got[2], rates, rtol=1e-12, atol=1e-300)
+    assert got[1][e1 == 0.0].tolist() == [pytest.approx(1.3 * (2 - 0.7) * eps ** -0.3)]
 
 
 def test_thrust_cap_keeps_the_thrust_direction():

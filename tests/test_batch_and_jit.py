@@ -124,7 +124,8 @@ before = rtsys.get_allocation_stats()
 qs.run("paper-s2", duration_s=1.0)
 qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
 after = rtsys.get_allocation_stats()
-ir = run_range.inspect_llvm(next(iter(run_range.signatures)))
+qs.run("paper-s2", controller="pcfsmc", duration_s=0.01)  # its step's powers: in lanes too
+ir = chr(10).join(run_range.inspect_llvm(sig) for sig in run_range.signatures)
 counted, libm, fused = {}, {}, {}
 LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos|atan2|asin)(?:\\.f64)?\\("
 for match in re.finditer(r"^define [^\\n]*?@(\\S+?)\\((.*?)^}", ir, re.S | re.M):
@@ -162,14 +163,15 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
               r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
-    # the powers of ABRINFTSMC, the gusts' sines, the leader's path and the check's cosines
-    # are elementary functions, not libm calls (the loop keeps libm's cos for the Box-Muller
-    # draws of sensor noise, quadswarm.rng; eq 33 keeps libm's trigonometry: it compiled
-    # 11 s longer with ours); the regex does find libm calls (eq 33's atan2)
+    # the powers of ABRINFTSMC and the PCFSMC, the gusts' sines, the leader's path and the
+    # check's cosines are elementary functions, not libm calls (the loop keeps libm's cos for
+    # the Box-Muller draws of sensor noise, quadswarm.rng; eq 33 keeps libm's trigonometry:
+    # it compiled 11 s longer with ours); the regex does find libm calls (eq 33's atan2)
     libm = got["libm"]
     assert any("atan2" in names for names in libm.values()), libm
     if not _jit.LIBM:
         for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
+                                (r"6pcfsmc4step", {"pow"}),
                                 (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),
                                 (r"11check_state", {"cos", "sincos"})):

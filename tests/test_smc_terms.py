@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadswarm import _jit, smc
-from quadswarm.controllers.abrinftsmc import CONTROLLER, TERMS
+from quadswarm.controllers import abrinftsmc, pcfsmc
 
 from .helpers import libm_calls
 from .test_elementary import PACKED, _host_has_avx2
@@ -76,9 +76,12 @@ def test_a_gathered_power_is_the_adaptive_law_power():
 
 @pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
 @pytest.mark.skipif(_jit.LIBM, reason="QUADSWARM_LIBM=1: the powers are libm's")
-def test_the_powers_of_a_work_record_are_evaluated_in_packed_avx():
-    # as ABRINFTSMC's step does: the (3, TERMS) field of every agent's work record
-    work = np.zeros(5, CONTROLLER.work_dtype)
+@pytest.mark.parametrize("controller", [abrinftsmc, pcfsmc], ids=["abrinftsmc", "pcfsmc"])
+def test_the_powers_of_a_work_record_are_evaluated_in_packed_avx(controller):
+    # as the controllers' steps do (smc.evaluate_all): the (3, TERMS) field of every agent's
+    # work record
+    TERMS = controller.TERMS
+    work = np.zeros(5, controller.CONTROLLER.work_dtype)
     work["terms"][:, 0] = np.linspace(-1.0, 1.0, TERMS)
     work["terms"][:, 1] = np.linspace(0.1, 3.0, TERMS)
     work["terms"][:, 2] = -0.4

@@ -9,9 +9,10 @@ from __future__ import annotations
 import math
 
 from . import elementary
-from ._jit import jit_inline
+from ._jit import jit_borrowing, jit_inline
 
-__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_terms", "power_rate",
+__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_all", "evaluate_terms",
+           "power_rate",
            "power_rate_from", "power_term", "reaching_law", "reaching_law_from", "saturation",
            "sig", "sig_parts", "sig_term"]
 
@@ -115,6 +116,15 @@ def evaluate_terms(terms) -> None:
     loop over the columns (vectorized when compiled)."""
     for k in range(terms.shape[1]):
         terms[0, k] = terms[0, k] * elementary.power(terms[1, k], terms[2, k])
+
+
+@jit_borrowing
+def evaluate_all(work) -> None:
+    """:func:`evaluate_terms` of every agent's ``terms`` field (``work``: the controller's
+    per-agent work records); a call, not inlined, so that one compiled copy of the power
+    serves every loop of a step and the compile stays short."""
+    for i in range(work.shape[0]):
+        evaluate_terms(work[i].terms)
 
 
 @jit_inline

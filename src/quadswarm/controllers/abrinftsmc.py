@@ -41,7 +41,7 @@ from pydantic import Field, model_validator
 from .._jit import jit_borrowing, jit_inline
 from ..smc import (
     adaptive_gain_rates_from,
-    evaluate_terms,
+    evaluate_all,
     power_rate_from,
     power_term,
     reaching_law_from,
@@ -212,14 +212,6 @@ def surface_terms(a, e2, sg, s, lam, eps, terms):
     sig_term(sg, lam, eps, terms, 3 + a)
     sig_term(s, lam, eps, terms, 6 + a)
     power_term(abs(s), lam + 1.0, terms, 9 + a)
-
-
-@jit_borrowing
-def evaluate_all(work):
-    """Every agent's gathered powers, in one loop over lanes per agent (a call, not inlined:
-    the step calls it twice, and one compiled copy of the power keeps the compile short)."""
-    for i in range(work.shape[0]):
-        evaluate_terms(work[i].terms)
 
 
 @jit_borrowing

@@ -30,16 +30,20 @@ non-zero surface value, hence a steady formation error.
 
 The options, packing, consensus pass, thrust/torque caps, command filter and coupling are the
 shared blocks of :mod:`quadswarm.controllers.common`; :func:`fixed_time_surface` and
-:func:`predicted_reaching_rate` are this controller's own.
+:func:`predicted_reaching_rate` are this controller's own. The step gathers each loop's
+powers over all agents and evaluates them in one vectorized loop (:mod:`quadswarm.smc`),
+in two rounds: the surfaces' |e1|^p and |e1|^q, then the reaching law's sig^a(s), sig^b(s).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit_borrowing
-from ..smc import sig
+from .._jit import jit_borrowing, jit_inline
+from ..smc import evaluate_all, power_term, sig, sig_term
 from ..vehicle import ATT, RATE
 from .base import Controller
 from .common import (
@@ -100,16 +104,24 @@ class PCFSMCOptions(CommonOptions):
 
 PARAMS = (
     *COMMON_PARAMS,
-    ("alpha1", 3), ("alpha2", 3), ("p", float), ("q", float), ("patch", float), ("k1", 3),
-    ("k2", 3), ("a", float), ("b", float), ("h", float),
+    ("alpha1", 3), ("alpha2", 3), ("p", float), ("q", float), ("patch", float), ("l1", float),
+    ("l2", float), ("k1", 3), ("k2", 3), ("a", float), ("b", float), ("h", float),
     ("alpha1_eta", 3), ("alpha2_eta", 3), ("p_eta", float), ("q_eta", float),
-    ("patch_eta", float), ("k1_eta", 3), ("k2_eta", 3), ("a_eta", float), ("b_eta", float),
-    ("h_eta", float),
+    ("patch_eta", float), ("l1_eta", float), ("l2_eta", float), ("k1_eta", 3), ("k2_eta", 3),
+    ("a_eta", float), ("b_eta", float), ("h_eta", float),
 )
+"""Params record: the common fields and both loops' gains, exponents, patch width ε, the
+patch coefficients l1, l2 (:func:`patch_coefficients`) and horizon h."""
 STATE = (*COMMON_STATE, ("s", 3), ("s_eta", 3))
 RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES)) + COMMON_RECORDED
 """Recorded controller states: the outer and inner sliding variables s (no integrators)."""
-WORK = COMMON_WORK
+TERMS = 6
+"""Powers per agent and round of a loop: |e1|^p and |e1|^q per axis (columns 0-2, 3-5), then
+sig^a(s) and sig^b(s) (the same columns)."""
+WORK = (*COMMON_WORK, ("slope", 3), ("inner", (3, 3)), ("terms", (3, TERMS)))
+"""Per-agent scratch of one control step: the shared block, ∂s/∂e1 per axis of the loop being
+computed, the inner loop's η̈_d, e1η, ė1η (rows) and the gathered powers of one round
+(:func:`~quadswarm.smc.evaluate_all`)."""
 
 
 def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
@@ -117,12 +129,22 @@ def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
     o = options
     fields = {name for name, _ in PARAMS}
     params = {k: v for k, v in o.model_dump().items() if k in fields}
+    l1, l2 = patch_coefficients(o.p, o.patch_m)
+    l1_eta, l2_eta = patch_coefficients(o.p_eta, o.patch_eta_rad)
     params.update(common_values(o, period_s), patch=o.patch_m, h=o.horizon_s,
-                  patch_eta=o.patch_eta_rad, h_eta=o.horizon_eta_s)
+                  patch_eta=o.patch_eta_rad, h_eta=o.horizon_eta_s, l1=l1, l2=l2,
+                  l1_eta=l1_eta, l2_eta=l2_eta)
     return params, filter_at(x0)
 
 
 # --- this controller's pieces ------------------------------------------------------------------
+
+
+@jit_inline
+def patch_coefficients(p, eps):
+    """(l1, l2) = ((2 − p) ε^(p−1), (p − 1) ε^(p−2)) of the C¹ patch l1 e1 + l2 sig²(e1) that
+    replaces sig^p(e1) below |e1| = ε (same value and slope at ε)."""
+    return (2.0 - p) * eps ** (p - 1.0), (p - 1.0) * eps ** (p - 2.0)
 
 
 @jit_borrowing
@@ -133,17 +155,34 @@ def fixed_time_surface(e1, e2, alpha1, alpha2, p, q, eps):
     l1 = (2 − p) ε^(p−1), l2 = (p − 1) ε^(p−2) (same value and slope at |e1| = ε), so that
     ∂s/∂e1 ≤ α1 p ε^(p−1) + α2 q |e1|^(q−1) stays bounded at e1 = 0. Returns (s, ∂s/∂e1).
     """
+    l1, l2 = patch_coefficients(p, eps)
     ae = abs(e1)
+    return fixed_time_surface_from(e1, e2, alpha1, alpha2, p, q, eps, l1, l2, ae**p, ae**q)
+
+
+@jit_inline
+def fixed_time_surface_from(e1, e2, alpha1, alpha2, p, q, eps, l1, l2, power_p, power_q):
+    """:func:`fixed_time_surface` with the patch coefficients and |e1|^p, |e1|^q given (e.g.
+    gathered by :func:`fixed_time_terms`). The powers' derivatives are taken from them:
+    p |e1|^(p−1) = p |e1|^p / |e1| (|e1| ≥ ε > 0), q |e1|^(q−1) = q |e1|^q / |e1| (0 at
+    e1 = 0, q > 1)."""
+    ae = abs(e1)
+    sign = 0.0 if e1 == 0.0 else math.copysign(1.0, e1)
     if ae >= eps:
-        phi = sig(e1, p, 0.0)
-        dphi = p * ae ** (p - 1.0)
+        phi, dphi = sign * power_p, p * power_p / ae
     else:
-        l1 = (2.0 - p) * eps ** (p - 1.0)
-        l2 = (p - 1.0) * eps ** (p - 2.0)
-        phi = l1 * e1 + l2 * sig(e1, 2.0, 0.0)
-        dphi = l1 + 2.0 * l2 * ae
-    s = e2 + alpha1 * phi + alpha2 * sig(e1, q, 0.0)
-    return s, alpha1 * dphi + alpha2 * q * ae ** (q - 1.0)
+        phi, dphi = l1 * e1 + l2 * e1 * ae, l1 + 2.0 * l2 * ae
+    dq = q * power_q / ae if ae > 0.0 else 0.0
+    return e2 + alpha1 * phi + alpha2 * sign * power_q, alpha1 * dphi + alpha2 * dq
+
+
+@jit_inline
+def fixed_time_terms(a, e1, p, q, terms):
+    """|e1|^p and |e1|^q of axis ``a`` as columns ``a`` and 3 + ``a`` of ``terms``
+    (:data:`TERMS`), for :func:`fixed_time_surface_from`."""
+    ae = abs(e1)
+    power_term(ae, p, terms, a)
+    power_term(ae, q, terms, 3 + a)
 
 
 @jit_borrowing
@@ -154,10 +193,24 @@ def predicted_reaching_rate(s, k1, k2, a, b, h):
     at s = 0 (the exact solution reaches the manifold and stays): the rate is bounded by
     |s| / h, which keeps the sampled loop free of the infinite gain of sig^a at 0.
     """
-    rate = -(k1 * sig(s, a, 0.0) + k2 * sig(s, b, 0.0))
+    return predicted_reaching_rate_from(s, k1, k2, h, sig(s, a, 0.0), sig(s, b, 0.0))
+
+
+@jit_inline
+def predicted_reaching_rate_from(s, k1, k2, h, sig_a, sig_b):
+    """:func:`predicted_reaching_rate` with sig^a(s) and sig^b(s) given (e.g. gathered by
+    :func:`reaching_terms`)."""
+    rate = -(k1 * sig_a + k2 * sig_b)
     if h * abs(rate) > abs(s):
         return -s / h
     return rate
+
+
+@jit_inline
+def reaching_terms(a, s, exp_a, exp_b, terms):
+    """sig^a(s) and sig^b(s) of axis ``a`` as columns ``a`` and 3 + ``a`` of ``terms``."""
+    sig_term(s, exp_a, 0.0, terms, a)
+    sig_term(s, exp_b, 0.0, terms, 3 + a)
 
 
 # --- the controller ---------------------------------------------------------------------------
@@ -166,32 +219,65 @@ def predicted_reaching_rate(s, k1, k2, a, b, h):
 @jit_borrowing
 def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
-    and advances the controller state ``cs`` by ``period`` seconds."""
+    and advances the controller state ``cs`` by ``period`` seconds.
+
+    Each loop's powers are gathered over all agents and evaluated together in two rounds
+    (|e1|^p, |e1|^q of the surfaces, then sig^a, sig^b of the reaching law;
+    :func:`~quadswarm.smc.evaluate_all`); the order of every agent's own operations is that
+    of the equations."""
     x = sensed
+    n = x.shape[0]
+    # outer loop: every agent's surface powers, its surfaces, their reaching powers, its f
     formation_pass(period, x, leader, network, p, cs, work, cmd)
-    for i in range(x.shape[0]):
-        wi = work[i]
-        d = wi.deg
+    for i in range(n):
         for a in range(3):
-            e1, de1 = wi.e1[a], wi.de1[a]
-            s, ds = fixed_time_surface(e1, de1, p.alpha1[a], p.alpha2[a], p.p, p.q, p.patch)
-            rate = predicted_reaching_rate(s, p.k1[a], p.k2[a], p.a, p.b, p.h)
-            cs[i].s[a] = s
-            wi.own[a] = (wi.lead_acc[a] - ds * de1 + rate) / d
+            fixed_time_terms(a, work[i].e1[a], p.p, p.q, work[i].terms)
+    evaluate_all(work)
+    for i in range(n):
+        wi = work[i]
+        for a in range(3):
+            s, ds = fixed_time_surface_from(wi.e1[a], wi.de1[a], p.alpha1[a], p.alpha2[a], p.p,
+                                            p.q, p.patch, p.l1, p.l2, wi.terms[0, a],
+                                            wi.terms[0, 3 + a])
+            cs[i].s[a], wi.slope[a] = s, ds
+            reaching_terms(a, s, p.a, p.b, wi.terms)
+    evaluate_all(work)
+    for i in range(n):
+        wi = work[i]
+        for a in range(3):
+            rate = predicted_reaching_rate_from(cs[i].s[a], p.k1[a], p.k2[a], p.h,
+                                                wi.terms[0, a], wi.terms[0, 3 + a])
+            wi.own[a] = (wi.lead_acc[a] - wi.slope[a] * wi.de1[a] + rate) / wi.deg
     neighbour_accelerations(network, p, cs, work)
-    for i in range(x.shape[0]):
+    # inner loop: every agent's eq 33 command and attitude errors, then as the outer loop
+    for i in range(n):
+        wi = work[i]
         thrust_command(i, nominal, p, True, cs, cmd)
         for a in range(3):
             ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
-            s, ds = fixed_time_surface(x[i, ATT + a] - ref, x[i, RATE + a] - dref,
-                                       p.alpha1_eta[a], p.alpha2_eta[a], p.p_eta, p.q_eta,
-                                       p.patch_eta)
-            rate = predicted_reaching_rate(s, p.k1_eta[a], p.k2_eta[a], p.a_eta, p.b_eta,
-                                           p.h_eta)
-            cs[i].s_eta[a] = s
-            ctrl = ddref - agent_coupling(i, a, x, nominal) - ds * (x[i, RATE + a] - dref) + rate
-            torque_command(i, a, ctrl, nominal, p, cmd)
+            e1e = x[i, ATT + a] - ref
+            wi.inner[0, a], wi.inner[1, a], wi.inner[2, a] = ddref, e1e, x[i, RATE + a] - dref
+            fixed_time_terms(a, e1e, p.p_eta, p.q_eta, wi.terms)
             advance_filter(i, a, p, cs, cmd.att)
+    evaluate_all(work)
+    for i in range(n):
+        wi = work[i]
+        for a in range(3):
+            s, ds = fixed_time_surface_from(wi.inner[1, a], wi.inner[2, a], p.alpha1_eta[a],
+                                            p.alpha2_eta[a], p.p_eta, p.q_eta, p.patch_eta,
+                                            p.l1_eta, p.l2_eta, wi.terms[0, a],
+                                            wi.terms[0, 3 + a])
+            cs[i].s_eta[a], wi.slope[a] = s, ds
+            reaching_terms(a, s, p.a_eta, p.b_eta, wi.terms)
+    evaluate_all(work)
+    for i in range(n):
+        wi = work[i]
+        for a in range(3):
+            rate = predicted_reaching_rate_from(cs[i].s_eta[a], p.k1_eta[a], p.k2_eta[a],
+                                                p.h_eta, wi.terms[0, a], wi.terms[0, 3 + a])
+            ctrl = (wi.inner[0, a] - agent_coupling(i, a, x, nominal)
+                    - wi.slope[a] * wi.inner[2, a] + rate)
+            torque_command(i, a, ctrl, nominal, p, cmd)
 
 
 CONTROLLER = Controller(
