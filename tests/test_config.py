@@ -38,6 +38,18 @@ def test_paper_s2_as_the_paper_sets_it():
     assert 5.0 < speed.max() < 12.0  # "wind speeds that can reach 8 m/s" (Fig. 13)
 
 
+@pytest.mark.parametrize("name", sorted(list_presets()))
+def test_a_scenarios_yaml_is_pyyamls_safe_dump_and_loads_back(name, tmp_path):
+    # to_yaml uses libyaml's emitter where PyYAML has it (config.YAML_DUMPER): a preset's text
+    # is safe_dump's; a long string may be folded elsewhere, but the document is the same
+    sc = load_scenario(name)
+    assert sc.to_yaml() == yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False)
+    odd = sc.with_changes(description="ünïcode ε λ – 'q' \"d\" # : " + "long " * 40)
+    assert yaml.safe_load(odd.to_yaml()) == odd.model_dump(mode="json")
+    (tmp_path / "odd.yaml").write_text(odd.to_yaml())
+    assert load_scenario(tmp_path / "odd.yaml").model_dump() == odd.model_dump()
+
+
 def test_file_path_and_preset_name_both_accepted(tmp_path):
     f = tmp_path / "mine.yaml"
     f.write_text(load_scenario("paper-s1").to_yaml())

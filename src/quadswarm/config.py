@@ -69,6 +69,10 @@ MAX_SEED = 2**63 - 1
 """Largest seed: it is stored as a signed 64-bit NetCDF attribute."""
 MAX_COLLISION_CHECK = 10**5
 """Most followers whose offsets are checked for collisions when a scenario is loaded."""
+YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+"""PyYAML's safe dumper with libyaml's emitter where PyYAML was built with it, about 7× faster
+than ``yaml.safe_dump`` (a batch writes one scenario YAML per run): the same document, the
+same text for the presets; a long string may be folded at other places."""
 
 
 class ScenarioError(InputError):
@@ -485,7 +489,7 @@ class Scenario(_Model):
 
     def to_yaml(self) -> str:
         """The fully resolved scenario as YAML (stored with every result)."""
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        return yaml.dump(self.model_dump(mode="json"), Dumper=YAML_DUMPER, sort_keys=False)
 
 
 # --- loading ---------------------------------------------------------------------------------

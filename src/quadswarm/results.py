@@ -120,8 +120,10 @@ COMPRESSION = {"zlib": True, "complevel": 4, "shuffle": True}
 """NetCDF encoding of every data variable (lossless)."""
 
 
+@functools.cache
 def package_version() -> str:
-    """Installed quadswarm version (``0+unknown`` when run from a bare source tree)."""
+    """Installed quadswarm version (``0+unknown`` when run from a bare source tree); read
+    once per process (the package metadata is parsed from disk)."""
     from importlib.metadata import PackageNotFoundError, version
 
     try:
