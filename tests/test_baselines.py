@@ -3,7 +3,12 @@ steady altitude error that a heavier vehicle leaves without integral action."""
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -11,12 +16,14 @@ import pytest
 from scipy.optimize import brentq
 
 from quadswarm import _jit, smc
-from quadswarm.config import build_setup, load_scenario
+from quadswarm.config import ScenarioError, build_setup, load_scenario
 from quadswarm.controllers import get_controller, pcfsmc
 from quadswarm.controllers.common import cap_thrust
 from quadswarm.controllers.pcfsmc import fixed_time_surface, predicted_reaching_rate
 from quadswarm.metrics import compute_metrics
 from quadswarm.simulator import simulate
+
+from . import pcfsmc_scalar as scalar
 
 BASELINES = ("pcfsmc", "drfc", "pid")
 DURATION_S = 15.0
@@ -107,16 +114,57 @@ def test_the_steps_gathered_powers_give_the_scalar_surface_and_reaching_rate():
     eps = 0.05
     e1 = np.concatenate([rng.normal(0, 1, 300), rng.normal(0, eps, 300),
                          eps * np.array([1.0, -1.0, 1 - 1e-12, 1 + 1e-12, 0.0, 1e-300]),
-                         10.0 ** rng.uniform(-8, 3, 90)])
+                         [5e-324, -5e-324, 1e-310], 10.0 ** rng.uniform(-8, 3, 87)])
     e2 = rng.normal(0, 1, e1.size)
     args = (1.3, 0.7, 0.7, 1.4, eps)
     reach = (3.0, 2.0, 0.7, 1.3, 0.02)
     got = _gathered_pcfsmc(e1, e2, *args, *reach)
-    want = np.array([[*fixed_time_surface(x, y, *args)] for x, y in zip(e1, e2, strict=True)]).T
-    rates = [predicted_reaching_rate(s, *reach) for s in want[0]]
+    # the reference: the same law written one power at a time (tests/pcfsmc_scalar.py)
+    pairs = list(zip(e1, e2, strict=True))
+    want = np.array([[*scalar.surface(x, y, *args)] for x, y in pairs]).T
+    rates = [scalar.reaching(s, *reach) for s in want[0]]
+    assert np.allclose(want.T, [[*fixed_time_surface(x, y, *args)] for x, y in pairs],
+                       rtol=1e-14, atol=1e-300)  # and the module's scalar form agrees
+    assert np.allclose(rates, [predicted_reaching_rate(s, *reach) for s in want[0]],
+                       rtol=1e-14, atol=1e-300)
     np.testing.assert_allclose(got[:2], want, rtol=1e-13, atol=1e-300)
     np.testing.assert_allclose(got[2], rates, rtol=1e-12, atol=1e-300)
     assert got[1][e1 == 0.0].tolist() == [pytest.approx(1.3 * (2 - 0.7) * eps ** -0.3)]
+
+
+STEP_SCRIPT = """
+import json, sys
+import numpy as np
+import quadswarm as qs
+gathered = qs.run("paper-s1", "pcfsmc", duration_s=3.0)
+scalar = qs.run("paper-s1", sys.argv[1], duration_s=3.0)
+e = np.abs(gathered.dataset.consensus_error.values)
+print(json.dumps({n: float(np.abs(gathered.dataset[n] - scalar.dataset[n]).max())
+                  for n in ("position", "attitude", "torque", "controller_state")}
+                 | {"e_min": float(e[1:].min()), "e_max": float(e.max())}))
+"""
+
+
+def test_the_gathered_step_flies_as_the_scalar_step():
+    # PCFSMC's step (powers gathered, elementary.power, derivatives from the powers, l1 and
+    # l2 from the params) against the same law written one power at a time with ``**``
+    # (tests/pcfsmc_scalar.py), on the pure-Python path (no compile): 3 s of paper-s1, in
+    # which the consensus errors go from 3.5 m into the patch below ε = 0.05 m
+    reference = f"{Path(__file__).with_name('pcfsmc_scalar.py')}:SCALAR"
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", STEP_SCRIPT, reference], env=env,
+                         capture_output=True, text=True, check=True, timeout=600)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["e_min"] < 0.05 < got["e_max"], got  # both sides of the patch edge
+    assert got["position"] < 1e-12 and got["attitude"] < 1e-12, got
+    assert got["torque"] < 1e-9 and got["controller_state"] < 1e-9, got
+
+
+def test_a_patch_too_narrow_for_doubles_is_a_scenario_error():
+    sc = load_scenario("paper-s1").with_changes(
+        controller_options={"pcfsmc": {"patch_eta_rad": 1e-240}})
+    with pytest.raises(ScenarioError, match="patch_eta_rad = 1e-240 is too small"):
+        build_setup(sc, controller="pcfsmc")
 
 
 def test_thrust_cap_keeps_the_thrust_direction():

@@ -120,11 +120,12 @@ from numba.core.runtime import rtsys
 import quadswarm as qs
 from quadswarm.simulator import run_range
 qs.run("paper-s2", duration_s=0.01)  # compile (the cache is private and empty)
+qs.run("paper-s2", controller="pcfsmc", duration_s=0.01)  # its step's powers: in lanes too
 before = rtsys.get_allocation_stats()
 qs.run("paper-s2", duration_s=1.0)
 qs.run_batch("paper-s2", [1, 2, 3], duration_s=1.0, keep_datasets=False)
+qs.run("paper-s2", controller="pcfsmc", duration_s=1.0)
 after = rtsys.get_allocation_stats()
-qs.run("paper-s2", controller="pcfsmc", duration_s=0.01)  # its step's powers: in lanes too
 ir = chr(10).join(run_range.inspect_llvm(sig) for sig in run_range.signatures)
 counted, libm, fused = {}, {}, {}
 LIBM = r"call [^\\n]*?@(?:llvm\\.)?(pow|sincos|sin|cos|atan2|asin)(?:\\.f64)?\\("
@@ -171,7 +172,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert any("atan2" in names for names in libm.values()), libm
     if not _jit.LIBM:
         for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
-                                (r"6pcfsmc4step", {"pow"}),
+                                (r"6pcfsmc", {"pow"}),  # its step and its helpers
                                 (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),
                                 (r"11check_state", {"cos", "sincos"})):

@@ -87,11 +87,8 @@ def test_the_powers_of_a_work_record_are_evaluated_in_packed_avx(controller):
     work["terms"][:, 2] = -0.4
     want = work["terms"][:, 0] * work["terms"][:, 1] ** -0.4
 
-    @numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
-    def evaluate(work):
-        for i in range(work.shape[0]):
-            smc.evaluate_terms(work[i].terms)
-
+    # smc.evaluate_all's own body, compiled afresh (its cached machine code has no listing)
+    evaluate = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(smc.evaluate_all.py_func)
     evaluate(work)
     np.testing.assert_allclose(work["terms"][:, 0], want, rtol=1e-15)
     asm = evaluate.inspect_asm(evaluate.signatures[0])

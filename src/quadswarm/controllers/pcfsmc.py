@@ -129,12 +129,25 @@ def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
     o = options
     fields = {name for name, _ in PARAMS}
     params = {k: v for k, v in o.model_dump().items() if k in fields}
-    l1, l2 = patch_coefficients(o.p, o.patch_m)
-    l1_eta, l2_eta = patch_coefficients(o.p_eta, o.patch_eta_rad)
+    l1, l2 = _patch(o.p, o.patch_m, "patch_m")
+    l1_eta, l2_eta = _patch(o.p_eta, o.patch_eta_rad, "patch_eta_rad")
     params.update(common_values(o, period_s), patch=o.patch_m, h=o.horizon_s,
                   patch_eta=o.patch_eta_rad, h_eta=o.horizon_eta_s, l1=l1, l2=l2,
                   l1_eta=l1_eta, l2_eta=l2_eta)
     return params, filter_at(x0)
+
+
+def _patch(p: float, eps: float, name: str) -> tuple[float, float]:
+    """:func:`patch_coefficients` in Python (no compile on the build path; numpy's pow is libm's,
+    as the compiled code's); a ``ValueError`` (a scenario error) where ε is so small that they
+    overflow."""
+    with np.errstate(over="ignore"):
+        l1, l2 = getattr(patch_coefficients, "py_func", patch_coefficients)(
+            np.float64(p), np.float64(eps))
+    if not (math.isfinite(l1) and math.isfinite(l2)):
+        raise ValueError(f"pcfsmc: {name} = {eps:g} is too small: the patch coefficient "
+                         "(p - 1) ε^(p-2) overflows")
+    return float(l1), float(l2)
 
 
 # --- this controller's pieces ------------------------------------------------------------------
