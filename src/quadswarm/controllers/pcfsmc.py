@@ -226,6 +226,18 @@ def reaching_terms(a, s, exp_a, exp_b, terms):
     sig_term(s, exp_b, 0.0, terms, 3 + a)
 
 
+@jit_inline
+def surfaces_round(e1, e2, alpha1, alpha2, p, q, eps, l1, l2, exp_a, exp_b, s, wi):
+    """One loop's surfaces of an agent from its evaluated |e1|^p, |e1|^q (``wi.terms``): s per
+    axis into ``s`` (the agent's state field), ∂s/∂e1 into ``wi.slope``, and sig^a(s),
+    sig^b(s) as the next round's terms. ``e1``, ``e2``, the gains: per axis."""
+    for a in range(3):
+        sa, ds = fixed_time_surface_from(e1[a], e2[a], alpha1[a], alpha2[a], p, q, eps, l1, l2,
+                                         wi.terms[0, a], wi.terms[0, 3 + a])
+        s[a], wi.slope[a] = sa, ds
+        reaching_terms(a, sa, exp_a, exp_b, wi.terms)
+
+
 # --- the controller ---------------------------------------------------------------------------
 
 
@@ -248,12 +260,8 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     evaluate_all(work)
     for i in range(n):
         wi = work[i]
-        for a in range(3):
-            s, ds = fixed_time_surface_from(wi.e1[a], wi.de1[a], p.alpha1[a], p.alpha2[a], p.p,
-                                            p.q, p.patch, p.l1, p.l2, wi.terms[0, a],
-                                            wi.terms[0, 3 + a])
-            cs[i].s[a], wi.slope[a] = s, ds
-            reaching_terms(a, s, p.a, p.b, wi.terms)
+        surfaces_round(wi.e1, wi.de1, p.alpha1, p.alpha2, p.p, p.q, p.patch, p.l1, p.l2, p.a,
+                       p.b, cs[i].s, wi)
     evaluate_all(work)
     for i in range(n):
         wi = work[i]
@@ -275,13 +283,8 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
     evaluate_all(work)
     for i in range(n):
         wi = work[i]
-        for a in range(3):
-            s, ds = fixed_time_surface_from(wi.inner[1, a], wi.inner[2, a], p.alpha1_eta[a],
-                                            p.alpha2_eta[a], p.p_eta, p.q_eta, p.patch_eta,
-                                            p.l1_eta, p.l2_eta, wi.terms[0, a],
-                                            wi.terms[0, 3 + a])
-            cs[i].s_eta[a], wi.slope[a] = s, ds
-            reaching_terms(a, s, p.a_eta, p.b_eta, wi.terms)
+        surfaces_round(wi.inner[1], wi.inner[2], p.alpha1_eta, p.alpha2_eta, p.p_eta, p.q_eta,
+                       p.patch_eta, p.l1_eta, p.l2_eta, p.a_eta, p.b_eta, cs[i].s_eta, wi)
     evaluate_all(work)
     for i in range(n):
         wi = work[i]
