@@ -12,9 +12,8 @@ from . import elementary
 from ._jit import jit_borrowing, jit_inline
 
 __all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_all", "evaluate_terms",
-           "power_rate",
-           "power_rate_from", "power_term", "reaching_law", "reaching_law_from", "saturation",
-           "sig", "sig_parts", "sig_term"]
+           "power_rate", "power_rate_from", "power_term", "reaching_law", "reaching_law_from",
+           "saturation", "sig", "sig_parts", "sig_term"]
 
 
 @jit_inline
