@@ -191,6 +191,13 @@ def discrete_gusts_at(t, discrete, out):
                 out[12 + a] += f * d.wind_mps[j, a]
 
 
+@jit_inline
+def one_stream(wind):
+    """Whether all agents fly in the one stream of the wind series ``wind``: then its wind is
+    time-only, tabulated by :func:`shared_disturbances` and read by :func:`agent_wind`."""
+    return wind.series.shape[1] == 1
+
+
 @jit_borrowing
 def shared_disturbances(count, gusts, discrete, wind, block):
     """The time-only disturbances of ``count`` plant steps, the same for every agent, into
@@ -221,7 +228,7 @@ def shared_disturbances(count, gusts, discrete, wind, block):
                 for a in range(6):
                     row[a] = values[0, a, 2 * j + r]
             discrete_gusts_at(block.times[2 * j + r], discrete, row)
-            if wind.series.shape[1] == 1:
+            if one_stream(wind):
                 wind_at(wind.series, wind.dt_s, block.times[2 * j + r], 0, row[15:18])
 
 
@@ -243,7 +250,7 @@ def agent_wind(t, i, wind, shared, out):
     """The total wind [m/s] at agent ``i`` at time ``t`` into ``out`` (3,): its stream of the
     series ``wind`` (read from the time-only part ``shared`` when all agents fly in its one
     stream) plus the discrete gusts' wind."""
-    if wind.series.shape[1] == 1:  # one stream for all: tabulated with the time-only part
+    if one_stream(wind):  # tabulated with the time-only part
         for a in range(3):
             out[a] = shared[15 + a] + shared[12 + a]
     else:
