@@ -1,0 +1,114 @@
+"""quadswarm.warmup: the loops a study needs, compiled in worker processes at once.
+
+What is checked: which loops go to the workers (one per loop the cache lacks, the package's
+own controllers only), that the flights then load what the workers compiled instead of
+compiling it again, and that an interrupt ends the workers at once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from quadswarm import warmup
+from quadswarm.config import load_scenario
+
+PROBE_SCENARIO = """
+sc = qs.Scenario.model_validate({
+    "name": "probe", "duration_s": 0.2, "dt_s": 0.001, "record_period_s": 0.1,
+    "controller": "open-loop", "formation": {"shape": "custom", "offsets_m": [[0, 0, 0]],
+    "graph": "chain"}, "initial": {"positions_m": [[0.0, 0.0, 10.0]]},
+    "leader": {"type": "hover", "position_m": [0, 0, 10]},
+    "vehicle": {"drag": False, "gyroscopic": False, "friction": False}})
+"""
+
+
+@pytest.fixture
+def shares(monkeypatch):
+    """The shares handed to the workers (no process started), every loop counted missing."""
+    handed: list = []
+    monkeypatch.setattr(warmup, "loop_is_cached", lambda setup: False)
+    monkeypatch.setattr(warmup, "_run_workers", handed.extend)
+    return handed
+
+
+def test_each_missing_loop_goes_to_one_worker_in_turn(shares):
+    s1, s2 = load_scenario("paper-s1"), load_scenario("paper-s2")
+    flights = [(s1, "abrinftsmc"), (s1, "abrinftsmc-literal"),  # one step: one loop
+               (s2, "abrinftsmc"),  # another scenario of the same shapes: the same loop
+               (s1, "pcfsmc"), (s1, "no-such-controller"), (s1, "drfc")]
+    names = warmup.compile_loops(flights, jobs=2)
+    assert names == ["abrinftsmc", "pcfsmc", "drfc"]
+    assert [[name for _, name in share] for share in shares] == [["abrinftsmc", "drfc"],
+                                                                 ["pcfsmc"]]
+
+
+def test_nothing_goes_to_workers_where_it_cannot_pay(shares):
+    s1 = load_scenario("paper-s1")
+    assert warmup.compile_loops([(s1, "abrinftsmc"), (s1, "pcfsmc")], jobs=1) == []
+    assert warmup.compile_loops([(s1, "abrinftsmc"), (s1, "abrinftsmc-literal")], jobs=2) == []
+    assert shares == []
+
+
+def test_the_flights_load_what_the_workers_compiled(tmp_path):
+    """A fresh cache: two loops (one controller, the two state layouts) are missing, the workers
+    compile them, and the runs that follow compile nothing (the loop's compile notice)."""
+    script = "import io, json, logging\nimport quadswarm as qs\n" + PROBE_SCENARIO + """
+from quadswarm import config, simulator, warmup
+log = io.StringIO()
+logging.getLogger("quadswarm").addHandler(logging.StreamHandler(log))
+logging.getLogger("quadswarm").setLevel(logging.INFO)
+flights = [(sc, "open-loop"), (sc.with_changes(state_layout="lanes"), "open-loop")]
+cached = lambda: [simulator.loop_is_cached(config.build_setup(s, n)) for s, n in flights]
+before = cached()
+compiled = warmup.compile_loops(flights, jobs=2)
+after = cached()
+z = [float(qs.run(s, controller=n).dataset.position.values[-1, 0, 2]) for s, n in flights]
+print(json.dumps({"before": before, "compiled": compiled, "after": after, "z": z,
+                  "again": warmup.compile_loops(flights, jobs=2), "log": log.getvalue()}))
+"""
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DISABLE_JIT": "0"}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
+                         timeout=900)
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["before"] == [False, False]
+    assert r["compiled"] == ["open-loop", "open-loop"]
+    assert "compiling 2 simulation loops (controllers 'open-loop') in 2 processes" in r["log"]
+    assert r["after"] == [True, True]
+    assert "compiling the simulation loop for" not in r["log"], r["log"]
+    assert r["again"] == []
+    assert r["z"] == pytest.approx([10.0 - 0.5 * 9.81 * 0.2**2] * 2, abs=1e-9)  # free fall
+
+
+def test_an_interrupt_ends_the_workers_at_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("QUADSWARM_CACHE_DIR", str(tmp_path / "cache"))  # a long compile each
+    started: list[subprocess.Popen] = []
+    popen = subprocess.Popen
+
+    def recorded(*args, **kwargs):
+        started.append(popen(*args, **kwargs))
+        return started[-1]
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(warmup.subprocess, "Popen", recorded)
+    sc = load_scenario("paper-s1")
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    signal.setitimer(signal.ITIMER_REAL, 3.0)
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warmup._run_workers([[(sc, "abrinftsmc")], [(sc, "pcfsmc")]])
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    assert time.monotonic() - t0 < 15.0
+    assert len(started) == 2 and all(p.poll() is not None for p in started)
