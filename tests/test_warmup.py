@@ -31,10 +31,11 @@ sc = qs.Scenario.model_validate({
 
 @pytest.fixture
 def shares(monkeypatch):
-    """The shares handed to the workers (no process started), every loop counted missing."""
+    """The shares handed out (this process's first; nothing compiled), every loop counted
+    missing."""
     handed: list = []
     monkeypatch.setattr(warmup, "loop_is_cached", lambda setup: False)
-    monkeypatch.setattr(warmup, "_run_workers", handed.extend)
+    monkeypatch.setattr(warmup, "_compile_at_once", handed.extend)
     return handed
 
 
@@ -57,8 +58,9 @@ def test_nothing_goes_to_workers_where_it_cannot_pay(shares):
 
 
 def test_the_flights_load_what_the_workers_compiled(tmp_path):
-    """A fresh cache: two loops (one controller, the two state layouts) are missing, the workers
-    compile them, and the runs that follow compile nothing (the loop's compile notice)."""
+    """A fresh cache: two loops (one controller, the two state layouts) are missing, this process
+    and a worker compile them, and the runs that follow compile nothing (the loop's compile
+    notice): the worker's loop reached the cache."""
     script = "import io, json, logging\nimport quadswarm as qs\n" + PROBE_SCENARIO + """
 from quadswarm import config, simulator, warmup
 log = io.StringIO()
@@ -68,10 +70,12 @@ flights = [(sc, "open-loop"), (sc.with_changes(state_layout="lanes"), "open-loop
 cached = lambda: [simulator.loop_is_cached(config.build_setup(s, n)) for s, n in flights]
 before = cached()
 compiled = warmup.compile_loops(flights, jobs=2)
-after = cached()
+after, announced = cached(), log.getvalue()
+log.truncate(0)
 z = [float(qs.run(s, controller=n).dataset.position.values[-1, 0, 2]) for s, n in flights]
 print(json.dumps({"before": before, "compiled": compiled, "after": after, "z": z,
-                  "again": warmup.compile_loops(flights, jobs=2), "log": log.getvalue()}))
+                  "again": warmup.compile_loops(flights, jobs=2), "announced": announced,
+                  "log": log.getvalue()}))
 """
     env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DISABLE_JIT": "0"}
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
@@ -80,7 +84,9 @@ print(json.dumps({"before": before, "compiled": compiled, "after": after, "z": z
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert r["before"] == [False, False]
     assert r["compiled"] == ["open-loop", "open-loop"]
-    assert "compiling 2 simulation loops (controllers 'open-loop') in 2 processes" in r["log"]
+    assert r["announced"].startswith(
+        "quadswarm: compiling 2 simulation loops (controllers 'open-loop') in 2 processes")
+    assert "compiling the simulation loop for" not in r["announced"]  # one line says it all
     assert r["after"] == [True, True]
     assert "compiling the simulation loop for" not in r["log"], r["log"]
     assert r["again"] == []
@@ -106,7 +112,7 @@ def test_an_interrupt_ends_the_workers_at_once(tmp_path, monkeypatch):
     t0 = time.monotonic()
     try:
         with pytest.raises(KeyboardInterrupt):
-            warmup._run_workers([[(sc, "abrinftsmc")], [(sc, "pcfsmc")]])
+            warmup._compile_at_once([[], [(sc, "abrinftsmc")], [(sc, "pcfsmc")]])
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)

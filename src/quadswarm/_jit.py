@@ -247,15 +247,35 @@ def _save_keyed(self, key, data):
     both pick number 1, and when one writes the index and the other the data last, the index
     names one specialization's key and the other's machine code, which then runs, silently
     wrong. Named after the key, two entries never share a file; an index entry that the other
-    process overwrote is only compiled again.
+    process overwrote is only compiled again, and that happens only where the index cannot be
+    locked (:func:`_index_locked`).
     """
-    overloads = self._load_index()
-    name = overloads.get(key) or self._data_name_pattern.replace(
-        "{number:d}", _digest(str(key).encode())[:16])
-    if overloads.get(key) != name:
-        overloads[key] = name
-        self._save_index(overloads)
+    with _index_locked(self._index_path):
+        overloads = self._load_index()
+        name = overloads.get(key) or self._data_name_pattern.replace(
+            "{number:d}", _digest(str(key).encode())[:16])
+        if overloads.get(key) != name:
+            overloads[key] = name
+            self._save_index(overloads)
     self._save_data(name, data)
+
+
+@contextlib.contextmanager
+def _index_locked(index_path: str) -> Iterator[None]:
+    """Hold an exclusive lock (``<index>.lock``, POSIX ``flock``) while an index is read,
+    changed and written, so that processes adding entries to one function's index at once
+    (:mod:`quadswarm.warmup`'s workers) keep each other's entries. Without ``fcntl`` (Windows)
+    or where the lock file cannot be opened (a read-only cache), no lock: an entry may then be
+    lost to a race and compiled again, never swapped."""
+    try:
+        import fcntl
+        lock = open(index_path + ".lock", "a")  # noqa: SIM115 - closed below, releasing it
+    except (ImportError, OSError):
+        yield
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 caching.IndexDataCacheFile.save = _save_keyed

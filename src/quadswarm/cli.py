@@ -205,7 +205,8 @@ SeedOpt = Annotated[int | None, typer.Option(
     help="Random seed (0 to 2^63 - 1); default the scenario's.", metavar="N",
     show_default=False)]
 JobsOpt = Annotated[int | None, typer.Option(
-    min=1, help="Processes drawing the figures; default one per CPU.", metavar="N",
+    min=1, help="Processes compiling the loops and drawing the figures; default one per CPU.",
+    metavar="N",
     show_default=False)]
 
 

@@ -105,6 +105,9 @@ __all__ = [
     "SimulationResult",
     "SimulationSetup",
     "Timing",
+    "compile_loop",
+    "loop_is_cached",
+    "loop_signature",
     "simulate",
     "simulate_batch",
 ]
@@ -852,21 +855,22 @@ def _records(setup: SimulationSetup, batch: int) -> Records:
                    contact=rows("contact", n, dtype=np.int64))
 
 
-def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
-           chunk_s: float, progress: Callable[[float], None] | None) -> tuple[float, bool]:
-    """Advance every run of the stacked bundles ``args`` = (inputs, live, records) chunk by
-    chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
-    threads. Returns (wall time of the loop [s], interrupted?).
+def _loop_args(setups: Sequence[SimulationSetup]) -> tuple[Inputs, LiveState, Records]:
+    """The loop's stacked bundles (inputs, live state, records) of B setups of one structure."""
+    return (stack([s.inputs for s in setups]), stack([_live_state(s) for s in setups]),
+            _records(setups[0], len(setups)))
 
-    The first call (``stop`` = 0: no step) compiles the loop or loads it from the cache, with
-    a one-line notice when it compiles.
-    """
+
+def _compiled(spec: Controller, args: tuple, notice: bool = True) -> Callable[..., Any]:
+    """The loop (:func:`run_range`) for controller ``spec`` and the stacked bundles ``args``,
+    compiled or loaded from the cache (with ``notice``, a one-line notice when it compiles),
+    to call with (tag, *args, first, last, stop). Calls it once with ``stop`` = 0: no step."""
     def describe(types_: tuple) -> str | None:
         return f"the simulation loop for controller {spec.name!r}" if _jit.literal_tag(
             types_) else None
 
-    n_runs = live.x.shape[0]
-    with _jit.compile_notices({run_range: describe}):
+    n_runs = args[1].x.shape[0]
+    with _jit.compile_notices({run_range: describe} if notice else {}):
         try:
             _jit.call_compiled(lambda: run_range(spec.tag, *args, 0, n_runs, 0))
         except Exception as exc:  # noqa: BLE001 - numba raises many kinds for code it cannot type
@@ -874,7 +878,57 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
                 raise
             raise ControllerError(f"{spec.source}: its step does not compile: "
                                   f"{_compile_reason(exc)}") from None
-    compiled = _jit.specialization(run_range, spec.tag, *args, 0, n_runs, 0)
+    return _jit.specialization(run_range, spec.tag, *args, 0, n_runs, 0)
+
+
+def compile_loop(setup: SimulationSetup, *, notice: bool = True) -> None:
+    """Compile the simulation loop for this setup's controller and shapes, or load it from the
+    compile cache, and simulate nothing (:mod:`quadswarm.warmup` fills the cache with it);
+    ``notice``: the one-line notice when it compiles."""
+    _compiled(setup.controller, _loop_args([setup]), notice)
+
+
+def loop_signature(setup: SimulationSetup) -> tuple:
+    """The numba argument types of the loop (:func:`run_range`) for this setup: its
+    controller's tag, as a literal, and the types of its bundles; setups with equal
+    signatures share one compiled loop."""
+    args = _loop_args([setup])
+    return (types.literal(setup.controller.tag), *(run_range.typeof_pyval(a) for a in args),
+            types.int64, types.int64, types.int64)
+
+
+def loop_is_cached(setup: SimulationSetup) -> bool:
+    """Whether this process has, or the compile cache holds, the simulation loop for this
+    setup's controller and shapes; nothing is compiled or loaded.
+
+    A look at the index of the loop's cache (numba's own file, read as numba reads it): an
+    entry found there that turns out damaged is compiled again when it is loaded. True where
+    nothing compiles (``NUMBA_DISABLE_JIT=1``) and where the index cannot be read this way
+    (then the loop compiles when it is first called, as it would anyway).
+    """
+    if numba.config.DISABLE_JIT:
+        return True
+    sig = loop_signature(setup)
+    if sig in run_range.overloads:
+        return True
+    try:
+        cache = run_range._cache
+        key = cache._index_key(sig, run_range.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - numba's internals moved: assume cached, compile on call
+        return True
+
+
+def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
+           chunk_s: float, progress: Callable[[float], None] | None) -> tuple[float, bool]:
+    """Advance every run of the stacked bundles ``args`` = (inputs, live, records) chunk by
+    chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
+    threads. Returns (wall time of the loop [s], interrupted?).
+
+    The loop is compiled, or loaded from the cache, first (:func:`_compiled`).
+    """
+    n_runs = live.x.shape[0]
+    compiled = _compiled(spec, args)
     threads = max(1, min(threads, n_runs))
     size = max(1, -(-n_runs // (4 * threads)))  # a few slices per thread balance the load
     slices = [(a, min(a + size, n_runs)) for a in range(0, n_runs, size)]
@@ -946,9 +1000,7 @@ def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
     if any(s.controller.tag != spec.tag for s in setups):
         raise ValueError("batch runs use different controller implementations: a batch needs "
                          "one scenario structure (formation, controller, timing)")
-    inputs = stack([s.inputs for s in setups])
-    live = stack([_live_state(s) for s in setups])
-    records = _records(setups[0], len(setups))
+    inputs, live, records = _loop_args(setups)
     threads = available_cores() if threads is None else threads
     total = setups[0].steps()[0] + 1
     wall, interrupted = _drive((inputs, live, records), spec, live, total, threads, chunk_s,

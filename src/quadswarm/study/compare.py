@@ -42,6 +42,7 @@ from ..config import Scenario, load_scenario
 from ..errors import Interrupted, last_signal
 from ..plotting import plot_run, save_png
 from ..results import package_version, write_json
+from ..warmup import compile_loops
 from .claims import STUDY_CONTROLLERS
 from .figures import (
     fig_compare_distances,
@@ -309,7 +310,9 @@ def compare(
         Also write ``animation.gif`` (and ``.mp4`` where ffmpeg exists): every controller side
         by side in 3-D.
     jobs : int, optional
-        Worker processes drawing the figures (default one per CPU; 1: in this process).
+        Worker processes compiling the controllers' loops that the compile cache lacks
+        (:func:`quadswarm.warmup.compile_loops`) and drawing the figures (default one per CPU;
+        1: everything in this process).
 
     Returns
     -------
@@ -327,6 +330,7 @@ def compare(
     report, bar = _reporter(progress, _n_steps(len(names), plots, animation),
                             f"{sc.name}: starting")
     try:
+        compile_loops([(sc, name) for name in names], jobs=jobs)
         result = fly(sc, names, out_dir, zoom=zoom, report=report)
         if plots:
             draw_figures([result], animation=animation, jobs=jobs, report=report)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..config import Scenario, load_scenario
+from ..warmup import compile_loops
 from .claims import DEFAULT_SCENARIOS
 from .compare import (
     Progress,
@@ -38,8 +39,10 @@ def reproduce(
 ) -> Path:
     """Reproduce section VI: every scenario × controller, figures, tables, animation, report.
 
-    The runs are simulated one after another in this process; the figures of all scenarios
-    are then drawn in ``jobs`` worker processes at once.
+    The loops of the controllers that the compile cache lacks are compiled in ``jobs``
+    worker processes at once first (:func:`quadswarm.warmup.compile_loops`); the runs are
+    simulated one after another in this process; the figures of all scenarios are then drawn
+    in ``jobs`` worker processes at once.
 
     Parameters
     ----------
@@ -60,7 +63,8 @@ def reproduce(
     plots : bool
         Draw the figures and the animations (without: tables and report only).
     jobs : int, optional
-        Worker processes drawing the figures (default one per CPU; 1: in this process).
+        Worker processes compiling the loops and drawing the figures (default one per CPU;
+        1: everything in this process).
 
     Returns
     -------
@@ -81,6 +85,7 @@ def reproduce(
     total = sum(_n_steps(len(names), plots, animation) for _ in loaded) + 1
     report, bar = _reporter(progress, total, "reproduce: starting")
     try:
+        compile_loops([(sc, name) for sc in loaded for name in names], jobs=jobs)
         comparisons = [fly(sc, names, out / sc.name, report=report) for sc in loaded]
         if plots:
             draw_figures(comparisons, animation=animation, jobs=jobs, report=report)
