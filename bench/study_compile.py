@@ -29,7 +29,7 @@ from quadswarm import config, simulator, warmup
 names = sys.argv[2].split(",")
 flights = [(config.load_scenario("paper-s1"), name) for name in names]
 if sys.argv[1] == "at once":
-    assert warmup.compile_loops(flights, jobs=int(sys.argv[3])) == names
+    print("handed out:", ", ".join(warmup.compile_loops(flights, jobs=int(sys.argv[3]))))
 for sc, name in flights:
     t0 = time.perf_counter()
     simulator.compile_loop(config.build_setup(sc, name))
@@ -43,7 +43,9 @@ def measure(mode: str, names: str, jobs: int) -> tuple[float, str]:
         env = {**os.environ, "QUADSWARM_CACHE_DIR": str(Path(tmp) / "cache")}
         t0 = time.perf_counter()
         out = subprocess.run([sys.executable, "-c", SCRIPT, mode, names, str(jobs)], env=env,
-                             check=True, capture_output=True, text=True)
+                             capture_output=True, text=True)
+        if out.returncode:
+            sys.exit(f"{mode} failed:\n{out.stderr}")
         return time.perf_counter() - t0, ", ".join(out.stdout.split("\n")[:-1])
 
 

@@ -13,10 +13,11 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import pytest
 
-from quadswarm import warmup
+from quadswarm import controllers, warmup
 from quadswarm.config import load_scenario
 
 PROBE_SCENARIO = """
@@ -31,30 +32,47 @@ sc = qs.Scenario.model_validate({
 
 @pytest.fixture
 def shares(monkeypatch):
-    """The shares handed out (this process's first; nothing compiled), every loop counted
-    missing."""
+    """The shares handed out (this process's first; nothing compiled), on two cores with a
+    shared cache, every loop counted missing."""
     handed: list = []
+    monkeypatch.setattr(warmup, "available_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "_shared_cache", lambda: True)
     monkeypatch.setattr(warmup, "loop_is_cached", lambda setup: False)
     monkeypatch.setattr(warmup, "_compile_at_once", handed.extend)
     return handed
 
 
-def test_each_missing_loop_goes_to_one_worker_in_turn(shares):
+def test_each_missing_loop_goes_to_one_process_in_turn(shares):
     s1, s2 = load_scenario("paper-s1"), load_scenario("paper-s2")
     flights = [(s1, "abrinftsmc"), (s1, "abrinftsmc-literal"),  # one step: one loop
                (s2, "abrinftsmc"),  # another scenario of the same shapes: the same loop
                (s1, "pcfsmc"), (s1, "no-such-controller"), (s1, "drfc")]
-    names = warmup.compile_loops(flights, jobs=2)
+    names = warmup.compile_loops(flights, jobs=8)  # at most one process per core
     assert names == ["abrinftsmc", "pcfsmc", "drfc"]
     assert [[name for _, name in share] for share in shares] == [["abrinftsmc", "drfc"],
                                                                  ["pcfsmc"]]
 
 
-def test_nothing_goes_to_workers_where_it_cannot_pay(shares):
+def test_nothing_goes_to_workers_where_it_cannot_pay(shares, monkeypatch):
     s1 = load_scenario("paper-s1")
-    assert warmup.compile_loops([(s1, "abrinftsmc"), (s1, "pcfsmc")], jobs=1) == []
+    two = [(s1, "abrinftsmc"), (s1, "pcfsmc")]
+    assert warmup.compile_loops(two, jobs=1) == []
     assert warmup.compile_loops([(s1, "abrinftsmc"), (s1, "abrinftsmc-literal")], jobs=2) == []
+    # a controller registered from Python under another name: a worker would not know it
+    copy = controllers.register(replace(controllers.REGISTRY["pcfsmc"], name="pcfsmc-copy"))
+    try:
+        assert warmup.compile_loops([(s1, "abrinftsmc"), (s1, copy.name)], jobs=2) == []
+    finally:
+        del controllers.REGISTRY[copy.name]
     assert shares == []
+    monkeypatch.setattr(warmup, "available_cores", lambda: 1)
+    assert warmup.compile_loops(two) == [] and warmup.compile_loops(two, jobs=2) == []
+    monkeypatch.setattr(warmup, "available_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "_shared_cache", lambda: False)  # e.g. a private cache
+    assert warmup.compile_loops(two) == []
+    assert shares == []
+    monkeypatch.setattr(warmup, "_shared_cache", lambda: True)
+    assert warmup.compile_loops(two) == ["abrinftsmc", "pcfsmc"]  # the control: it would
 
 
 def test_the_flights_load_what_the_workers_compiled(tmp_path):
@@ -93,6 +111,7 @@ print(json.dumps({"before": before, "compiled": compiled, "after": after, "z": z
     assert r["z"] == pytest.approx([10.0 - 0.5 * 9.81 * 0.2**2] * 2, abs=1e-9)  # free fall
 
 
+@pytest.mark.skipif(not hasattr(signal, "SIGALRM"), reason="needs SIGALRM (POSIX)")
 def test_an_interrupt_ends_the_workers_at_once(tmp_path, monkeypatch):
     monkeypatch.setenv("QUADSWARM_CACHE_DIR", str(tmp_path / "cache"))  # a long compile each
     started: list[subprocess.Popen] = []
@@ -117,4 +136,35 @@ def test_an_interrupt_ends_the_workers_at_once(tmp_path, monkeypatch):
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
     assert time.monotonic() - t0 < 15.0
-    assert len(started) == 2 and all(p.poll() is not None for p in started)
+    assert [p.returncode for p in started] == [-signal.SIGKILL] * 2  # killed while compiling
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc")
+def test_a_worker_whose_parent_is_gone_exits(tmp_path):
+    """The parent killed (SIGKILL: no cleanup of its own) while its worker compiles: the
+    worker exits within a few seconds instead of compiling on as an orphan."""
+    script = """
+import os, sys
+from quadswarm import warmup
+from quadswarm.config import load_scenario
+w = warmup._start_worker([(load_scenario("paper-s1"), "pcfsmc")])
+print(w[0].pid, flush=True)
+os.kill(os.getpid(), 9)
+"""
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=120)
+    pid = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and _alive(pid):
+        time.sleep(0.2)
+    assert not _alive(pid)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie (ended, not yet reaped) is gone
+        return f.read().split(")")[-1].split()[0] != "Z"

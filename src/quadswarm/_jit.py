@@ -250,32 +250,39 @@ def _save_keyed(self, key, data):
     process overwrote is only compiled again, and that happens only where the index cannot be
     locked (:func:`_index_locked`).
     """
+    name = self._data_name_pattern.replace("{number:d}", _digest(str(key).encode())[:16])
+    self._save_data(name, data)  # first: an index entry never names data not yet written
     with _index_locked(self._index_path):
         overloads = self._load_index()
-        name = overloads.get(key) or self._data_name_pattern.replace(
-            "{number:d}", _digest(str(key).encode())[:16])
         if overloads.get(key) != name:
             overloads[key] = name
             self._save_index(overloads)
-    self._save_data(name, data)
 
 
 @contextlib.contextmanager
 def _index_locked(index_path: str) -> Iterator[None]:
     """Hold an exclusive lock (``<index>.lock``, POSIX ``flock``) while an index is read,
     changed and written, so that processes adding entries to one function's index at once
-    (:mod:`quadswarm.warmup`'s workers) keep each other's entries. Without ``fcntl`` (Windows)
-    or where the lock file cannot be opened (a read-only cache), no lock: an entry may then be
-    lost to a race and compiled again, never swapped."""
+    (:mod:`quadswarm.warmup`'s workers) keep each other's entries. Without ``fcntl``
+    (Windows), where the lock file cannot be opened (a read-only cache) or locked (a network
+    file system without locks), no lock: an entry may then be lost to a race and compiled
+    again, never swapped."""
     try:
         import fcntl
-        lock = open(index_path + ".lock", "a")  # noqa: SIM115 - closed below, releasing it
+        lock = open(index_path + ".lock", "a")  # noqa: SIM115 - closed below
     except (ImportError, OSError):
         yield
         return
     with lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        yield
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        except OSError:
+            yield
+            return
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 caching.IndexDataCacheFile.save = _save_keyed
@@ -383,14 +390,17 @@ def specialization(dispatcher, *args) -> Callable[..., Any]:
     """
     if numba.config.DISABLE_JIT:
         return dispatcher
-    tag = args[0]
-    rest = tuple(dispatcher.typeof_pyval(a) for a in args[1:])
-    for sig, cres in dispatcher.overloads.items():
-        head = sig[0]
-        if (isinstance(head, types.StringLiteral) and head.literal_value == tag
-                and tuple(sig[1:]) == rest):
-            return cres.entry_point
-    raise LookupError(f"{dispatcher.py_func.__name__} is not compiled for tag {tag!r}")
+    cres = dispatcher.overloads.get(literal_signature(dispatcher, *args))
+    if cres is None:
+        raise LookupError(f"{dispatcher.py_func.__name__} is not compiled for tag {args[0]!r}")
+    return cres.entry_point
+
+
+def literal_signature(dispatcher, *args) -> tuple:
+    """numba's argument types of ``dispatcher`` for these arguments, the first one (the
+    controller tag) as a literal string: the key of its compiled overloads and of its cache
+    entries (what a call from Python compiles, once the function asked for the literal)."""
+    return (types.literal(args[0]), *(dispatcher.typeof_pyval(a) for a in args[1:]))
 
 
 def literal_tag(args: tuple) -> str | None:

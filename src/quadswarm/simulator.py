@@ -888,13 +888,13 @@ def compile_loop(setup: SimulationSetup, *, notice: bool = True) -> None:
     _compiled(setup.controller, _loop_args([setup]), notice)
 
 
-def loop_signature(setup: SimulationSetup) -> tuple:
+def loop_signature(setup: SimulationSetup) -> tuple | None:
     """The numba argument types of the loop (:func:`run_range`) for this setup: its
     controller's tag, as a literal, and the types of its bundles; setups with equal
-    signatures share one compiled loop."""
-    args = _loop_args([setup])
-    return (types.literal(setup.controller.tag), *(run_range.typeof_pyval(a) for a in args),
-            types.int64, types.int64, types.int64)
+    signatures share one compiled loop. None without compilation (``NUMBA_DISABLE_JIT=1``)."""
+    if numba.config.DISABLE_JIT:
+        return None
+    return _jit.literal_signature(run_range, setup.controller.tag, *_loop_args([setup]), 0, 1, 0)
 
 
 def loop_is_cached(setup: SimulationSetup) -> bool:

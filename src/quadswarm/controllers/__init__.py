@@ -37,6 +37,7 @@ from .base import (
 )
 
 __all__ = [
+    "BUILTIN_TAGS",
     "REGISTRY",
     "STEP_PARAMETERS",
     "Command",
@@ -87,6 +88,8 @@ def register(spec: Controller, tag: str | None = None) -> Controller:
 for _spec in (abrinftsmc.CONTROLLER, abrinftsmc.LITERAL, openloop.CONTROLLER, pcfsmc.CONTROLLER,
               drfc.CONTROLLER, pid.CONTROLLER):
     register(_spec)
+BUILTIN_TAGS: dict[str, str] = {name: spec.tag for name, spec in REGISTRY.items()}
+"""The package's own controllers (every process has them) by name, with their tags."""
 
 
 def is_file_reference(name: str) -> bool:
