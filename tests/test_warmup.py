@@ -20,14 +20,7 @@ import pytest
 from quadswarm import controllers, warmup
 from quadswarm.config import load_scenario
 
-PROBE_SCENARIO = """
-sc = qs.Scenario.model_validate({
-    "name": "probe", "duration_s": 0.2, "dt_s": 0.001, "record_period_s": 0.1,
-    "controller": "open-loop", "formation": {"shape": "custom", "offsets_m": [[0, 0, 0]],
-    "graph": "chain"}, "initial": {"positions_m": [[0.0, 0.0, 10.0]]},
-    "leader": {"type": "hover", "position_m": [0, 0, 10]},
-    "vehicle": {"drag": False, "gyroscopic": False, "friction": False}})
-"""
+from .helpers import open_loop
 
 
 @pytest.fixture
@@ -79,8 +72,13 @@ def test_the_flights_load_what_the_workers_compiled(tmp_path):
     """A fresh cache: two loops (one controller, the two state layouts) are missing, this process
     and a worker compile them, and the runs that follow compile nothing (the loop's compile
     notice): the worker's loop reached the cache."""
-    script = "import io, json, logging\nimport quadswarm as qs\n" + PROBE_SCENARIO + """
+    probe = tmp_path / "free-fall.yaml"
+    probe.write_text(open_loop(0.2, 0.001, record_period_s=0.1).to_yaml())
+    script = """
+import io, json, logging
+import quadswarm as qs
 from quadswarm import config, simulator, warmup
+sc = qs.load_scenario(PROBE)
 log = io.StringIO()
 logging.getLogger("quadswarm").addHandler(logging.StreamHandler(log))
 logging.getLogger("quadswarm").setLevel(logging.INFO)
@@ -94,7 +92,7 @@ z = [float(qs.run(s, controller=n).dataset.position.values[-1, 0, 2]) for s, n i
 print(json.dumps({"before": before, "compiled": compiled, "after": after, "z": z,
                   "again": warmup.compile_loops(flights, jobs=2), "announced": announced,
                   "log": log.getvalue()}))
-"""
+""".replace("PROBE", repr(str(probe)))
     env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DISABLE_JIT": "0"}
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
                          timeout=900)
@@ -154,7 +152,8 @@ os.kill(os.getpid(), 9)
     env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache")}
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, timeout=120)
-    pid = int(out.stdout.split()[0])
+    assert out.stdout.strip().isdigit(), out.stderr
+    pid = int(out.stdout)
     deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline and _alive(pid):
         time.sleep(0.2)
