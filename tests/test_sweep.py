@@ -13,9 +13,16 @@ import pandas as pd
 import pytest
 import yaml
 
-from quadswarm.sweep import SweepError, compute_runs, list_studies, load_spec, plan_run
+from quadswarm.sweep import (
+    SweepError,
+    compute_runs,
+    list_studies,
+    load_spec,
+    plan_run,
+    sweep,
+)
 from quadswarm.sweep.outputs import kept_runs
-from quadswarm.sweep.runs import SEED_BOUND, check_study
+from quadswarm.sweep.runs import SEED_BOUND, check_study, first_flights
 from quadswarm.sweep.stats import quantile, summarize, wilson_interval
 
 BASE = {
@@ -98,11 +105,9 @@ def test_bad_specs_are_refused_in_one_line(tmp_path, fields, msg):
 
 
 def test_a_value_the_scenario_refuses_is_found_before_any_run(tmp_path):
-    import quadswarm as qs
-
     spec = write_spec(tmp_path, grid={"disturbances.wind.dryden.w20_mps": [5.0, -1.0]})
     with pytest.raises(SweepError, match="grid cell 1.*w20_mps.*greater than or equal to 0"):
-        qs.sweep(spec, tmp_path / "out")
+        sweep(spec, tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
 
@@ -266,3 +271,32 @@ def test_runs_in_different_state_layouts_are_not_batched_together():
     lanes = build_setup(scenario.with_changes(state_layout="lanes"))
     assert structure(rows) == structure(again)
     assert structure(rows) != structure(lanes)
+
+
+def test_a_local_sweep_compiles_its_controllers_loops_first(tmp_path, monkeypatch):
+    """Before a LocalCluster starts, the first run of each controller goes to
+    warmup.compile_loops (its workers share this machine's cache); not for a remote scheduler
+    (other hosts, other caches)."""
+    from quadswarm.sweep import api, runner
+
+    asked: list = []
+
+    class Started(Exception):
+        pass
+
+    def run_chunks(*args, **kwargs):
+        raise Started
+
+    monkeypatch.setattr(api, "compile_loops",
+                        lambda flights, jobs=None: asked.append(
+                            ([name for _, name in flights], jobs)) or [])
+    monkeypatch.setattr(runner, "run_chunks", run_chunks)
+    spec = write_spec(tmp_path, grid={"uncertainty.mass": [0.0, 0.1]})
+    with pytest.raises(Started):
+        sweep(spec, tmp_path / "local", workers=2)
+    assert asked == [(["abrinftsmc", "drfc"], 2)]
+    with pytest.raises(Started):
+        sweep(spec, tmp_path / "remote", scheduler="tcp://127.0.0.1:1")
+    assert len(asked) == 1
+    flights = first_flights(load_spec(spec))
+    assert [sc.uncertainty.mass for sc, _ in flights] == [0.0, 0.0]  # grid cell 0 of each

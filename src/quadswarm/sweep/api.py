@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from .runs import check_study
+from ..warmup import compile_loops
+from .runs import check_study, first_flights
 from .spec import Study, SweepError, load_spec
 
 __all__ = ["sweep"]
@@ -31,7 +32,10 @@ def sweep(spec: str | Path | Study, out: str | Path | None = None, *, runs: int 
     runs, chunk_size : int, optional
         Override the spec's runs per controller and grid cell, and its chunk size.
     workers : int, optional
-        Worker processes of the embedded LocalCluster (default: one per core).
+        Worker processes of the embedded LocalCluster (default: one per core). Before it
+        starts, the loops of the controllers' first runs that the compile cache lacks are
+        compiled in as many processes at once (:func:`quadswarm.warmup.compile_loops`), so
+        that the workers load them instead of each compiling them.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:port``) instead of a LocalCluster.
     resume : bool
@@ -74,6 +78,8 @@ def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, 
     store = Store(out)
     study, done = store.open(study, resume)
     todo = [k for k in range(study.n_chunks) if k not in done]
+    if todo and scheduler is None:  # a LocalCluster here shares this process's compile cache
+        compile_loops(first_flights(study), jobs=workers)
     with progress_bar(progress, study, store, done) as advance:
         session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
                              progress=advance)

@@ -226,6 +226,17 @@ def _layout(bundle: tuple) -> Iterator[tuple]:
             yield array.shape, array.dtype
 
 
+def first_flights(study: Study) -> list[tuple[Scenario, str]]:
+    """(scenario, controller) of the first run of each controller (grid cell 0), for
+    :func:`quadswarm.warmup.compile_loops`; a run whose plan fails is left out."""
+    flights = []
+    for c, controller in enumerate(study.controllers):
+        plan = plan_run(study, c * study.n_cells * study.spec.runs)
+        if plan.scenario is not None:
+            flights.append((plan.scenario, controller))
+    return flights
+
+
 def check_study(study: Study) -> None:
     """Plan and build the first run of every controller and grid cell, so that a value the
     scenario refuses is one :class:`SweepError` line before any run starts."""
