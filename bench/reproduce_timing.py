@@ -19,7 +19,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import (  # bench/ is on sys.path when run as a script
+    ROOT,
+    describe,
+    extract,
+    print_table,
+)
 
 
 def _size(path: Path) -> int:
@@ -57,10 +62,8 @@ def main() -> None:
         rev = describe()
         rows += measure(ROOT / "src", tmp / "c", f"this tree ({rev})")
     option = f" --baseline {args.baseline}" if args.baseline else ""
-    print(f"`python bench/reproduce_timing.py{option}`, {os.cpu_count()} CPUs\n")
-    print("| tree | run | wall time [s] | report.html [MB] | whole output [MB] |")
-    print("|---|---|---|---|---|")
-    print("\n".join(rows))
+    print_table(f"python bench/reproduce_timing.py{option}",
+                ("tree", "run", "wall time [s]", "report.html [MB]", "whole output [MB]"), rows)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from revision import print_table  # bench/ is on sys.path when run as a script
+
 SCRIPT = """
 import sys, time
 from quadswarm import config, simulator, warmup
@@ -60,11 +62,9 @@ def main() -> None:
         for mode in ("one after another", "at once"):
             wall, loops = measure(mode, a.controllers, a.jobs)
             rows.append(f"| {r + 1} | {mode} | {wall:.1f} | {loops} |")
-    print(f"`python bench/study_compile.py --controllers {a.controllers} --jobs {a.jobs}`, "
-          f"{os.cpu_count()} CPUs\n")
-    print("| round | loops compiled | wall time, import to all loaded [s] | then, loop by loop |")
-    print("|---|---|---|---|")
-    print("\n".join(rows))
+    print_table(f"python bench/study_compile.py --controllers {a.controllers} --jobs {a.jobs}",
+                ("round", "loops compiled", "wall time, import to all loaded [s]",
+                 "then, loop by loop"), rows)
 
 
 if __name__ == "__main__":

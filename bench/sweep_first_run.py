@@ -21,7 +21,12 @@ import time
 from pathlib import Path
 
 import yaml
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import (  # bench/ is on sys.path when run as a script
+    ROOT,
+    describe,
+    extract,
+    print_table,
+)
 
 SPEC = {"name": "first-sweep", "base": "paper-s2",
         "changes": {"duration_s": 1.0, "record_period_s": 0.1, "metrics.transient_s": 0.5},
@@ -56,10 +61,8 @@ def main() -> None:
         for k, (label, src) in enumerate(trees):
             (tmp / str(k)).mkdir()
             rows.append(f"| {label} | {measure(src, tmp / str(k), spec):.1f} |")
-    print(f"`python bench/sweep_first_run.py --baseline {a.baseline}`, {os.cpu_count()} CPUs\n")
-    print("| tree | first sweep, fresh cache [s] |")
-    print("|---|---|")
-    print("\n".join(rows))
+    print_table(f"python bench/sweep_first_run.py --baseline {a.baseline}",
+                ("tree", "first sweep, fresh cache [s]"), rows)
 
 
 if __name__ == "__main__":
