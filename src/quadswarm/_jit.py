@@ -25,7 +25,10 @@ Trust
       loaded only if the checksum matches; an index that does not unpickle is treated as
       empty. A damaged entry (truncated, overwritten) is discarded with a one-line notice and
       compiled again; a process never crashes on a broken cache, and concurrent processes
-      sharing the cache never invalidate each other's entries.
+      sharing the cache never invalidate each other's entries: data files are named after
+      their keys and written before the index names them, and an index is read, changed and
+      written under a file lock (:func:`_index_locked`; :mod:`quadswarm.warmup` compiles
+      several loops in processes side by side).
     * A cache that cannot be written (full or read-only disk) is reported once; the compiled
       code is then kept in memory for the rest of the process (:func:`call_compiled`).
 
