@@ -19,16 +19,19 @@ invocations mean much.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import (  # bench/ is on sys.path when run as a script
+    ROOT,
+    describe,
+    extract,
+    run_child,
+)
 
 CHILD = r"""
 import json, sys
@@ -73,12 +76,7 @@ def tree(revision: str | None, patch: Path | None, dest: Path) -> Path:
 
 
 def child(src: Path, work: Path, repeats: int, cases: list[str]) -> dict[str, float]:
-    env = {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(work / "cache")}
-    done = subprocess.run([sys.executable, "-c", CHILD, str(repeats), *cases], env=env,
-                          cwd=work, capture_output=True, text=True)
-    if done.returncode:
-        sys.exit(f"child failed:\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_child(src, work / "cache", CHILD, str(repeats), *cases, cwd=work)
 
 
 def main() -> None:

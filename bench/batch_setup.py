@@ -13,14 +13,16 @@ results (dataset, metrics) from simulated runs, best of 7. Prints one Markdown t
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import (  # bench/ is on sys.path when run as a script
+    ROOT,
+    describe,
+    extract,
+    run_child,
+)
 
 CHILD = r"""
 import json, sys, time
@@ -48,12 +50,7 @@ print(json.dumps({"setup": setup, "results": results}))
 
 
 def child(src: Path, work: Path, seeds: int) -> dict[str, float]:
-    env = {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(work / "cache")}
-    done = subprocess.run([sys.executable, "-c", CHILD, str(seeds)], env=env, cwd=work,
-                          capture_output=True, text=True)
-    if done.returncode:
-        sys.exit(f"child failed:\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return run_child(src, work / "cache", CHILD, str(seeds), cwd=work)
 
 
 def main() -> None:

@@ -15,14 +15,16 @@ Markdown table. The machine is shared: only ratios within one invocation mean mu
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import (  # bench/ is on sys.path when run as a script
+    ROOT,
+    describe,
+    extract,
+    run_child,
+)
 
 CHILD = """
 import json, sys, time
@@ -38,10 +40,7 @@ print(json.dumps({"import": t1 - t0, "run": t2 - t1, "batch": t3 - t2}))
 
 
 def child(src: Path, cache: Path, controller: str) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", CHILD, controller], env=env, check=True,
-                         capture_output=True, text=True, cwd=cache.parent)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return run_child(src, cache, CHILD, controller, cwd=cache.parent)
 
 
 def measure(src: Path, work: Path, label: str, controllers: list[str]) -> list[str]:

@@ -12,7 +12,6 @@ the numba compilation, the second is warm. Prints one Markdown table.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -24,6 +23,7 @@ from revision import (  # bench/ is on sys.path when run as a script
     describe,
     extract,
     print_table,
+    tree_env,
 )
 
 
@@ -32,8 +32,7 @@ def _size(path: Path) -> int:
 
 
 def measure(src: Path, work: Path, label: str) -> list[str]:
-    env = {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(work / "cache"),
-           "MPLBACKEND": "Agg"}
+    env = {**tree_env(src, work / "cache"), "MPLBACKEND": "Agg"}
     rows = []
     for attempt in ("first run", "later run"):
         out = work / f"out-{attempt.split()[0]}"

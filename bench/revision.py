@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -32,3 +34,19 @@ def print_table(command: str, header: Sequence[str], rows: Sequence[str]) -> Non
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     print("\n".join(rows))
+
+
+def tree_env(src: Path, cache: Path) -> dict[str, str]:
+    """The environment of a child process that imports the package in ``src`` and compiles
+    into its own cache ``cache``."""
+    return {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(cache)}
+
+
+def run_child(src: Path, cache: Path, script: str, *args: str, cwd: Path) -> dict:
+    """Run ``script`` (``python -c``, with ``args``) against the tree ``src`` and the cache
+    ``cache``; the JSON of its last line of output. Exits with its error output if it fails."""
+    done = subprocess.run([sys.executable, "-c", script, *args], env=tree_env(src, cache),
+                          cwd=cwd, capture_output=True, text=True)
+    if done.returncode:
+        sys.exit(f"child failed:\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

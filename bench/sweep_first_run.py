@@ -13,7 +13,6 @@ the process to the table. Prints one Markdown table.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from revision import (  # bench/ is on sys.path when run as a script
     describe,
     extract,
     print_table,
+    tree_env,
 )
 
 SPEC = {"name": "first-sweep", "base": "paper-s2",
@@ -40,7 +40,7 @@ assert len(table) == 16 and set(table.status) == {"ok"}, table.status.value_coun
 
 
 def measure(src: Path, work: Path, spec: Path) -> float:
-    env = {**os.environ, "PYTHONPATH": str(src), "QUADSWARM_CACHE_DIR": str(work / "cache")}
+    env = tree_env(src, work / "cache")
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", SCRIPT, str(spec), str(work / "out")], env=env,
                    check=True, cwd=work)

@@ -2,7 +2,8 @@
 
 What is checked: which loops go to the workers (one per loop the cache lacks, the package's
 own controllers only), that the flights then load what the workers compiled instead of
-compiling it again, and that an interrupt ends the workers at once.
+compiling it again, that an interrupt ends the workers at once, and that a worker whose parent
+is gone exits.
 """
 
 from __future__ import annotations
