@@ -53,7 +53,7 @@ from numba.core import types
 from numba.extending import overload
 from pydantic import BaseModel
 
-from . import _jit
+from . import _jit, packing
 from ._jit import jit, jit_borrowing, jit_inline
 from .controllers import Command, Controller, ControllerError, Network, controller_step
 from .disturbances import (
@@ -831,11 +831,9 @@ def _live_state(setup: SimulationSetup) -> LiveState:
         links=links_state(inputs.delivery, inputs.network.idx.size))
 
 
-def _records(setup: SimulationSetup, batch: int) -> Records:
-    n, n_rec = setup.formation.n_agents, setup.n_records
-    inputs = setup.inputs
-    e = inputs.network.idx.size
-    spec = setup.controller
+def _records(spec: Controller, inputs: Inputs, n_rec: int, batch: int) -> Records:
+    """Records of ``batch`` runs with the (unstacked) bundles ``inputs``, ``n_rec`` rows."""
+    n, e = inputs.plant.params.shape[0], inputs.network.idx.size
     shapes = {"state": (n, 12), "control": (n, 4), "desired_attitude": (n, 3),
               "rotor_speed": (n, 4), "wind": (n, 3), "leader": (6,),
               "controller": (n, len(spec.recorded))}
@@ -858,7 +856,7 @@ def _records(setup: SimulationSetup, batch: int) -> Records:
 def _loop_args(setups: Sequence[SimulationSetup]) -> tuple[Inputs, LiveState, Records]:
     """The loop's stacked bundles (inputs, live state, records) of B setups of one structure."""
     return (stack([s.inputs for s in setups]), stack([_live_state(s) for s in setups]),
-            _records(setups[0], len(setups)))
+            _records(setups[0].controller, setups[0].inputs, setups[0].n_records, len(setups)))
 
 
 def _compiled(spec: Controller, args: tuple, notice: bool = True) -> Callable[..., Any]:
@@ -982,17 +980,20 @@ def simulate(setup: SimulationSetup, *, chunk_s: float = 0.1,
 
 def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
                    progress: Callable[[float], None] | None = None,
-                   threads: int | None = None) -> list[SimulationResult]:
+                   threads: int | None = None, pack: int | None = None,
+                   ) -> list[SimulationResult]:
     """Run B setups of one structure together, on ``threads`` threads (default: the cores
     this process may use).
 
     The runs may differ in any value (seed, parametric uncertainty, initial state, wind,
     gusts, graph weights, controller gains); they must share the shapes (number of agents and
-    edges, record and wind lengths), the controller implementation and the timing. Run for
-    run, the results equal those of :func:`simulate`, bit for bit, whatever the threads.
-    ``wall_time_s`` of each result is the batch's loop wall time divided by B. ``chunk_s`` is
-    about how often [s of wall time] the loop returns to Python (to see an interrupt, and to
-    call ``progress``).
+    edges, record and wind lengths), the controller implementation and the timing. Where
+    :mod:`quadswarm.packing` allows, ``pack`` runs at a time are flown side by side as one run
+    of all their agents (default: :func:`~quadswarm.packing.runs_per_pack`; 1: one by one).
+    Run for run, the results equal those of :func:`simulate`, bit for bit, whatever the
+    threads and the packing. ``wall_time_s`` of each result is the batch's loop wall time
+    divided by B. ``chunk_s`` is about how often [s of wall time] the loop returns to Python
+    (to see an interrupt, and to call ``progress``).
     """
     if not setups:
         return []
@@ -1000,13 +1001,69 @@ def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
     if any(s.controller.tag != spec.tag for s in setups):
         raise ValueError("batch runs use different controller implementations: a batch needs "
                          "one scenario structure (formation, controller, timing)")
-    inputs, live, records = _loop_args(setups)
     threads = available_cores() if threads is None else threads
+    m = packing.runs_per_pack(setups, threads, pack)
+    if m > 1:
+        try:
+            args = _packed_args(setups, m)
+        except packing.Unpackable as exc:
+            log.debug("batch flown run by run: %s", exc)
+        else:
+            return _simulate_packed(setups, m, args, chunk_s, progress, threads)
+    inputs, live, records = _loop_args(setups)
     total = setups[0].steps()[0] + 1
     wall, interrupted = _drive((inputs, live, records), spec, live, total, threads, chunk_s,
                                progress)
     return [_result(s, select(records, b), select(live, b), wall / len(setups), interrupted)
             for b, s in enumerate(setups)]
+
+
+def _packed_args(setups: Sequence[SimulationSetup], m: int) -> tuple[Inputs, LiveState,
+                                                                      Records]:
+    """The loop's stacked bundles of the setups flown ``m`` at a time side by side (the last
+    pack filled up with copies of its last run); raises ``packing.Unpackable``."""
+    groups = [list(setups[a : a + m]) for a in range(0, len(setups), m)]
+    groups[-1] += [groups[-1][-1]] * (m - len(groups[-1]))
+    inputs = [packing.pack_inputs([s.inputs for s in g]) for g in groups]
+    lives = [packing.pack_live([_live_state(s) for s in g]) for g in groups]
+    first = setups[0]
+    return (stack(inputs), stack(lives),
+            _records(first.controller, inputs[0], first.n_records, len(groups)))
+
+
+def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chunk_s: float,
+                     progress: Callable[[float], None] | None,
+                     threads: int) -> list[SimulationResult]:
+    """:func:`simulate_batch` of setups flown ``m`` at a time side by side (``args``:
+    :func:`_packed_args`). A pack stops where one of its runs diverges: that run's result is
+    exact, the others of the pack are flown again one by one (unless interrupted)."""
+    spec, n = setups[0].controller, setups[0].x0.shape[0]
+    total = setups[0].steps()[0] + 1
+    wall, interrupted = _drive(args, spec, args[1], total, threads, chunk_s, progress)
+    results: list[SimulationResult | None] = []
+    again = []
+    for i, setup in enumerate(setups):
+        g, j = divmod(i, m)
+        live = packing.unpack(select(args[1], g), m, j, packing.LIVE_AXES)
+        progress_ = live.progress.copy()
+        if progress_[STATUS] != OK:
+            if progress_[AGENT] // n == j:  # this run diverged
+                progress_[AGENT] %= n
+            elif not interrupted:  # another run of the pack did: fly this one again
+                again.append(i)
+                results.append(None)
+                continue
+            else:
+                progress_[STATUS], progress_[AGENT] = OK, 0
+        rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
+        results.append(_result(setup, rec, live._replace(progress=progress_),
+                               wall / len(setups), interrupted))
+    if again:
+        rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s, threads=threads,
+                               pack=1)
+        for i, r in zip(again, rerun, strict=True):
+            results[i] = r
+    return results  # type: ignore[return-value]
 
 
 def available_cores() -> int:

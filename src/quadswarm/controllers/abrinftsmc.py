@@ -61,6 +61,7 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
+    distributed,
     filter_at,
     formation_pass,
     neighbour_accelerations,
@@ -295,11 +296,11 @@ CONTROLLER = Controller(
     name="abrinftsmc",
     summary="the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
     options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED,
+    recorded=RECORDED, distributed=distributed,
 )
 LITERAL = Controller(
     name="abrinftsmc-literal",
     summary="ABRINFTSMC read literally (sign-based sig, atan, no guard, slow filter): diverges",
     options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED, option_defaults=LITERAL_OPTIONS,
+    recorded=RECORDED, option_defaults=LITERAL_OPTIONS, distributed=distributed,
 )

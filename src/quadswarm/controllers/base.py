@@ -182,11 +182,22 @@ class Controller:
     option_defaults: Mapping[str, Any] = field(default_factory=dict)
     tag: str = ""
     source: str = ""
+    distributed: bool | Callable[[BaseModel], bool] = False
+    """Whether, with the given options, the step reads of the other agents only what reaches
+    an agent over the graph's edges (``network.rx``, through ``network.ptr``/``idx``) and
+    keeps no quantity over all agents: then the runs of a batch may be flown side by side as
+    one run of all their agents (:mod:`quadswarm.packing`), with the same results. A bool,
+    or a function of the validated options; False (never side by side) unless declared."""
 
     @property
     def options_model(self) -> type[BaseModel]:
         """The pydantic model of the options (alias of ``options``)."""
         return self.options
+
+    def is_distributed(self, options: BaseModel) -> bool:
+        """:attr:`distributed` for these validated options."""
+        d = self.distributed
+        return bool(d(options) if callable(d) else d)
 
     def validated_options(self, values: Mapping[str, Any] | None = None) -> BaseModel:
         """Validated options: the variant's defaults overridden by ``values``."""

@@ -169,6 +169,13 @@ def uses_consensus(options: CommonOptions) -> bool:
     return options.formation_reference == "consensus"
 
 
+def distributed(options: CommonOptions) -> bool:
+    """Whether these options keep every agent to what crosses the graph's edges (the
+    controllers' ``distributed``): all but the idealized ``neighbour_acceleration: solve`` of
+    the consensus law, a graph-wide system with one stopping test over all agents."""
+    return not (uses_consensus(options) and options.neighbour_acceleration == "solve")
+
+
 @jit_inline
 def formation_errors(i, x, leader, network, e1, de1, nu_ref):
     """Consensus formation error of eq 18 for agent ``i`` and the neighbour velocity sum.

@@ -49,6 +49,7 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
+    distributed,
     filter_at,
     formation_pass,
     neighbour_accelerations,
@@ -127,5 +128,5 @@ CONTROLLER = Controller(
     name="drfc",
     summary="baseline [34], reconstructed: distributed first-order SMC, boundary layer",
     options=DRFCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED,
+    recorded=RECORDED, distributed=distributed,
 )

@@ -42,5 +42,5 @@ CONTROLLER = Controller(
     name="open-loop",
     summary="constant inputs or hover trim, no feedback (tests and trim checks)",
     options=OpenLoopOptions, params=(("inputs", 4), ("hover_trim", bool)), state=(), work=(),
-    build=build, step=step,
+    build=build, step=step, distributed=True,
 )

@@ -61,6 +61,7 @@ from .common import (
     agent_coupling,
     attitude_reference,
     common_values,
+    distributed,
     filter_at,
     formation_pass,
     neighbour_accelerations,
@@ -300,5 +301,5 @@ CONTROLLER = Controller(
     name="pcfsmc",
     summary="baseline [35], reconstructed: predictor-based constrained fixed-time SMC",
     options=PCFSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED,
+    recorded=RECORDED, distributed=distributed,
 )

@@ -43,6 +43,7 @@ from .common import (
     advance_filter,
     attitude_reference,
     common_values,
+    distributed,
     filter_at,
     formation_pass,
     neighbour_accelerations,
@@ -155,5 +156,5 @@ CONTROLLER = Controller(
     name="pid",
     summary="classical cascaded PID (PX4-style), on the consensus error",
     options=PIDOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED,
+    recorded=RECORDED, distributed=distributed,
 )

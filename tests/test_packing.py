@@ -1,0 +1,128 @@
+"""Runs side by side (quadswarm.packing): a batch flown as packs of runs gives each run's own
+result, bit for bit, and packs only what may be packed."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from quadswarm import packing
+from quadswarm.config import build_setup, load_scenario
+from quadswarm.simulator import simulate_batch
+from quadswarm.vehicle import VEL
+
+
+def _setups(name: str, seeds, duration_s: float = 3.0, **changes):
+    sc = load_scenario(name).with_changes(duration_s=duration_s, **changes)
+    return [build_setup(sc.with_changes(seed=s)) for s in seeds]
+
+
+def _assert_same(packed, alone):
+    for a, b in zip(packed, alone, strict=True):
+        assert (a.status, a.message, a.steps) == (b.status, b.message, b.steps)
+        x, y = a.dataset.copy(), b.dataset.copy()
+        for ds in (x, y):  # when each was made
+            del ds.attrs["created_utc"], ds.attrs["history"]
+        assert x.identical(y)  # every record and attribute, bit for bit
+
+
+@pytest.mark.parametrize("name", ["paper-s2", "paper-s1"])
+def test_packed_runs_give_each_runs_own_result(name):
+    # 5 runs with their own draws (and winds in paper-s2), 3 at a time: two packs, the
+    # second filled up; paper-s1 past its gusts' switch-on at 15 s
+    draws = {"random_mass": [-0.2, 0.2], "random_inertia": [-0.2, 0.2]}
+    setups = (_setups(name, range(5), duration_s=16.0, uncertainty=draws) if name == "paper-s1"
+              else _setups(name, range(5)))
+    assert packing.runs_per_pack(setups, threads=1, pack=3) == 3
+    packed = simulate_batch(setups, pack=3, threads=2)
+    alone = simulate_batch(setups, pack=1, threads=2)
+    assert len({float(r.dataset.position[-1, 0, 0]) for r in alone}) == 5  # the runs differ
+    _assert_same(packed, alone)
+
+
+def test_a_pack_of_one_wind_keeps_one_stream_and_of_several_their_streams():
+    a, b = _setups("paper-s2", [1, 2])
+    one = packing.pack_inputs([a.inputs, a.inputs]).disturbances.wind
+    two = packing.pack_inputs([a.inputs, b.inputs]).disturbances.wind
+    assert one.series.shape[1] == 1 and list(one.stream) == [0] * 6
+    assert two.series.shape[1] == 2 and list(two.stream) == [0, 0, 0, 1, 1, 1]
+    np.testing.assert_array_equal(two.series[:, 1], b.inputs.disturbances.wind.series[:, 0])
+
+
+def test_the_packed_graph_is_block_diagonal():
+    a = _setups("paper-s2", [1])[0].inputs.network
+    net = packing.pack_inputs([_setups("paper-s2", [1])[0].inputs] * 3).network
+    n, e = a.pinning.size, a.idx.size
+    assert net.ptr.size == 3 * n + 1 and net.idx.size == 3 * e
+    for r in range(3):
+        for i in range(n):
+            k0, k1 = net.ptr[r * n + i], net.ptr[r * n + i + 1]
+            np.testing.assert_array_equal(net.idx[k0:k1], a.idx[a.ptr[i]:a.ptr[i + 1]] + r * n)
+
+
+def test_a_diverging_run_keeps_its_result_and_its_pack_is_flown_again():
+    setups = _setups("paper-s1", range(4), duration_s=1.0)
+    x0 = setups[2].x0.copy()
+    x0[1, VEL] = np.nan  # run 2, agent 2: nan at the first step
+    setups[2] = dataclasses.replace(setups[2], x0=x0)
+    packed = simulate_batch(setups, pack=4, threads=1)
+    alone = simulate_batch(setups, pack=1, threads=1)
+    assert [r.status for r in packed] == ["ok", "ok", "diverged", "ok"]
+    assert "agent 2" in packed[2].message
+    _assert_same(packed, alone)
+
+
+def test_an_interrupted_pack_reports_every_run_interrupted():
+    setups = _setups("paper-s1", range(3), duration_s=5.0)
+
+    def interrupt(fraction):
+        raise KeyboardInterrupt
+
+    out = simulate_batch(setups, pack=3, threads=1, progress=interrupt)
+    assert [r.status for r in out] == ["interrupted"] * 3
+    steps = {r.steps for r in out}
+    assert len(steps) == 1 and 0 < steps.pop() < 5000
+    for r in out:
+        assert r.dataset.position.shape[1] == 3 and np.isfinite(r.dataset.position).all()
+
+
+def test_only_what_may_be_packed_is():
+    base = _setups("paper-s2", [1, 2])
+    assert packing.runs_per_pack(base, threads=1) == 2  # the positive control
+    assert packing.runs_per_pack(base, threads=1, pack=1) == 1
+    assert packing.runs_per_pack(base[:1], threads=1) == 1
+    # a graph-wide solve is not distributed
+    solve = _setups("paper-s2", [1, 2], controller_options={"abrinftsmc": {
+        "formation_reference": "consensus", "neighbour_acceleration": "solve"}})
+    assert packing.runs_per_pack(solve, threads=1) == 1
+    # an imperfection numbered by agent: sensor noise
+    noisy = _setups("paper-s2-noise", [1, 2])
+    assert packing.runs_per_pack(noisy, threads=1) == 1
+    # 24 agents or more fill a pack alone
+    grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})
+    assert packing.runs_per_pack(grid, threads=1) == 1
+
+
+def test_runs_that_differ_in_a_shared_value_are_flown_one_by_one():
+    a, b = _setups("paper-s2", [1, 2], duration_s=1.0)
+    b = dataclasses.replace(b, inputs=b.inputs._replace(
+        safety=b.inputs.safety._replace(flyaway_m=b.inputs.safety.flyaway_m / 2)))
+    with pytest.raises(packing.Unpackable, match="safety.flyaway_m"):
+        packing.pack_inputs([a.inputs, b.inputs])
+    _assert_same(simulate_batch([a, b], pack=2), simulate_batch([a, b], pack=1))
+
+
+def test_unpack_cuts_each_runs_part():
+    setups = _setups("paper-s2", [1, 2, 3])
+    from quadswarm.simulator import _live_state
+
+    lives = [_live_state(s) for s in setups]
+    live = packing.pack_live(lives)
+    assert live.x.shape == (9, 12)
+    for j, one in enumerate(lives):
+        part = packing.unpack(live, 3, j, packing.LIVE_AXES)
+        np.testing.assert_array_equal(part.x, one.x)
+        np.testing.assert_array_equal(part.progress, one.progress)
+        assert part.links.held.shape == one.links.held.shape
