@@ -31,7 +31,7 @@ def _assert_same(packed, alone):
 @pytest.mark.parametrize("name", ["paper-s2", "paper-s1"])
 def test_packed_runs_give_each_runs_own_result(name):
     # 5 runs with their own draws (and winds in paper-s2), 3 at a time: two packs, the
-    # second filled up; paper-s1 past its gusts' switch-on at 15 s
+    # second filled up with a copy; paper-s1 past its gusts' switch-on at 15 s
     draws = {"random_mass": [-0.2, 0.2], "random_inertia": [-0.2, 0.2]}
     setups = (_setups(name, range(5), duration_s=16.0, uncertainty=draws) if name == "paper-s1"
               else _setups(name, range(5)))
@@ -42,12 +42,13 @@ def test_packed_runs_give_each_runs_own_result(name):
     _assert_same(packed, alone)
 
 
-def test_a_pack_of_one_wind_keeps_one_stream_and_of_several_their_streams():
+def test_the_winds_of_a_pack_are_its_streams_in_run_order():
     a, b = _setups("paper-s2", [1, 2])
-    one = packing.pack_inputs([a.inputs, a.inputs]).disturbances.wind
+    same = packing.pack_inputs([a.inputs, a.inputs]).disturbances.wind
     two = packing.pack_inputs([a.inputs, b.inputs]).disturbances.wind
-    assert one.series.shape[1] == 1 and list(one.stream) == [0] * 6
-    assert two.series.shape[1] == 2 and list(two.stream) == [0, 0, 0, 1, 1, 1]
+    for w in (same, two):  # as many streams in every pack, whatever the winds
+        assert w.series.shape[1] == 2 and list(w.stream) == [0, 0, 0, 1, 1, 1]
+    np.testing.assert_array_equal(two.series[:, 0], a.inputs.disturbances.wind.series[:, 0])
     np.testing.assert_array_equal(two.series[:, 1], b.inputs.disturbances.wind.series[:, 0])
 
 
@@ -126,3 +127,13 @@ def test_unpack_cuts_each_runs_part():
         np.testing.assert_array_equal(part.x, one.x)
         np.testing.assert_array_equal(part.progress, one.progress)
         assert part.links.held.shape == one.links.held.shape
+
+
+def test_a_batch_of_three_flies_two_packs_and_equals_the_runs_alone():
+    # 2 cores: packs of 2, the second one run and its copy (one wind twice)
+    import quadswarm as qs
+
+    out = qs.run_batch("paper-s2", [1, 2, 3], duration_s=0.5, threads=2)
+    for seed, ds in zip([1, 2, 3], out.dataset.transpose("run", ...).position, strict=True):
+        alone = qs.run("paper-s2", duration_s=0.5, seed=seed).dataset.position
+        np.testing.assert_array_equal(ds.values, alone.values)

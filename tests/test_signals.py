@@ -144,26 +144,38 @@ def test_tabulated_disturbances_do_not_depend_on_where_the_block_starts():
         np.testing.assert_array_equal(whole[j, row, :6], _shared(dist, t)[0])
 
 
-@pytest.mark.parametrize("shared", [True, False])
-def test_a_wind_stream_shared_by_all_agents_is_tabulated(shared):
-    # one stream for all agents: its wind at every stage time is in the block's [15:18]
-    # (the agents then read it there); a stream per agent: zero there, each interpolates its own
+@pytest.mark.parametrize("streams", ["shared", "own", "pack"])
+def test_wind_streams_shared_by_several_agents_are_tabulated(streams):
+    # one stream for all agents: its wind at every stage time is in the block's [15:18] (the
+    # agents then read it there); the runs of a pack (quadswarm.packing): stream s at
+    # [15 + 3 s : 18 + 3 s]; a stream per agent: nothing tabulated, each interpolates its own
+    from quadswarm.disturbances import TIME_ONLY_WIDTH
+    from quadswarm.packing import pack_inputs
+
     sc = load_scenario("paper-s2").with_changes(
         disturbances={"wind": {"mean_mps": (3.0, 2.0, 0.0), "dryden": {"w20_mps": 8.0},
-                               "shared": shared}})
+                               "shared": streams != "own"}})
     inputs = build_setup(sc).inputs
+    if streams == "pack":
+        inputs = pack_inputs([inputs, build_setup(sc.with_changes(seed=5)).inputs])
     table, _ = _tabulated(inputs, 1000, BLOCK_STEPS)
     w = inputs.disturbances.wind
-    got = table[:, :, 15:18]
-    if not shared:
-        assert w.series.shape[1] == 3 and not np.any(got)
+    if streams == "own":
+        assert w.series.shape[1] == 3 and table.shape[2] == TIME_ONLY_WIDTH
         return
-    want = np.empty_like(got)
-    for j in range(BLOCK_STEPS):
-        for r in range(3):
-            wind_at(w.series, w.dt_s, 1e-3 * (1000 + j) + 0.5e-3 * r, 0, want[j, r])
-    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-14)
-    assert np.abs(got).max() > 1.0
+    n_streams = w.series.shape[1]
+    assert n_streams == (2 if streams == "pack" else 1)
+    assert table.shape[2] == TIME_ONLY_WIDTH + 3 * n_streams
+    for s in range(n_streams):
+        got = table[:, :, TIME_ONLY_WIDTH + 3 * s : TIME_ONLY_WIDTH + 3 * s + 3]
+        want = np.empty_like(got)
+        for j in range(BLOCK_STEPS):
+            for r in range(3):
+                wind_at(w.series, w.dt_s, 1e-3 * (1000 + j) + 0.5e-3 * r, s, want[j, r])
+        np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-14)
+        assert np.abs(got).max() > 0.1  # a wind, not zeros
+    if streams == "pack":
+        assert not np.array_equal(table[:, :, 15:18], table[:, :, 18:21])  # two winds
 
 
 def test_one_minus_cosine_profile():

@@ -7,7 +7,8 @@ which the paper prints them), is evaluated in one place per RK4 stage:
    plant steps at their distinct stage times: the parts that depend on time only — the
    sum-of-sines gusts of eq 62 (between their switch-on and switch-off times, decided once per
    step so that the four RK4 stages agree) and the 1-cosine discrete gusts (MIL-F-8785C), as
-   accelerations and as a wind velocity;
+   accelerations and as a wind velocity, and the wind of the series' streams where several
+   agents share each (:func:`tabulated_streams`);
 2. :func:`agent_disturbance`, per agent and stage: the eq 62 gusts scaled by the agent's
    gain, the direct accelerations, plus the wind drag of eq 64 with the wind at that agent
    (its turbulence stream plus the discrete gusts' wind).
@@ -42,11 +43,13 @@ __all__ = [
     "paper_gusts",
     "quadratic_drag",
     "SHARED_WIDTH",
+    "TIME_ONLY_WIDTH",
     "BLOCK_STEPS",
     "SharedBlock",
     "discrete_gusts_at",
     "shared_block",
     "shared_disturbances",
+    "tabulated_streams",
     "wind_at",
 ]
 
@@ -139,10 +142,22 @@ def one_minus_cosine(t, on, length):
     return 0.5 * (1.0 - math.cos(2.0 * math.pi * s))
 
 
-SHARED_WIDTH = 18
-"""Width of the shared (time-only) disturbance vector: eq 62 gusts (6), direct accelerations
-(6), the discrete gusts' wind (3), the wind series' own wind where all agents fly in its one
-stream (3; zero otherwise)."""
+TIME_ONLY_WIDTH = 15
+"""Width of the time-only part of a row of the shared table: eq 62 gusts (6), direct
+accelerations (6), the discrete gusts' wind (3). The winds of the tabulated streams follow
+(:func:`tabulated_streams`), stream s at ``[15 + 3 s : 18 + 3 s]``."""
+SHARED_WIDTH = TIME_ONLY_WIDTH + 3
+"""Width of a row with one wind stream tabulated (all agents in one stream)."""
+
+
+@jit_inline
+def tabulated_streams(wind):
+    """How many streams of the wind series ``wind`` are tabulated with the time-only part
+    (:func:`shared_disturbances`, read by :func:`agent_wind`): all where several agents share
+    each stream on average (one stream for all, or the runs of a pack, :mod:`quadswarm.packing`:
+    at most half as many streams as agents), none where each agent flies its own."""
+    s = wind.series.shape[1]
+    return s if s == 1 or 2 * s <= wind.stream.shape[0] else 0
 
 
 BLOCK_STEPS = 64
@@ -164,7 +179,8 @@ class SharedBlock(NamedTuple):
     work: np.ndarray
     """Scratch of :func:`~quadswarm.trajectory.sum_of_sines` for the gusts at every time."""
     table: np.ndarray
-    """(B, 3, SHARED_WIDTH) step j's time-only disturbances at its three stage times."""
+    """(B, 3, 15 + 3 S) step j's time-only disturbances and the wind of the S tabulated
+    streams at its three stage times."""
 
 
 @jit
@@ -172,14 +188,15 @@ def shared_block(dist):
     """A :class:`SharedBlock` for the :class:`Disturbances` ``dist`` of a run."""
     terms = dist.gusts.terms
     n_times = 2 * BLOCK_STEPS + 1
+    width = TIME_ONLY_WIDTH + 3 * tabulated_streams(dist.wind)
     return SharedBlock(np.zeros(n_times), np.zeros(BLOCK_STEPS, np.bool_),
                        np.zeros((1, terms.shape[0], n_times)), sum_of_sines_work(terms, n_times),
-                       np.zeros((BLOCK_STEPS, 3, SHARED_WIDTH)))
+                       np.zeros((BLOCK_STEPS, 3, width)))
 
 
 @jit_inline
 def discrete_gusts_at(t, discrete, out):
-    """Add the 1-cosine discrete gusts at ``t`` to ``out`` (SHARED_WIDTH,): their
+    """Add the 1-cosine discrete gusts at ``t`` to ``out`` (a row of the table): their
     accelerations to ``[6:12]``, their wind [m/s] to ``[12:15]``."""
     d = discrete
     for j in range(d.on_s.shape[0]):
@@ -191,13 +208,6 @@ def discrete_gusts_at(t, discrete, out):
                 out[12 + a] += f * d.wind_mps[j, a]
 
 
-@jit_inline
-def one_stream(wind):
-    """Whether all agents fly in the one stream of the wind series ``wind``: then its wind is
-    time-only, tabulated by :func:`shared_disturbances` and read by :func:`agent_wind`."""
-    return wind.series.shape[1] == 1
-
-
 @jit_borrowing
 def shared_disturbances(count, gusts, discrete, wind, block):
     """The time-only disturbances of ``count`` plant steps, the same for every agent, into
@@ -205,15 +215,17 @@ def shared_disturbances(count, gusts, discrete, wind, block):
     step j and stage time r (t_j, t_j + dt/2, t_j+1), ``table[j, r, 0:6]`` the gust
     accelerations of eq 62 (``gusts``, where ``active[j]``, decided once per step so that the
     four RK4 stages agree; scaled per agent by the gust gain), ``[6:12]`` the discrete gusts'
-    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``), ``[15:18]`` the
-    wind series' wind [m/s] when it has one stream for all agents (``wind``; with a stream per
-    agent each agent interpolates its own, :func:`agent_disturbance`). Tabulated ahead for a
+    accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``), then the wind
+    [m/s] of each tabulated stream s of the series at ``[15 + 3 s : 18 + 3 s]`` (``wind``,
+    :func:`tabulated_streams`; with a stream per agent each agent interpolates its own,
+    :func:`agent_disturbance`). Tabulated ahead for a
     block of steps, so that the gusts' sines of all its stage times are one vectorized loop
     (the value of the sum of sines, :func:`~quadswarm.trajectory.sum_of_sines`). It takes the
     bundles it reads, not the run's :class:`Disturbances` (numba passes each array as 7 to 11
     machine arguments)."""
     n_times = 2 * count + 1
     table, values = block.table, block.values
+    streams = tabulated_streams(wind)
     any_active = False
     for j in range(count):
         any_active = any_active or block.active[j]
@@ -222,14 +234,15 @@ def shared_disturbances(count, gusts, discrete, wind, block):
     for j in range(count):
         for r in range(3):
             row = table[j, r]
-            for k in range(SHARED_WIDTH):
+            for k in range(TIME_ONLY_WIDTH):
                 row[k] = 0.0
             if block.active[j]:
                 for a in range(6):
                     row[a] = values[0, a, 2 * j + r]
             discrete_gusts_at(block.times[2 * j + r], discrete, row)
-            if one_stream(wind):
-                wind_at(wind.series, wind.dt_s, block.times[2 * j + r], 0, row[15:18])
+            for w in range(streams):
+                at = TIME_ONLY_WIDTH + 3 * w
+                wind_at(wind.series, wind.dt_s, block.times[2 * j + r], w, row[at : at + 3])
 
 
 @jit_inline
@@ -248,11 +261,12 @@ def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
 @jit_inline
 def agent_wind(t, i, wind, shared, out):
     """The total wind [m/s] at agent ``i`` at time ``t`` into ``out`` (3,): its stream of the
-    series ``wind`` (read from the time-only part ``shared`` when all agents fly in its one
-    stream) plus the discrete gusts' wind."""
-    if one_stream(wind):  # tabulated with the time-only part
+    series ``wind`` (read from the shared row ``shared`` where the streams are tabulated,
+    :func:`tabulated_streams`) plus the discrete gusts' wind."""
+    if tabulated_streams(wind) > 0:
+        at = TIME_ONLY_WIDTH + 3 * wind.stream[i]
         for a in range(3):
-            out[a] = shared[15 + a] + shared[12 + a]
+            out[a] = shared[at + a] + shared[12 + a]
     else:
         wind_at(wind.series, wind.dt_s, t, wind.stream[i], out)
         for a in range(3):

@@ -3,7 +3,7 @@
 A batch of B runs of N agents (:func:`quadswarm.simulator.simulate_batch`) is flown as
 ⌈B/m⌉ *packed* runs of m·N agents: run j of a pack holds agents j·N … (j+1)·N − 1, its edges
 are the block j·E … (j+1)·E − 1 of the packed graph (block-diagonal, so that no agent hears
-another run's), its wind series stream(s) follow those of the runs before it. Every part of
+another run's), its wind series streams follow those of the runs before it. Every part of
 the loop that goes agent by agent computes what it computes in the run alone, and the parts
 written as loops over lanes (the gathered powers, the sines and cosines, the plant in
 ``state_layout: lanes``) fill their vectors with the agents of m runs where three agents leave
@@ -200,26 +200,18 @@ def _network(nets: list) -> Any:
 
 
 def _wind(winds: list) -> Any:
-    """The runs' wind series as the streams of one (one stream where all are the same)."""
+    """The runs' wind series as the streams of one, run r's streams after those of the runs
+    before it (the same number of streams in every pack, whatever the winds)."""
     first = winds[0]
     drag = _equal([w.drag_per_m for w in winds], "disturbances.wind.drag_per_m")
     dt = _equal([w.dt_s for w in winds], "disturbances.wind.dt_s")
-    streams = [np.asarray(w.stream) for w in winds]
-    try:
-        series = _equal([w.series for w in winds], "")
-        _equal(streams, "")
-        return first._replace(series=series, stream=np.concatenate(streams), drag_per_m=drag,
-                              dt_s=dt)
-    except Unpackable:
-        pass
-    width = first.series.shape[1]
     for w in winds[1:]:
-        if w.series.shape != first.series.shape:
-            raise Unpackable("disturbances.wind.series: shapes differ") from None
-    return first._replace(
-        series=np.concatenate([w.series for w in winds], axis=1),
-        stream=np.concatenate([s + r * width for r, s in enumerate(streams)]).astype(
-            streams[0].dtype), drag_per_m=drag, dt_s=dt)
+        if w.series.shape != first.series.shape or w.stream.shape != first.stream.shape:
+            raise Unpackable("disturbances.wind: shapes differ")
+    width = first.series.shape[1]
+    stream = np.concatenate([np.asarray(w.stream) + r * width for r, w in enumerate(winds)])
+    return first._replace(series=np.concatenate([w.series for w in winds], axis=1),
+                          stream=stream.astype(first.stream.dtype), drag_per_m=drag, dt_s=dt)
 
 
 def _field(bundle: Any, path: str) -> Any:

@@ -466,7 +466,7 @@ def rk4_step(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scrat
              layout_scratch):
     """Advance the stacked state ``x`` over plant step ``step`` (from t_k to t_k+1) by classical
     RK4 with the inputs ``u`` (N, 4) and ``omega_r`` (N,) held, for agents with the plant
-    records ``params`` (N,); ``shared`` (3, SHARED_WIDTH) holds the time-only disturbances at
+    records ``params`` (N,); ``shared`` (3, width) holds the time-only disturbances at
     the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and ``layout_scratch`` the
     layout's (:func:`layout_work`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
     used: the signature is the one :func:`rk4_advance` gives both layouts. It takes the arrays
