@@ -137,3 +137,15 @@ def test_a_batch_of_three_flies_two_packs_and_equals_the_runs_alone():
     for seed, ds in zip([1, 2, 3], out.dataset.transpose("run", ...).position, strict=True):
         alone = qs.run("paper-s2", duration_s=0.5, seed=seed).dataset.position
         np.testing.assert_array_equal(ds.values, alone.values)
+
+
+def test_a_controller_from_a_file_is_packed_when_it_says_it_is_distributed():
+    path = "examples/controllers/pd_position.py:PD"
+    sc = load_scenario("paper-s2").with_changes(duration_s=2.0)
+    setups = [build_setup(sc.with_changes(seed=s), path) for s in (1, 2, 3)]
+    assert setups[0].controller.distributed is True
+    assert packing.runs_per_pack(setups, threads=1) == 3
+    _assert_same(simulate_batch(setups, pack=3), simulate_batch(setups, pack=1))
+    undeclared = [dataclasses.replace(s, controller=dataclasses.replace(
+        s.controller, distributed=False)) for s in setups]
+    assert packing.runs_per_pack(undeclared, threads=1) == 1  # the default: one by one

@@ -83,5 +83,5 @@ PD = Controller(
     name="pd-position",
     summary="PD on the consensus error with an altitude integral (example, your own file)",
     options=PDOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=[("z_integral", "z_integral", 0)],
+    recorded=[("z_integral", "z_integral", 0)], distributed=True,
 )
