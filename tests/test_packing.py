@@ -106,6 +106,18 @@ def test_only_what_may_be_packed_is():
     assert packing.runs_per_pack(grid, threads=1) == 1
 
 
+def test_packs_are_filled_evenly_and_a_bad_size_is_refused():
+    nine = _setups("paper-s2", range(9), duration_s=0.01)
+    assert packing.runs_per_pack(nine, threads=1) == 5  # two packs of 5, not 8 + 1 (+ 7 copies)
+    assert packing.runs_per_pack(nine, threads=2) == 5
+    assert packing.runs_per_pack(nine[:8], threads=1) == 8
+    assert packing.runs_per_pack(nine, threads=1, pack=3) == 3
+    assert packing.runs_per_pack(nine, threads=1, pack=100) == 9
+    for bad in (0, -2, 2.5, True, "8"):
+        with pytest.raises(ValueError, match="pack must be"):
+            simulate_batch(nine, pack=bad)
+
+
 def test_runs_that_differ_in_a_shared_value_are_flown_one_by_one():
     a, b = _setups("paper-s2", [1, 2], duration_s=1.0)
     b = dataclasses.replace(b, inputs=b.inputs._replace(

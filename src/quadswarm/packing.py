@@ -88,21 +88,25 @@ class Unpackable(ValueError):
 
 
 def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) -> int:
-    """How many runs to fly side by side: ``pack`` if given (1: none), else as many as make
-    about :data:`PACKED_AGENTS` agents, no more than keep every thread busy; 1 where the runs'
-    controller is not distributed with its options or an imperfection is on."""
-    first = setups[0]
+    """How many runs to fly side by side: at most ``pack`` if given (1: none), else as many as
+    make about :data:`PACKED_AGENTS` agents, no more than keep every thread busy, and spread
+    evenly over the packs that takes (9 runs in packs of at most 8: two packs of 5, one filled
+    up with a copy); 1 where the runs' controller is not distributed with its options or an
+    imperfection is on."""
+    if pack is not None and (isinstance(pack, bool) or not isinstance(pack, int) or pack < 1):
+        raise ValueError(f"pack must be a whole number of runs >= 1, got {pack!r}")
+    b = len(setups)
     if pack is None:
-        n = max(1, first.x0.shape[0])
-        pack = min(PACKED_AGENTS // n, math.ceil(len(setups) / max(1, threads)))
-    if pack < 2 or len(setups) < 2:
+        n = max(1, setups[0].x0.shape[0])
+        pack = min(PACKED_AGENTS // n, math.ceil(b / max(1, threads)))
+    if pack < 2 or b < 2:
         return 1
     for s in setups:
         if not s.controller.is_distributed(s.controller_options):
             return 1
         if any(bool(_field(s.inputs, path)) for path in OFF):
             return 1
-    return min(pack, len(setups))
+    return math.ceil(b / math.ceil(b / pack))  # as many packs, as few copies filling up
 
 
 def pack_inputs(runs: Sequence[Any]) -> Any:
