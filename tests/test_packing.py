@@ -161,3 +161,48 @@ def test_a_controller_from_a_file_is_packed_when_it_says_it_is_distributed():
     undeclared = [dataclasses.replace(s, controller=dataclasses.replace(
         s.controller, distributed=False)) for s in setups]
     assert packing.runs_per_pack(undeclared, threads=1) == 1  # the default: one by one
+
+
+def test_runs_stopped_with_a_diverged_pack_mate_say_so_when_interrupted():
+    setups = _setups("paper-s1", range(3), duration_s=2.0)
+    x0 = setups[1].x0.copy()
+    x0[0, VEL] = np.nan  # run 1 diverges at the first step and stops its pack there
+    setups[1] = dataclasses.replace(setups[1], x0=x0)
+
+    def interrupt(fraction):  # Ctrl-C after the first chunk, before any run is flown again
+        raise KeyboardInterrupt
+
+    out = simulate_batch(setups, pack=3, threads=1, progress=interrupt)
+    assert [r.status for r in out] == ["interrupted", "diverged", "interrupted"]
+    for r in (out[0], out[2]):
+        assert "where a run flown side by side with it diverged" in r.message
+        assert r.dataset.attrs["message"] == r.message
+    assert "agent 1" in out[1].message
+
+
+def test_a_batch_stops_after_the_chunk_in_which_any_run_was_interrupted(monkeypatch):
+    # with packs, the run that saw Ctrl-C need not be the chunk's last one
+    import quadswarm as qs
+    from quadswarm import api
+
+    calls = []
+
+    def first_run_interrupted(setups, threads=None):
+        calls.append(len(setups))
+        out = simulate_batch(setups, threads=threads)
+        out[0].status = "interrupted"
+        return out
+
+    monkeypatch.setattr(api, "simulate_batch", first_run_interrupted)
+    out = qs.run_batch("paper-s1", [1, 2, 3, 4], duration_s=0.2, chunk_size=2)
+    assert calls == [2] and list(out.metrics["status"]) == ["interrupted", "ok"]
+
+
+def test_the_wall_time_of_a_packed_batch_is_shared_by_its_runs():
+    setups = _setups("paper-s1", range(4), duration_s=1.0)
+    x0 = setups[0].x0.copy()
+    x0[2, VEL] = np.nan
+    setups[0] = dataclasses.replace(setups[0], x0=x0)
+    out = simulate_batch(setups, pack=4, threads=1)  # runs 1-3 flown again one by one
+    assert [r.status for r in out] == ["diverged", "ok", "ok", "ok"]
+    assert len({r.wall_time_s for r in out}) == 1 and out[0].wall_time_s > 0

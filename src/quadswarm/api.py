@@ -186,8 +186,8 @@ def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
                          "wall_time_s": r.wall_time_s})
             if keep_datasets:
                 datasets.append(r.dataset)
-        if rows[-1]["status"] == "interrupted":  # Ctrl-C: no further chunk starts
-            break
+        if any(r["status"] == "interrupted" for r in rows[start:]):  # Ctrl-C: no further
+            break  # chunk starts (any run of the chunk may be the one that saw it)
     table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="run"))
     return BatchResult(_stack(datasets, table) if keep_datasets and rows else None, table)
 

@@ -1045,7 +1045,7 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
         live = packing.unpack(select(args[1], g), m, j, packing.LIVE_AXES)
-        progress_ = live.progress.copy()
+        progress_, beside = live.progress.copy(), False
         if progress_[STATUS] != OK:
             if progress_[AGENT] // n == j:  # this run diverged
                 progress_[AGENT] %= n
@@ -1053,16 +1053,19 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
                 again.append(i)
                 results.append(None)
                 continue
-            else:
-                progress_[STATUS], progress_[AGENT] = OK, 0
+            else:  # stopped with its pack, then the batch was interrupted
+                progress_[STATUS], progress_[AGENT], beside = OK, 0, True
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, live._replace(progress=progress_),
-                               wall / len(setups), interrupted))
+        results.append(_result(setup, rec, live._replace(progress=progress_), 0.0,
+                               interrupted, beside))
     if again:
         rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s, threads=threads,
                                pack=1)
+        wall += sum(r.wall_time_s for r in rerun)
         for i, r in zip(again, rerun, strict=True):
             results[i] = r
+    for r in results:  # the batch's loop wall time, the re-flights' included, divided by B
+        r.wall_time_s = wall / len(setups)  # type: ignore[union-attr]
     return results  # type: ignore[return-value]
 
 
@@ -1075,7 +1078,9 @@ def available_cores() -> int:
 
 
 def _result(setup: SimulationSetup, rec: Records, live: LiveState, wall: float,
-            interrupted: bool) -> SimulationResult:
+            interrupted: bool, beside: bool = False) -> SimulationResult:
+    """The result of one run from its records and live state; ``beside``: it stopped where a
+    run flown side by side with it diverged, and the batch was then interrupted."""
     _, _, rec_every = setup.steps()
     step, written, status, agent = (int(v) for v in live.progress)
     kept = (written - 1) * rec_every * setup.dt_s
@@ -1092,6 +1097,11 @@ def _result(setup: SimulationSetup, rec: Records, live: LiveState, wall: float,
         label = "interrupted"
         message = (f"interrupted at t = {step * setup.dt_s:.4f} s of {setup.duration_s:g} s; "
                    f"history kept up to t = {kept:.4f} s")
+        if beside:
+            message = (f"interrupted: stopped at t = {step * setup.dt_s:.4f} s of "
+                       f"{setup.duration_s:g} s, where a run flown side by side with it "
+                       f"diverged, before it could be flown again; history kept up to "
+                       f"t = {kept:.4f} s")
     else:
         label, message = "ok", f"completed {setup.duration_s:g} s"
     k = slice(0, written)

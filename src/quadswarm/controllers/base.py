@@ -184,10 +184,13 @@ class Controller:
     source: str = ""
     distributed: bool | Callable[[BaseModel], bool] = False
     """Whether, with the given options, the step reads of the other agents only what reaches
-    an agent over the graph's edges (``network.rx``, through ``network.ptr``/``idx``) and
-    keeps no quantity over all agents: then the runs of a batch may be flown side by side as
-    one run of all their agents (:mod:`quadswarm.packing`), with the same results. A bool,
-    or a function of the validated options; False (never side by side) unless declared."""
+    an agent over the graph's edges (``network.rx``, through ``network.ptr``/``idx``), keeps
+    no quantity over all agents (a sum, maximum or stopping test over ``range(N)``), treats
+    no agent index specially (``i == 0``) and sizes no params field by N: then the runs of a
+    batch may be flown side by side as one run of all their agents (:mod:`quadswarm.packing`),
+    with the same results. A bool, or a function of the validated options; False (never side
+    by side) unless declared. Nothing checks the declaration: a wrong one gives wrong results
+    in batches."""
 
     @property
     def options_model(self) -> type[BaseModel]:
