@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import reduce
 from typing import Any
 
 import numpy as np
@@ -104,7 +105,7 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
     for s in setups:
         if not s.controller.is_distributed(s.controller_options):
             return 1
-        if any(bool(_field(s.inputs, path)) for path in OFF):
+        if any(bool(reduce(getattr, path.split("."), s.inputs)) for path in OFF):
             return 1
     return math.ceil(b / math.ceil(b / pack))  # as many packs, as few copies filling up
 
@@ -216,9 +217,3 @@ def _wind(winds: list) -> Any:
     stream = np.concatenate([np.asarray(w.stream) + r * width for r, w in enumerate(winds)])
     return first._replace(series=np.concatenate([w.series for w in winds], axis=1),
                           stream=stream.astype(first.stream.dtype), drag_per_m=drag, dt_s=dt)
-
-
-def _field(bundle: Any, path: str) -> Any:
-    for name in path.split("."):
-        bundle = getattr(bundle, name)
-    return bundle
