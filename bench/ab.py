@@ -8,7 +8,9 @@ Usage::
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
 cores, metrics only), each optionally with ``@CONTROLLER`` (``paper-s1@pcfsmc``; default
-the preset's). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
+the preset's), or ``diverging:RUNS:SECONDS:EVERY`` (that many paper-s2 runs, one in every
+EVERY started 500 m away, so that it flies away at the first step; the loop's wall time,
+metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
 processes with a compile cache of its own (empty at the start), the trees in turn for
 ``--rounds`` rounds; each case keeps the best loop wall time over the repeats and rounds. The
 parent prints, per case, both times, their ratio and the largest position difference of the
@@ -46,7 +48,18 @@ for case in sys.argv[2:]:
     name, *rest = spec.split(":")
     controller = controller or None
     best = float("inf")
-    if name == "batch":
+    if name == "diverging":
+        from quadswarm.config import build_setup, load_scenario
+        from quadswarm.simulator import simulate_batch
+        runs, seconds, every = int(rest[0]), float(rest[1]), int(rest[2])
+        sc = load_scenario("paper-s2").with_changes(duration_s=seconds)
+        setups = [build_setup(sc.with_changes(seed=s)) for s in range(runs)]
+        for s in setups[::every]:
+            s.x0[0, 0] += 500.0
+        for _ in range(max(1, repeats // 3)):
+            res = simulate_batch(setups)
+            best = min(best, res[0].wall_time_s * runs)
+    elif name == "batch":
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):
             b = qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
@@ -105,7 +118,7 @@ def main() -> None:
               "difference |\n|---|---|---|---|---|")
         for case in a.cases:
             diff = "(metrics only)"
-            if not case.startswith("batch"):
+            if not case.startswith(("batch", "diverging")):
                 name = f"position-{case.replace(':', '-').replace('@', '-')}.npy"
                 pa, pb = (np.load(w / name) for w in work)
                 diff = f"{float(np.nanmax(np.abs(pa - pb))):.1e} m"

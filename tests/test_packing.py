@@ -11,7 +11,7 @@ import pytest
 from quadswarm import packing
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.simulator import simulate_batch
-from quadswarm.vehicle import VEL
+from quadswarm.vehicle import POS, VEL
 
 
 def _setups(name: str, seeds, duration_s: float = 3.0, **changes):
@@ -63,16 +63,44 @@ def test_the_packed_graph_is_block_diagonal():
             np.testing.assert_array_equal(net.idx[k0:k1], a.idx[a.ptr[i]:a.ptr[i + 1]] + r * n)
 
 
-def test_a_diverging_run_keeps_its_result_and_its_pack_is_flown_again():
+def _diverging(setups, j, agent, change):
+    """Setup j with the initial state of ``agent`` changed by ``change(row)``."""
+    x0 = setups[j].x0.copy()
+    change(x0[agent])
+    setups[j] = dataclasses.replace(setups[j], x0=x0)
+
+
+def test_a_diverging_run_keeps_its_result_and_its_pack_mates_fly_on():
     setups = _setups("paper-s1", range(4), duration_s=1.0)
-    x0 = setups[2].x0.copy()
-    x0[1, VEL] = np.nan  # run 2, agent 2: nan at the first step
-    setups[2] = dataclasses.replace(setups[2], x0=x0)
+    _diverging(setups, 2, 1, lambda row: row.__setitem__(VEL, np.nan))  # nan u at step 0
     packed = simulate_batch(setups, pack=4, threads=1)
     alone = simulate_batch(setups, pack=1, threads=1)
     assert [r.status for r in packed] == ["ok", "ok", "diverged", "ok"]
     assert "agent 2" in packed[2].message
     _assert_same(packed, alone)
+
+
+def test_runs_diverging_at_the_same_step_of_a_pack_each_get_their_own_exit():
+    # runs 2 and 3 fly away at the first check, after run 1's nan input stopped nothing
+    setups = _setups("paper-s1", range(5), duration_s=1.0)
+    _diverging(setups, 1, 0, lambda row: row.__setitem__(VEL, np.nan))
+    _diverging(setups, 2, 2, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    _diverging(setups, 3, 0, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    packed = simulate_batch(setups, pack=5, threads=1)
+    alone = simulate_batch(setups, pack=1, threads=1)
+    assert [r.status for r in packed] == ["ok", "diverged", "diverged", "diverged", "ok"]
+    assert [r.steps for r in packed[1:4]] == [0, 1, 1]
+    assert "agent 3: fly-away" in packed[2].message and "agent 1: fly-away" in packed[3].message
+    _assert_same(packed, alone)
+
+
+def test_a_pack_whose_runs_all_diverge_stops():
+    setups = _setups("paper-s1", range(2), duration_s=1.0)
+    for j in range(2):
+        _diverging(setups, j, j, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    packed = simulate_batch(setups, pack=2, threads=1)
+    assert [(r.status, r.steps) for r in packed] == [("diverged", 1), ("diverged", 1)]
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
 
 
 def test_an_interrupted_pack_reports_every_run_interrupted():
@@ -163,21 +191,20 @@ def test_a_controller_from_a_file_is_packed_when_it_says_it_is_distributed():
     assert packing.runs_per_pack(undeclared, threads=1) == 1  # the default: one by one
 
 
-def test_runs_stopped_with_a_diverged_pack_mate_say_so_when_interrupted():
+def test_an_interrupted_pack_with_a_diverged_run_reports_the_others_interrupted():
     setups = _setups("paper-s1", range(3), duration_s=2.0)
-    x0 = setups[1].x0.copy()
-    x0[0, VEL] = np.nan  # run 1 diverges at the first step and stops its pack there
-    setups[1] = dataclasses.replace(setups[1], x0=x0)
+    _diverging(setups, 1, 0, lambda row: row.__setitem__(VEL, np.nan))  # diverges at step 0
 
-    def interrupt(fraction):  # Ctrl-C after the first chunk, before any run is flown again
+    def interrupt(fraction):  # Ctrl-C after the first chunk
         raise KeyboardInterrupt
 
     out = simulate_batch(setups, pack=3, threads=1, progress=interrupt)
     assert [r.status for r in out] == ["interrupted", "diverged", "interrupted"]
+    assert out[1].steps == 0 and "agent 1" in out[1].message
+    assert out[0].steps == out[2].steps > 0  # they flew on past the divergence
     for r in (out[0], out[2]):
-        assert "where a run flown side by side with it diverged" in r.message
-        assert r.dataset.attrs["message"] == r.message
-    assert "agent 1" in out[1].message
+        assert r.message.startswith(f"interrupted at t = {r.steps * setups[0].dt_s:.4f} s")
+        assert np.isfinite(r.dataset.position).all()
 
 
 def test_a_batch_stops_after_the_chunk_in_which_any_run_was_interrupted(monkeypatch):
@@ -200,9 +227,7 @@ def test_a_batch_stops_after_the_chunk_in_which_any_run_was_interrupted(monkeypa
 
 def test_the_wall_time_of_a_packed_batch_is_shared_by_its_runs():
     setups = _setups("paper-s1", range(4), duration_s=1.0)
-    x0 = setups[0].x0.copy()
-    x0[2, VEL] = np.nan
-    setups[0] = dataclasses.replace(setups[0], x0=x0)
-    out = simulate_batch(setups, pack=4, threads=1)  # runs 1-3 flown again one by one
+    _diverging(setups, 0, 2, lambda row: row.__setitem__(VEL, np.nan))
+    out = simulate_batch(setups, pack=4, threads=1)
     assert [r.status for r in out] == ["diverged", "ok", "ok", "ok"]
     assert len({r.wall_time_s for r in out}) == 1 and out[0].wall_time_s > 0

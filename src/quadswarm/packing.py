@@ -19,8 +19,11 @@ and equal, bit for bit, in everything that is not per agent, per edge or per win
 timing, the controller's params, the leader, the gusts, the safety limits, …). Where one
 condition fails the batch flies its runs one by one, as before.
 
-A run that diverges stops its pack at that step: its own result is exact (everything up to
-there is its own trajectory), and the other runs of the pack are flown again one by one.
+A run that diverges leaves its pack at that step: its exit is kept (the pack's
+``LiveState.exits``), its agents are no longer checked, and the other runs fly on; each
+result is exact (everything up to its end is its own trajectory). What the diverged agents
+compute after that (NaN, say) reaches no other run: no edge joins two runs, and a distributed
+controller keeps no quantity over all agents.
 
 The table of what is per agent (:data:`INPUT_AXES`, :data:`LIVE_AXES`, :data:`RECORD_AXES`)
 names fields by their dotted path in the loop's bundles; a field not named must be equal
@@ -50,8 +53,9 @@ PACKED_AGENTS = 24
 three agents; 24 agents fill three 8-wide vectors). Measured in ``docs/performance.md``:
 packing 2 to 16 runs of paper-s2 took 0.72-0.8 of the time per agent-step of a run alone."""
 
-AGENTS, EDGES = "agents", "edges"
-"""What a field's axis runs over: the agents of the run, or the edges of its graph."""
+AGENTS, EDGES, RUNS = "agents", "edges", "runs"
+"""What a field's axis runs over: the agents of the run, the edges of its graph, or the runs
+side by side (one entry a run)."""
 
 INPUT_AXES: dict[str, tuple[str, int]] = {
     "plant.params": (AGENTS, 0),
@@ -72,9 +76,9 @@ INPUT_AXES: dict[str, tuple[str, int]] = {
 every array below it); ``network.ptr``, ``network.idx`` and ``disturbances.wind`` are packed
 by :func:`_network` and :func:`_wind`."""
 LIVE_AXES: dict[str, tuple[str, int]] = {"links": (EDGES, 0), "progress": ("", 0),
-                                         "": (AGENTS, 0)}
-""":class:`~quadswarm.simulator.LiveState`: all per agent but the links (per edge) and
-``progress`` (the pack's: equal at the start)."""
+                                         "exits": (RUNS, 0), "": (AGENTS, 0)}
+""":class:`~quadswarm.simulator.LiveState`: all per agent but the links (per edge),
+``progress`` (the pack's: equal at the start) and ``exits`` (per run)."""
 RECORD_AXES: dict[str, tuple[str, int]] = {
     "packet_age": (EDGES, 1), "edge_weight": (EDGES, 1), "leader": ("", 0),
     "controller_offsets": ("", 0), "": (AGENTS, 1)}

@@ -32,7 +32,10 @@ Exit status: the run stops at the first step after which some agent (not lost) h
 non-finite state (``nan``), a tilt beyond ``tilt_limit`` (``tilt``), an altitude below
 ``ground_z_m`` (``crash``), a touchdown on the ground plane faster than its crash speed
 (``impact``) or a distance from the leader beyond ``flyaway_m`` (``flyaway``); the history up
-to that instant is kept and the message says when and which agent.
+to that instant is kept and the message says when and which agent. A packed run
+(:mod:`quadswarm.packing`) holds several runs side by side: one that diverges leaves the
+pack there (its exit is in :attr:`LiveState.exits`, its agents are no longer checked) and the
+others fly on; the pack stops when none is left.
 """
 
 from __future__ import annotations
@@ -125,6 +128,9 @@ STATUS_NAMES = {
 }
 STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
 """Entries of :attr:`LiveState.progress`: next step, records written, exit status, agent."""
+RETIRED = -1
+""":attr:`LiveState.lost` of the agents of a run that diverged in a pack whose other runs fly
+on: not checked any more (what they compute no longer matters, and reaches no other run)."""
 
 
 # --- the bundles (per run; stacked along a leading run axis for the loop) ----------------------
@@ -243,6 +249,10 @@ class LiveState(NamedTuple):
     """(N,) residual rotor speed of the gyroscopic term [rad/s]."""
     progress: np.ndarray
     """(4,) int: :data:`STEP`, :data:`WRITTEN`, :data:`STATUS`, :data:`AGENT`."""
+    exits: np.ndarray
+    """(m, 4) int: the progress at which each of the m runs side by side in this one
+    (:mod:`quadswarm.packing`; m = 1 alone) diverged, the agent counted within that run;
+    status :data:`OK` while it flies."""
     sensed: np.ndarray
     """(N, 12) the measurements of the last control instant (the controller's ``sensed``)."""
     lost: np.ndarray
@@ -648,6 +658,28 @@ def run_loop(tag, inputs, live, records, b, stop):
             s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
 
+@jit_inline
+def retire(prog, exits, lost, step, status, agent):
+    """Agent ``agent`` ended its run at ``step`` with ``status``: the run's exit into
+    ``exits`` (:attr:`LiveState.exits`), and True when no run of the pack flies on (then the
+    loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents are
+    :data:`RETIRED` and the others fly on."""
+    width = lost.shape[0] // exits.shape[0]
+    j = agent // width
+    exits[j, STEP], exits[j, WRITTEN] = step, prog[WRITTEN]
+    exits[j, STATUS], exits[j, AGENT] = status, agent - j * width
+    flying = 0
+    for r in range(exits.shape[0]):
+        if exits[r, STATUS] == OK:
+            flying += 1
+    if flying == 0:
+        prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
+        return True
+    for i in range(j * width, (j + 1) * width):
+        lost[i] = RETIRED
+    return False
+
+
 @jit_borrowing
 def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors, losses, s,
             rec, work, lw, stop):
@@ -709,10 +741,13 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
             prog[STEP] = step + 1
             return
         for i in range(n):
+            if s.lost[i] == RETIRED:
+                continue
             for c in range(4):
                 if not math.isfinite(s.u[i, c]):
-                    prog[STEP], prog[STATUS], prog[AGENT] = step, DIVERGED_NAN, i
-                    return
+                    if retire(prog, s.exits, s.lost, step, DIVERGED_NAN, i):
+                        return
+                    break
         # classical RK4 with the inputs held over the step (the time-only disturbances at its
         # stage times tabulated ahead, for all agents)
         if plant.ground.on:
@@ -729,9 +764,10 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
             status, agent = DIVERGED_IMPACT, crash
         else:
             status, agent = check_state(x, leader[0], safety, s.lost, tilt)
-        if status != OK:
-            prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
-            return
+        while status != OK:  # in a pack, the others are checked again without that run
+            if retire(prog, s.exits, s.lost, step, status, agent):
+                return
+            status, agent = check_state(x, leader[0], safety, s.lost, tilt)
     prog[STEP] = step
 
 
@@ -824,7 +860,8 @@ def _live_state(setup: SimulationSetup) -> LiveState:
         x=np.array(x0, dtype=float), u=np.zeros((n, 4)), u_cmd=np.zeros((n, 4)),
         att=np.zeros((n, 3)), accel=np.zeros((n, 3)), leader_estimate=np.zeros((n, 3, 3)),
         leader_estimate_valid=np.zeros(n), omega=np.zeros((n, 4)), omega_r=np.zeros(n),
-        progress=np.zeros(4, dtype=np.int64), sensed=np.array(x0, dtype=float),
+        progress=np.zeros(4, dtype=np.int64), exits=np.zeros((1, 4), dtype=np.int64),
+        sensed=np.array(x0, dtype=float),
         lost=np.zeros(n, np.int64),
         frozen=np.zeros((n, inputs.controller.state.dtype.itemsize), np.uint8),
         contact=contact, impact=np.zeros(n),
@@ -1035,38 +1072,21 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
                      progress: Callable[[float], None] | None,
                      threads: int) -> list[SimulationResult]:
     """:func:`simulate_batch` of setups flown ``m`` at a time side by side (``args``:
-    :func:`_packed_args`). A pack stops where one of its runs diverges: that run's result is
-    exact, the others of the pack are flown again one by one (unless interrupted)."""
-    spec, n = setups[0].controller, setups[0].x0.shape[0]
+    :func:`_packed_args`). A run that diverges leaves its pack at that step, with its own
+    exact result (:attr:`LiveState.exits`); the others fly on."""
+    spec = setups[0].controller
     total = setups[0].steps()[0] + 1
     wall, interrupted = _drive(args, spec, args[1], total, threads, chunk_s, progress)
-    results: list[SimulationResult | None] = []
-    again = []
+    results = []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
         live = packing.unpack(select(args[1], g), m, j, packing.LIVE_AXES)
-        progress_, beside = live.progress.copy(), False
-        if progress_[STATUS] != OK:
-            if progress_[AGENT] // n == j:  # this run diverged
-                progress_[AGENT] %= n
-            elif not interrupted:  # another run of the pack did: fly this one again
-                again.append(i)
-                results.append(None)
-                continue
-            else:  # stopped with its pack, then the batch was interrupted
-                progress_[STATUS], progress_[AGENT], beside = OK, 0, True
+        own = live.exits[0]
+        if own[STATUS] != OK:  # it diverged: its progress then, not the pack's
+            live = live._replace(progress=own.copy())
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, live._replace(progress=progress_), 0.0,
-                               interrupted, beside))
-    if again:
-        rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s, threads=threads,
-                               pack=1)
-        wall += sum(r.wall_time_s for r in rerun)
-        for i, r in zip(again, rerun, strict=True):
-            results[i] = r
-    for r in results:  # the batch's loop wall time, the re-flights' included, divided by B
-        r.wall_time_s = wall / len(setups)  # type: ignore[union-attr]
-    return results  # type: ignore[return-value]
+        results.append(_result(setup, rec, live, wall / len(setups), interrupted))
+    return results
 
 
 def available_cores() -> int:
@@ -1078,9 +1098,8 @@ def available_cores() -> int:
 
 
 def _result(setup: SimulationSetup, rec: Records, live: LiveState, wall: float,
-            interrupted: bool, beside: bool = False) -> SimulationResult:
-    """The result of one run from its records and live state; ``beside``: it stopped where a
-    run flown side by side with it diverged, and the batch was then interrupted."""
+            interrupted: bool) -> SimulationResult:
+    """The result of one run from its records and live state."""
     _, _, rec_every = setup.steps()
     step, written, status, agent = (int(v) for v in live.progress)
     kept = (written - 1) * rec_every * setup.dt_s
@@ -1097,11 +1116,6 @@ def _result(setup: SimulationSetup, rec: Records, live: LiveState, wall: float,
         label = "interrupted"
         message = (f"interrupted at t = {step * setup.dt_s:.4f} s of {setup.duration_s:g} s; "
                    f"history kept up to t = {kept:.4f} s")
-        if beside:
-            message = (f"interrupted: stopped at t = {step * setup.dt_s:.4f} s of "
-                       f"{setup.duration_s:g} s, where a run flown side by side with it "
-                       f"diverged, before it could be flown again; history kept up to "
-                       f"t = {kept:.4f} s")
     else:
         label, message = "ok", f"completed {setup.duration_s:g} s"
     k = slice(0, written)
