@@ -4,11 +4,12 @@ result, bit for bit, and packs only what may be packed."""
 from __future__ import annotations
 
 import dataclasses
+from unittest import mock
 
 import numpy as np
 import pytest
 
-from quadswarm import packing
+from quadswarm import packing, simulator
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.simulator import simulate_batch
 from quadswarm.vehicle import POS, VEL
@@ -70,14 +71,32 @@ def _diverging(setups, j, agent, change):
     setups[j] = dataclasses.replace(setups[j], x0=x0)
 
 
+def _flights(setups, **kwargs):
+    """simulate_batch's results and how many batches it flew (second flights included)."""
+    with mock.patch.object(simulator, "simulate_batch", wraps=simulator.simulate_batch) as f:
+        out = f(setups, **kwargs)
+    return out, f.call_count
+
+
 def test_a_diverging_run_keeps_its_result_and_its_pack_mates_fly_on():
     setups = _setups("paper-s1", range(4), duration_s=1.0)
     _diverging(setups, 2, 1, lambda row: row.__setitem__(VEL, np.nan))  # nan u at step 0
-    packed = simulate_batch(setups, pack=4, threads=1)
+    packed, flights = _flights(setups, pack=4, threads=1)
     alone = simulate_batch(setups, pack=1, threads=1)
     assert [r.status for r in packed] == ["ok", "ok", "diverged", "ok"]
     assert "agent 2" in packed[2].message
+    assert flights == 1  # three of four fly on
     _assert_same(packed, alone)
+
+
+def test_a_pack_with_half_its_runs_diverged_early_is_flown_again():
+    setups = _setups("paper-s1", range(8), duration_s=1.0)
+    for j in (0, 2):  # pack 0-3: two of four fly away at the first step
+        _diverging(setups, j, 1, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    packed, flights = _flights(setups, pack=4, threads=1)
+    assert [r.status for r in packed] == ["diverged", "ok", "diverged"] + ["ok"] * 5
+    assert flights == 2  # runs 1 and 3, side by side again
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
 
 
 def test_runs_diverging_at_the_same_step_of_a_pack_each_get_their_own_exit():

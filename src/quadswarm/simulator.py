@@ -128,6 +128,9 @@ STATUS_NAMES = {
 }
 STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
 """Entries of :attr:`LiveState.progress`: next step, records written, exit status, agent."""
+SET_ASIDE = -1
+"""Status of a pack stopped between chunks because most of its runs diverged early: its runs
+still flying are flown again, side by side with others (:func:`_simulate_packed`)."""
 RETIRED = -1
 """:attr:`LiveState.lost` of the agents of a run that diverged in a pack whose other runs fly
 on: not checked any more (what they compute no longer matters, and reaches no other run)."""
@@ -658,12 +661,13 @@ def run_loop(tag, inputs, live, records, b, stop):
             s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
 
-@jit_inline
+@jit_borrowing
 def retire(prog, exits, lost, step, status, agent):
     """Agent ``agent`` ended its run at ``step`` with ``status``: the run's exit into
     ``exits`` (:attr:`LiveState.exits`), and True when no run of the pack flies on (then the
     loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents are
-    :data:`RETIRED` and the others fly on."""
+    :data:`RETIRED` and the others fly on. A call, not inlined: the loop's hot path stays
+    as it was."""
     width = lost.shape[0] // exits.shape[0]
     j = agent // width
     exits[j, STEP], exits[j, WRITTEN] = step, prog[WRITTEN]
@@ -955,10 +959,12 @@ def loop_is_cached(setup: SimulationSetup) -> bool:
 
 
 def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
-           chunk_s: float, progress: Callable[[float], None] | None) -> tuple[float, bool]:
+           chunk_s: float, progress: Callable[[float], None] | None,
+           after_chunk: Callable[[int], None] | None = None) -> tuple[float, bool]:
     """Advance every run of the stacked bundles ``args`` = (inputs, live, records) chunk by
     chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
-    threads. Returns (wall time of the loop [s], interrupted?).
+    threads; ``after_chunk(step)`` after each chunk. Returns (wall time of the loop [s],
+    interrupted?).
 
     The loop is compiled, or loaded from the cache, first (:func:`_compiled`).
     """
@@ -984,6 +990,8 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
             wall += elapsed
             start = stop
             chunk = max(16, min(4 * chunk, int(chunk * chunk_s / max(elapsed, 1e-6))))
+            if after_chunk is not None:
+                after_chunk(stop)
             if progress is not None:
                 progress(start / total)
     except KeyboardInterrupt:
@@ -1073,20 +1081,54 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
                      threads: int) -> list[SimulationResult]:
     """:func:`simulate_batch` of setups flown ``m`` at a time side by side (``args``:
     :func:`_packed_args`). A run that diverges leaves its pack at that step, with its own
-    exact result (:attr:`LiveState.exits`); the others fly on."""
-    spec = setups[0].controller
+    exact result (:attr:`LiveState.exits`); the others fly on, unless at most half of the
+    pack's runs are left in its first half (:func:`_set_aside`): those are flown again, side
+    by side with the others set aside (unless interrupted)."""
+    spec, b = setups[0].controller, len(setups)
     total = setups[0].steps()[0] + 1
-    wall, interrupted = _drive(args, spec, args[1], total, threads, chunk_s, progress)
-    results = []
+    live = args[1]
+    wall, interrupted = _drive(args, spec, live, total, threads, chunk_s, progress,
+                               lambda step: _set_aside(live, m, b, step, total))
+    results: list[SimulationResult | None] = []
+    again = []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
-        live = packing.unpack(select(args[1], g), m, j, packing.LIVE_AXES)
-        own = live.exits[0]
+        run = packing.unpack(select(live, g), m, j, packing.LIVE_AXES)
+        own = run.exits[0]
         if own[STATUS] != OK:  # it diverged: its progress then, not the pack's
-            live = live._replace(progress=own.copy())
+            run = run._replace(progress=own.copy())
+        elif run.progress[STATUS] == SET_ASIDE:
+            if not interrupted:
+                again.append(i)
+                results.append(None)
+                continue
+            run = run._replace(progress=run.progress.copy())
+            run.progress[STATUS] = OK  # interrupted where its pack was set aside
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, live, wall / len(setups), interrupted))
-    return results
+        results.append(_result(setup, rec, run, 0.0, interrupted))
+    if again:
+        rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s, threads=threads,
+                               pack=m)
+        wall += sum(r.wall_time_s for r in rerun)
+        for i, r in zip(again, rerun, strict=True):
+            results[i] = r
+    for r in results:  # the batch's loop wall time, the second flights' included, over B
+        r.wall_time_s = wall / b  # type: ignore[union-attr]
+    return results  # type: ignore[return-value]
+
+
+def _set_aside(live: LiveState, m: int, b: int, step: int, total: int) -> None:
+    """Stop (:data:`SET_ASIDE`) every pack of ``live`` (B runs flown ``m`` at a time, the last
+    pack filled up) in which runs diverged and at most half of its runs fly on, while ``step``
+    is in the first half of the ``total`` steps (or none of its own runs flies on): flying
+    them again, side by side with others, then costs less than flying on beside the dead."""
+    for g in range(live.progress.shape[0]):
+        if live.progress[g, STATUS] != OK:
+            continue
+        own = min(m, b - g * m)  # the pack's runs, not the copies filling it up
+        flying = int(np.count_nonzero(live.exits[g, :own, STATUS] == OK))
+        if flying < own and 2 * flying <= m and (flying == 0 or 2 * step <= total):
+            live.progress[g, STATUS] = SET_ASIDE
 
 
 def available_cores() -> int:
