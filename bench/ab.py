@@ -8,9 +8,10 @@ Usage::
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
 cores, metrics only), each optionally with ``@CONTROLLER`` (``paper-s1@pcfsmc``; default
-the preset's), or ``diverging:RUNS:SECONDS:EVERY`` (that many paper-s2 runs, one in every
-EVERY started 500 m away, so that it flies away at the first step; the loop's wall time,
-metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
+the preset's), or ``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all
+cores, one in every EVERY diverging: started 500 m away, so that it flies away at the first
+step, or with AT, a fraction of the flight, given a NaN wind sample there; the loop's wall
+time, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
 processes with a compile cache of its own (empty at the start), the trees in turn for
 ``--rounds`` rounds; each case keeps the best loop wall time over the repeats and rounds. The
 parent prints, per case, both times, their ratio and the largest position difference of the
@@ -52,10 +53,15 @@ for case in sys.argv[2:]:
         from quadswarm.config import build_setup, load_scenario
         from quadswarm.simulator import simulate_batch
         runs, seconds, every = int(rest[0]), float(rest[1]), int(rest[2])
+        at = float(rest[3]) if len(rest) > 3 else 0.0
         sc = load_scenario("paper-s2").with_changes(duration_s=seconds)
         setups = [build_setup(sc.with_changes(seed=s)) for s in range(runs)]
         for s in setups[::every]:
-            s.x0[0, 0] += 500.0
+            if at > 0:
+                series = s.inputs.disturbances.wind.series
+                series[int(at * (series.shape[0] - 1))] = np.nan
+            else:
+                s.x0[0, 0] += 500.0
         for _ in range(max(1, repeats // 3)):
             res = simulate_batch(setups)
             best = min(best, res[0].wall_time_s * runs)
