@@ -164,14 +164,15 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
               r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
-    # the powers of ABRINFTSMC and the PCFSMC, the gusts' sines, the leader's path and the
-    # check's cosines are elementary functions, not libm calls (the loop keeps libm's cos for
-    # the Box-Muller draws of sensor noise, quadswarm.rng; eq 33 keeps libm's trigonometry:
-    # it compiled 11 s longer with ours); the regex does find libm calls (eq 33's atan2)
+    # the powers of ABRINFTSMC and the PCFSMC, eq 33's asin and atan2, the gusts' sines, the
+    # leader's path and the check's cosines are elementary functions, not libm calls (the
+    # loop keeps libm's cos for the Box-Muller draws of sensor noise, quadswarm.rng); the
+    # regex does find libm calls (that cos)
     libm = got["libm"]
-    assert any("atan2" in names for names in libm.values()), libm
+    assert any("cos" in names for names in libm.values()), libm
     if not _jit.LIBM:
-        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow"}),
+        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow", "asin", "atan2"}),
+                                (r"15attitude_angles", {"asin", "atan2", "atan"}),
                                 (r"6pcfsmc", {"pow"}),  # its step and its helpers
                                 (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),

@@ -66,7 +66,7 @@ from .common import (
     formation_pass,
     neighbour_accelerations,
     record_entries,
-    thrust_command,
+    thrust_commands,
     torque_command,
 )
 
@@ -167,11 +167,11 @@ TERMS = 12
 """Powers per agent and loop: sig^λ of e2, σ, s per axis (columns 0-2, 3-5, 6-8) and
 |s|^(λ+1) (9-11)."""
 WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3), ("e2", 3), ("sigma", 3),
-        ("outer_power", 3), ("inner", (5, 3)), ("limited", float), ("terms", (3, TERMS)))
+        ("outer_power", 3), ("inner", (5, 3)), ("terms", (3, TERMS)))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
 then the two outer surface integrands α e + β sig(e) (eq 26), s, e2, σ and |s|^(λ+1) of the
-outer loop, the inner loop's η̈_d, ė1η, e2η, σ_η and s_η (rows), whether the thrust was
-limited (1.0) and the gathered powers of one loop (:func:`~quadswarm.smc.sig_term`)."""
+outer loop, the inner loop's η̈_d, ė1η, e2η, σ_η and s_η (rows) and the gathered powers of
+one loop (:func:`~quadswarm.smc.sig_term`)."""
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
@@ -249,10 +249,10 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             wi.own[a] = ((wi.lead_acc[a] - kxi * wi.de1[a]) / d
                          - r1 - r2 + reaching_law_from(wi.s[a], c.k1[a], c.k2[a], sig[6 + a]))
     neighbour_accelerations(network, p, cs, work)
-    # inner loop (eqs 34-38): the attitude errors of every agent, then their powers
+    # inner loop (eqs 34-38): every agent's eq 33 command, its attitude errors, their powers
+    thrust_commands(nominal, p, p.atan2, cs, work, cmd)
     for i in range(n):
         c, wi = cs[i], work[i]
-        wi.limited = 1.0 if thrust_command(i, nominal, p, p.atan2, cs, cmd) else 0.0
         for a in range(3):
             if p.filtered:
                 ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)

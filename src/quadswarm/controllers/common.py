@@ -34,6 +34,7 @@ import scipy.sparse.linalg
 from pydantic import Field
 
 from .._jit import jit_borrowing, jit_inline
+from ..elementary import asin, atan2
 from ..errors import ScenarioWarning
 from ..vehicle import ATT, POS, RATE, VEL
 from .base import ControllerOptions
@@ -99,25 +100,29 @@ class CommonOptions(ControllerOptions):
 
 COMMON_PARAMS = (
     ("filter", (2, 3)), ("omega_n", float), ("zeta", float), ("accel_mode", int),
-    ("vfloor", float), ("tilt_guard", bool), ("tilt_max", float), ("thrust_max", float),
-    ("torque_max", 3), ("psi_d", float), ("sweeps", int), ("tol", float),
-    ("reference", int), ("estimate_gain", float),
+    ("vfloor", float), ("tilt_guard", bool), ("tilt_max", float), ("tan_tilt_max", float),
+    ("thrust_max", float), ("torque_max", 3), ("psi_d", float), ("sin_psi_d", float),
+    ("cos_psi_d", float), ("sweeps", int), ("tol", float), ("reference", int),
+    ("estimate_gain", float),
 )
 """First params fields of every formation controller (values from :func:`common_values`):
 command filter [Φ | Γ], ω_n [rad/s], ζ, ν̇_j source, eq 33 floor on f_z + g [m/s²] (−inf:
-none), tilt guard and its limit [rad], thrust cap [N] and torque caps [N m] (+inf: none),
-ψ_d [rad], Gauss-Seidel sweeps and tolerance, formation reference and leader-estimate gain."""
+none), tilt guard, its limit [rad] and the limit's tangent, thrust cap [N] and torque caps
+[N m] (+inf: none), ψ_d [rad] with its sine and cosine (constants of a run, taken once when it
+is built, not at every control instant), Gauss-Seidel sweeps and tolerance, formation
+reference and leader-estimate gain."""
 COMMON_STATE = (("filter_pos", 3), ("filter_vel", 3), ("f", 3), ("leader_est", (3, 3)),
                 ("leader_est_valid", float))
 """First state fields: the η_d command filter (position, rate), the last commanded f, and the
 agent's leader estimate predicted to the next control instant (rows ξ̂_0, ν̂_0, ν̇̂_0; valid
 1.0 once it has one)."""
 COMMON_WORK = (("own", 3), ("deg", float), ("e1", 3), ("de1", 3), ("nu_ref", 3),
-               ("lead_acc", 3), ("leader_ref", (3, 3)))
+               ("lead_acc", 3), ("leader_ref", (3, 3)), ("limited", float))
 """First work fields: the agent's own part of f, and what :func:`formation_pass` fills: d_i,
 e1, ė1, the velocity reference Σ_j a_ij ν_j + b_i ν_0, the leader-acceleration term b_i ν̇_0
 of eq 32 (both with the estimate in place of the leader and d_i = 1 under
-``leader-estimate``), and the leader state the agent uses at this instant."""
+``leader-estimate``), the leader state the agent uses at this instant, and whether
+:func:`thrust_commands` limited its eq 33 command (1.0) or not (0.0)."""
 
 XYZ, ANGLES = ("x", "y", "z"), ("phi", "theta", "psi")
 """Suffixes of per-axis and per-angle entries."""
@@ -138,6 +143,7 @@ leader estimate ξ̂_0 as predicted for the recorded instant (zero under ``conse
 def common_values(options: CommonOptions, period_s: float) -> dict[str, object]:
     """The values of :data:`COMMON_PARAMS` from a controller's options."""
     o = options
+    tilt = 0.0 if o.tilt_max_deg is None else math.radians(o.tilt_max_deg)
     return dict(
         filter=command_filter_matrices(o.attitude_filter_omega_rad_s, o.attitude_filter_zeta,
                                        period_s),
@@ -145,11 +151,13 @@ def common_values(options: CommonOptions, period_s: float) -> dict[str, object]:
         # tracking the leader estimate involves no neighbour terms: nothing to add to f
         accel_mode=ACCEL_SOURCES[o.neighbour_acceleration] if uses_consensus(o) else ACCEL_ZERO,
         vfloor=-math.inf if o.vertical_accel_floor_mps2 is None else o.vertical_accel_floor_mps2,
-        tilt_guard=o.tilt_max_deg is not None,
-        tilt_max=0.0 if o.tilt_max_deg is None else math.radians(o.tilt_max_deg),
+        tilt_guard=o.tilt_max_deg is not None, tilt_max=tilt,
+        tan_tilt_max=math.tan(tilt),
         thrust_max=math.inf if o.thrust_max_N is None else o.thrust_max_N,
         torque_max=math.inf if o.torque_max_Nm is None else o.torque_max_Nm,
-        psi_d=o.yaw_reference_rad, sweeps=o.solve_max_sweeps, tol=o.solve_tolerance,
+        psi_d=o.yaw_reference_rad, sin_psi_d=math.sin(o.yaw_reference_rad),
+        cos_psi_d=math.cos(o.yaw_reference_rad), sweeps=o.solve_max_sweeps,
+        tol=o.solve_tolerance,
         reference=REFERENCES[o.formation_reference], estimate_gain=o.leader_estimate_gain,
     )
 
@@ -540,20 +548,25 @@ TILT_GUARD_MIN_VERTICAL = 0.1
 
 
 @jit_inline
-def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, tilt_max,
-                        att_out):
-    """Total thrust and desired roll/pitch from the commanded acceleration f (eq 33).
+def thrust_and_attitude_arguments(f, m, g, use_atan2, vertical_floor, tilt_guard, tan_tilt_max,
+                                  sin_psi_d, cos_psi_d, att_out):
+    """Eq 33 up to its inverse trigonometric functions: the total thrust, and the arguments of
+    the desired roll and pitch.
 
     u_z = m √(f_x² + f_y² + (f_z + g)²), φ_d = asin[m (f_x sψ_d − f_y cψ_d) / u_z],
-    θ_d = atan[(f_x cψ_d + f_y sψ_d) / (f_z + g)].
+    θ_d = atan[(f_x cψ_d + f_y sψ_d) / (f_z + g)]; ``att_out`` gets (the argument of asin,
+    clamped to [−1, 1]; y and x of θ_d = atan2(y, x)), which :func:`attitude_angles_at` turns
+    into (φ_d, θ_d, ψ_d). ``sin_psi_d``, ``cos_psi_d``: sin ψ_d and cos ψ_d (``math.sin``,
+    ``math.cos``, taken once per run).
 
     Guards (paper-notes §3): ``vertical_floor`` is a lower bound on f_z + g [m/s²] (−inf:
     none); with ``tilt_guard`` the horizontal part of f is scaled down so that the thrust
-    direction stays within ``tilt_max`` [rad] (f_z + g is then kept ≥
-    ``TILT_GUARD_MIN_VERTICAL`` even without a floor). ``use_atan2`` replaces the literal
-    ``atan`` (whose branch flips when f_z + g < 0) by ``atan2``. Returns (u_z [N], limited):
+    direction stays within the tilt limit whose tangent is ``tan_tilt_max`` (f_z + g is then
+    kept ≥ ``TILT_GUARD_MIN_VERTICAL`` even without a floor). ``use_atan2`` replaces the
+    literal ``atan`` (whose branch flips when f_z + g < 0) by ``atan2``: the literal form
+    gives y = (f_x cψ_d + f_y sψ_d) / (f_z + g), x = 1. Returns (u_z [N], limited):
     ``limited`` is true when a guard changed f, and then ``f`` (in place) holds the guarded
-    command; ``att_out`` gets (φ_d, θ_d, ψ_d).
+    command.
     """
     fx, fy, fzg = f[0], f[1], f[2] + g
     limited = False
@@ -565,7 +578,7 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, t
             fzg = TILT_GUARD_MIN_VERTICAL
             limited = True
         h = math.sqrt(fx * fx + fy * fy)
-        hmax = fzg * math.tan(tilt_max)
+        hmax = fzg * tan_tilt_max
         if h > hmax:
             fx *= hmax / h
             fy *= hmax / h
@@ -573,14 +586,44 @@ def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, t
     if limited:  # f holds what is commanded: the value neighbours read as ν̇_j
         f[0], f[1], f[2] = fx, fy, fzg - g
     uz = m * math.sqrt(fx * fx + fy * fy + fzg * fzg)
-    sp, cp = math.sin(psi_d), math.cos(psi_d)
+    sp, cp = sin_psi_d, cos_psi_d
     arg = m * (fx * sp - fy * cp) / uz if uz > 0.0 else 0.0
-    att_out[0] = math.asin(max(-1.0, min(1.0, arg)))
-    if use_atan2:
-        att_out[1] = math.atan2(fx * cp + fy * sp, fzg)
-    else:
-        att_out[1] = math.atan((fx * cp + fy * sp) / fzg)
-    att_out[2] = psi_d
+    att_out[0] = max(-1.0, min(1.0, arg))
+    y = fx * cp + fy * sp
+    att_out[1] = y if use_atan2 else y / fzg
+    att_out[2] = fzg if use_atan2 else 1.0
+    return uz, limited
+
+
+@jit_inline
+def attitude_angles_at(att, k, psi_d):
+    """The eq 33 angles from the arguments of :func:`thrust_and_attitude_arguments` in
+    ``att[k : k + 3]``, in place: φ_d = asin, θ_d = atan2 (the literal atan as atan2(·, 1)),
+    ψ_d [rad] (:mod:`quadswarm.elementary`, vectorizable)."""
+    phi = asin(att[k])
+    theta = atan2(att[k + 1], att[k + 2])
+    att[k], att[k + 1], att[k + 2] = phi, theta, psi_d
+
+
+@jit_borrowing
+def attitude_angles(att, psi_d):
+    """:func:`attitude_angles_at` for every agent's row of ``att`` (N, 3), in one loop over
+    the agents that LLVM vectorizes (a call, so that the elementary functions are compiled
+    once)."""
+    flat = att.reshape(att.size)
+    for i in range(att.shape[0]):
+        attitude_angles_at(flat, 3 * i, psi_d)
+
+
+@jit_inline
+def thrust_and_attitude(f, m, g, psi_d, use_atan2, vertical_floor, tilt_guard, tan_tilt_max,
+                        att_out, sin_psi_d, cos_psi_d):
+    """Total thrust and desired attitude from the commanded acceleration f (eq 33):
+    :func:`thrust_and_attitude_arguments`, then the angles into ``att_out`` (φ_d, θ_d, ψ_d).
+    Returns (u_z [N], limited)."""
+    uz, limited = thrust_and_attitude_arguments(f, m, g, use_atan2, vertical_floor, tilt_guard,
+                                                tan_tilt_max, sin_psi_d, cos_psi_d, att_out)
+    attitude_angles_at(att_out, 0, psi_d)
     return uz, limited
 
 
@@ -601,19 +644,41 @@ def cap_thrust(uz, f, g, thrust_max, m):
 
 
 @jit_inline
-def thrust_command(i, nominal, p, use_atan2, cs, cmd):
-    """Eq 33 for agent ``i`` from its commanded acceleration ``cs[i].f`` with the guards and
-    thrust cap of ``p``: ``cmd.u[i, 0]`` = u_z, ``cmd.att[i]`` = η_d, ``cs[i].f`` limited in
-    place and broadcast as ``cmd.accel[i]``. Returns whether the command was limited
-    (vertical floor, tilt guard or thrust cap active)."""
+def thrust_command_arguments(i, nominal, p, use_atan2, cs, cmd):
+    """Eq 33 for agent ``i`` up to its inverse trigonometric functions, from its commanded
+    acceleration ``cs[i].f`` with the guards and thrust cap of ``p``: ``cmd.u[i, 0]`` = u_z,
+    ``cmd.att[i]`` the angles' arguments (:func:`thrust_and_attitude_arguments`), ``cs[i].f``
+    limited in place and broadcast as ``cmd.accel[i]``. Returns whether the command was
+    limited (vertical floor, tilt guard or thrust cap active)."""
     f = cs[i].f
     m, g = nominal[i].mass_kg, nominal[i].gravity_mps2
-    uz, limited = thrust_and_attitude(f, m, g, p.psi_d, use_atan2, p.vfloor, p.tilt_guard,
-                                      p.tilt_max, cmd.att[i])
+    uz, limited = thrust_and_attitude_arguments(f, m, g, use_atan2, p.vfloor, p.tilt_guard,
+                                                p.tan_tilt_max, p.sin_psi_d, p.cos_psi_d,
+                                                cmd.att[i])
     cmd.u[i, 0], capped = cap_thrust(uz, f, g, p.thrust_max, m)
     for a in range(3):
         cmd.accel[i, a] = f[a]
     return limited or capped
+
+
+@jit_inline
+def thrust_command(i, nominal, p, use_atan2, cs, cmd):
+    """Eq 33 for agent ``i`` alone: :func:`thrust_command_arguments`, then its angles
+    ``cmd.att[i]`` = η_d. Returns whether the command was limited."""
+    limited = thrust_command_arguments(i, nominal, p, use_atan2, cs, cmd)
+    attitude_angles_at(cmd.att[i], 0, p.psi_d)
+    return limited
+
+
+@jit_inline
+def thrust_commands(nominal, p, use_atan2, cs, work, cmd):
+    """:func:`thrust_command` for every agent, the angles of all of them in one vectorized
+    loop (:func:`attitude_angles`); ``work[i].limited`` = 1.0 where agent i's command was
+    limited, else 0.0 (the same values, bit for bit, as agent by agent)."""
+    for i in range(cmd.att.shape[0]):
+        work[i].limited = 1.0 if thrust_command_arguments(i, nominal, p, use_atan2, cs,
+                                                          cmd) else 0.0
+    attitude_angles(cmd.att, p.psi_d)
 
 
 @jit_borrowing

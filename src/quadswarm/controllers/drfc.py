@@ -54,7 +54,7 @@ from .common import (
     formation_pass,
     neighbour_accelerations,
     record_entries,
-    thrust_command,
+    thrust_commands,
     torque_command,
 )
 
@@ -110,8 +110,8 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             wi.own[a] = (wi.lead_acc[a] - c * de1 - p.k[a] * s
                          - p.K[a] * saturation(s, p.phi[a])) / d
     neighbour_accelerations(network, p, cs, work)
+    thrust_commands(nominal, p, True, cs, work, cmd)
     for i in range(x.shape[0]):
-        thrust_command(i, nominal, p, True, cs, cmd)
         for a in range(3):
             ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
             e1e, e2e = x[i, ATT + a] - ref, x[i, RATE + a] - dref

@@ -66,7 +66,7 @@ from .common import (
     formation_pass,
     neighbour_accelerations,
     record_entries,
-    thrust_command,
+    thrust_commands,
     torque_command,
 )
 
@@ -272,9 +272,9 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             wi.own[a] = (wi.lead_acc[a] - wi.slope[a] * wi.de1[a] + rate) / wi.deg
     neighbour_accelerations(network, p, cs, work)
     # inner loop: every agent's eq 33 command and attitude errors, then as the outer loop
+    thrust_commands(nominal, p, True, cs, work, cmd)
     for i in range(n):
         wi = work[i]
-        thrust_command(i, nominal, p, True, cs, cmd)
         for a in range(3):
             ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
             e1e = x[i, ATT + a] - ref

@@ -48,7 +48,7 @@ from .common import (
     formation_pass,
     neighbour_accelerations,
     record_entries,
-    thrust_command,
+    thrust_commands,
     torque_command,
 )
 
@@ -130,9 +130,10 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             wi.own[a] = (wi.lead_acc[a] / d + p.kp_vel[a] * ev
                          + p.ki_vel[a] * c.i_vel[a] + p.kd_vel[a] * c.dev[a])
     neighbour_accelerations(network, p, cs, work)
+    thrust_commands(nominal, p, True, cs, work, cmd)
     for i in range(x.shape[0]):
         c, wi = cs[i], work[i]
-        if not thrust_command(i, nominal, p, True, cs, cmd):
+        if wi.limited == 0.0:
             for a in range(3):  # conditional integration (anti-windup)
                 c.i_vel[a] = integrate_clamped(c.i_vel[a], wi.ev[a], period, p.ki_vel[a],
                                                p.ilim[a])
