@@ -79,4 +79,5 @@ def test_the_key_is_drawn_last(seeded):
     faulty = build_setup(seeded)
     np.testing.assert_array_equal(plain.inputs.disturbances.wind.series,
                                   faulty.inputs.disturbances.wind.series)
-    assert faulty.inputs.delivery.key == faulty.inputs.sensors.key != 0
+    assert faulty.inputs.delivery.key != 0
+    assert np.all(faulty.inputs.sensors.key == faulty.inputs.delivery.key)  # every agent's

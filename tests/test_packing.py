@@ -43,6 +43,21 @@ def test_packed_runs_give_each_runs_own_result(name):
     _assert_same(packed, alone)
 
 
+@pytest.mark.parametrize(("name", "seconds", "variable"), [
+    ("paper-s2-noise", 3.0, "measured_position"),  # each run its own noise (its key)
+    ("paper-s2-rotor-fault", 40.5, "rotor_effectiveness")])  # past the fault's onset at 40 s
+def test_packed_runs_with_sensor_noise_or_rotor_faults_give_each_runs_own_result(
+        name, seconds, variable):
+    setups = _setups(name, [3, 4, 5], duration_s=seconds)
+    packed = simulate_batch(setups, pack=3, threads=1)
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
+    values = [r.dataset[variable].values for r in packed]
+    if variable == "measured_position":  # not one noise three times
+        assert not np.array_equal(values[0], values[1])
+    else:  # the fault acts: rotor 1 of follower 1 at 70 %
+        assert values[0][-1, 0, 0] == pytest.approx(0.7) and values[0][0, 0, 0] == 1.0
+
+
 def test_the_winds_of_a_pack_are_its_streams_in_run_order():
     a, b = _setups("paper-s2", [1, 2])
     same = packing.pack_inputs([a.inputs, a.inputs]).disturbances.wind
@@ -145,9 +160,12 @@ def test_only_what_may_be_packed_is():
     solve = _setups("paper-s2", [1, 2], controller_options={"abrinftsmc": {
         "formation_reference": "consensus", "neighbour_acceleration": "solve"}})
     assert packing.runs_per_pack(solve, threads=1) == 1
-    # an imperfection numbered by agent: sensor noise
-    noisy = _setups("paper-s2-noise", [1, 2])
-    assert packing.runs_per_pack(noisy, threads=1) == 1
+    # an imperfection numbered by edge: the network's delivery (packet loss)
+    lossy = _setups("paper-s2-packet-loss", [1, 2])
+    assert packing.runs_per_pack(lossy, threads=1) == 1
+    # sensor noise and rotor faults may be packed
+    assert packing.runs_per_pack(_setups("paper-s2-noise", [1, 2]), threads=1) == 2
+    assert packing.runs_per_pack(_setups("paper-s2-rotor-fault", [1, 2]), threads=1) == 2
     # 24 agents or more fill a pack alone
     grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})
     assert packing.runs_per_pack(grid, threads=1) == 1

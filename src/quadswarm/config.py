@@ -48,7 +48,7 @@ from .faults import AgentLosses, RotorFaults, no_agent_losses, no_rotor_faults
 from .ground import Ground, no_ground
 from .lanes import LAYOUTS
 from .resources import check_resources
-from .sensors import Sensors, perfect_sensors
+from .sensors import Sensors, noisy_sensors, perfect_sensors
 from .simulator import ControllerData, Inputs, Leader, Plant, Safety, SimulationSetup, Timing
 from .vehicle import QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
@@ -755,7 +755,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
                     float(s.flyaway_m))
     disturbances = Disturbances(gusts, _discrete_gusts(sc.disturbances.discrete_gusts), wind)
     inputs = Inputs(timing, plant, ctrl, network, Leader(leader.base, leader.terms),
-                    disturbances, safety, delivery, _sensors(sc.sensors, key),
+                    disturbances, safety, delivery, _sensors(sc.sensors, key, n),
                     _agent_losses(sc.faults, n, period))
     return SimulationSetup(
         name=sc.name, controller=spec, controller_options=options, formation=formation,
@@ -1002,14 +1002,14 @@ def _delivery(sc: Scenario, formation: graph_mod.Formation,
         on=nc.imperfect)
 
 
-def _sensors(sc: SensorsConfig | None, key: int) -> Sensors:
+def _sensors(sc: SensorsConfig | None, key: int, n: int) -> Sensors:
     if sc is None:
-        return perfect_sensors()
+        return perfect_sensors(n)
     sigma, bias = np.zeros(12), np.zeros(12)
     for k, channel in enumerate((sc.position, sc.velocity, sc.attitude, sc.rate)):
         sigma[3 * k : 3 * k + 3] = channel.sigma
         bias[3 * k : 3 * k + 3] = channel.bias
-    return Sensors(True, np.uint64(key), sigma, bias)
+    return noisy_sensors(True, key, sigma, bias, n)
 
 
 def _rotor_faults(fc: FaultsConfig, n: int) -> RotorFaults:

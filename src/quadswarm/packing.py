@@ -13,11 +13,11 @@ bit (``tests/test_packing.py``).
 
 Only what may be packed is: runs whose controller is :attr:`distributed
 <quadswarm.controllers.base.Controller.distributed>` with its options (no quantity over all
-agents), with every imperfection off (sensor noise, the network's delivery, agent losses,
-rotor faults, the ground: their random draws and bookkeeping are numbered by agent and edge),
-and equal, bit for bit, in everything that is not per agent, per edge or per wind stream (the
-timing, the controller's params, the leader, the gusts, the safety limits, …). Where one
-condition fails the batch flies its runs one by one, as before.
+agents), with the network's delivery, agent losses and the ground off (:data:`OFF`; sensor
+noise and rotor faults may be on), and equal, bit for bit, in everything that is not per
+agent, per edge or per wind stream (the timing, the controller's params, the leader, the
+gusts, the safety limits, …). Where one condition fails the batch flies its runs one by one,
+as before.
 
 A run that diverges leaves its pack at that step: its exit is kept (the pack's
 ``LiveState.exits``), its agents are no longer checked, and the other runs fly on; each
@@ -71,6 +71,8 @@ INPUT_AXES: dict[str, tuple[str, int]] = {
     "delivery.phase_weight": (EDGES, 1),
     "delivery.phase_pinning": (AGENTS, 1),
     "losses": (AGENTS, 0),
+    "sensors.key": (AGENTS, 0),
+    "sensors.agent": (AGENTS, 0),
 }
 """The per-agent and per-edge fields of :class:`~quadswarm.simulator.Inputs` (a path names
 every array below it); ``network.ptr``, ``network.idx`` and ``disturbances.wind`` are packed
@@ -84,8 +86,12 @@ RECORD_AXES: dict[str, tuple[str, int]] = {
     "controller_offsets": ("", 0), "": (AGENTS, 1)}
 """:class:`~quadswarm.simulator.Records`: (n_rec, N, …) per agent, but the edges' records,
 the leader's and the recorded offsets (the same for every run of a pack)."""
-OFF = ("delivery.on", "sensors.on", "losses.on", "plant.rotor_faults.on", "plant.ground.on")
-"""The imperfections that must be off for a pack."""
+OFF = ("delivery.on", "losses.on", "plant.ground.on")
+"""The imperfections that must be off for a pack: the network's delivery draws and keeps its
+state by edge and the lost agents change the graph (both numbered within the run); the ground
+reports one crash per step, so two runs crashing in one step would not each get their own
+exit. Sensor noise (each agent carries its run's key and its index in the run) and rotor
+faults (per agent, drawn when the run is built) may be packed."""
 
 
 class Unpackable(ValueError):
@@ -97,7 +103,7 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
     make about :data:`PACKED_AGENTS` agents, no more than keep every thread busy, and spread
     evenly over the packs that takes (9 runs in packs of at most 8: two packs of 5, one filled
     up with a copy); 1 where the runs' controller is not distributed with its options or an
-    imperfection is on."""
+    imperfection of :data:`OFF` is on."""
     if pack is not None and (isinstance(pack, bool) or not isinstance(pack, int) or pack < 1):
         raise ValueError(f"pack must be a whole number of runs >= 1, got {pack!r}")
     b = len(setups)
