@@ -128,6 +128,21 @@ def test_runs_diverging_at_the_same_step_of_a_pack_each_get_their_own_exit():
     _assert_same(packed, alone)
 
 
+def test_runs_crashing_on_the_ground_in_one_step_of_a_pack_each_get_their_own_exit():
+    # takeoff-6 on its ground: runs 1 and 2 touch down at 20 m/s in one step, 0 and 3 take off
+    setups = _setups("takeoff-6", range(4), duration_s=0.5)
+
+    def falling(row):
+        row[POS + 2], row[VEL + 2] = 0.05, -20.0
+
+    for j, agent in ((1, 4), (2, 0)):
+        _diverging(setups, j, agent, falling)
+    packed = simulate_batch(setups, pack=4, threads=1)
+    assert [r.status for r in packed] == ["ok", "diverged", "diverged", "ok"]
+    assert packed[1].steps == packed[2].steps and "ground impact" in packed[2].message
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
+
+
 def test_a_pack_whose_runs_all_diverge_stops():
     setups = _setups("paper-s1", range(2), duration_s=1.0)
     for j in range(2):
@@ -163,9 +178,9 @@ def test_only_what_may_be_packed_is():
     # an imperfection numbered by edge: the network's delivery (packet loss)
     lossy = _setups("paper-s2-packet-loss", [1, 2])
     assert packing.runs_per_pack(lossy, threads=1) == 1
-    # sensor noise and rotor faults may be packed
-    assert packing.runs_per_pack(_setups("paper-s2-noise", [1, 2]), threads=1) == 2
-    assert packing.runs_per_pack(_setups("paper-s2-rotor-fault", [1, 2]), threads=1) == 2
+    # sensor noise, rotor faults and the ground may be packed
+    for name in ("paper-s2-noise", "paper-s2-rotor-fault", "takeoff-6"):
+        assert packing.runs_per_pack(_setups(name, [1, 2], duration_s=0.1), threads=1) == 2
     # 24 agents or more fill a pack alone
     grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})
     assert packing.runs_per_pack(grid, threads=1) == 1

@@ -26,7 +26,7 @@ from typing import NamedTuple
 from ._jit import jit_borrowing
 from .vehicle import ATT, POS, RATE, VEL
 
-__all__ = ["Ground", "ground_contact", "no_ground"]
+__all__ = ["Ground", "crashed", "ground_contact", "no_ground"]
 
 
 class Ground(NamedTuple):
@@ -83,3 +83,15 @@ def ground_contact(x, before, ground, contact, impact, lost):
             x[i, RATE + a] = 0.0
         contact[i] = 1
     return crash
+
+
+@jit_borrowing
+def crashed(ground, impact, lost):
+    """The first agent (not lost) whose largest touchdown speed ``impact`` (N,) is a crash, or
+    −1: after :func:`ground_contact`, an agent of a run still flying can have crashed only in
+    that step (a crash ends its run), so in a pack of runs (:mod:`quadswarm.packing`) this
+    finds the other runs' crashes of the step once the first one's run has left."""
+    for i in range(impact.shape[0]):
+        if lost[i] == 0 and impact[i] > ground.crash_speed_mps:
+            return i
+    return -1

@@ -78,7 +78,7 @@ from .faults import (
     mark_lost,
 )
 from .graph import Delivery, Formation, Links, broadcast, links_state
-from .ground import Ground, ground_contact
+from .ground import Ground, crashed, ground_contact
 from .lanes import (
     Lanes,
     Rows,
@@ -661,6 +661,15 @@ def run_loop(tag, inputs, live, records, b, stop):
             s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
 
 
+@jit_inline
+def exit_status(crash, x, leader_pos, safety, lost, trig):
+    """(status, agent) after a step: a crash on the ground (``crash`` ≥ 0, the agent) first,
+    else :func:`check_state`."""
+    if crash >= 0:
+        return DIVERGED_IMPACT, crash
+    return check_state(x, leader_pos, safety, lost, trig)
+
+
 @jit_borrowing
 def retire(prog, exits, lost, step, status, agent):
     """Agent ``agent`` ended its run at ``step`` with ``status``: the run's exit into
@@ -764,14 +773,12 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
             crash = ground_contact(x, before, plant.ground, s.contact, s.impact, s.lost)
         step += 1
         leader_at(lead, step - first, leader)
-        if crash >= 0:
-            status, agent = DIVERGED_IMPACT, crash
-        else:
-            status, agent = check_state(x, leader[0], safety, s.lost, tilt)
+        status, agent = exit_status(crash, x, leader[0], safety, s.lost, tilt)
         while status != OK:  # in a pack, the others are checked again without that run
             if retire(prog, s.exits, s.lost, step, status, agent):
                 return
-            status, agent = check_state(x, leader[0], safety, s.lost, tilt)
+            crash = crashed(plant.ground, s.impact, s.lost) if plant.ground.on else -1
+            status, agent = exit_status(crash, x, leader[0], safety, s.lost, tilt)
     prog[STEP] = step
 
 
