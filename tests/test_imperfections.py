@@ -79,5 +79,6 @@ def test_the_key_is_drawn_last(seeded):
     faulty = build_setup(seeded)
     np.testing.assert_array_equal(plain.inputs.disturbances.wind.series,
                                   faulty.inputs.disturbances.wind.series)
-    assert faulty.inputs.delivery.key != 0
-    assert np.all(faulty.inputs.sensors.key == faulty.inputs.delivery.key)  # every agent's
+    key = faulty.inputs.delivery.key[0]
+    assert key != 0 and np.all(faulty.inputs.delivery.key == key)  # every edge's
+    assert np.all(faulty.inputs.sensors.key == key)  # every agent's

@@ -45,17 +45,23 @@ def test_packed_runs_give_each_runs_own_result(name):
 
 @pytest.mark.parametrize(("name", "seconds", "variable"), [
     ("paper-s2-noise", 3.0, "measured_position"),  # each run its own noise (its key)
+    ("paper-s2-packet-loss", 3.0, "packet_age"),  # and its own losses
+    ("paper-s2-delay", 3.0, "packet_age"),
+    ("paper-s2-switching", 12.0, "edge_weight_active"),  # past a switch of the graph
     ("paper-s2-rotor-fault", 40.5, "rotor_effectiveness")])  # past the fault's onset at 40 s
-def test_packed_runs_with_sensor_noise_or_rotor_faults_give_each_runs_own_result(
-        name, seconds, variable):
+def test_packed_runs_with_imperfections_give_each_runs_own_result(name, seconds, variable):
     setups = _setups(name, [3, 4, 5], duration_s=seconds)
     packed = simulate_batch(setups, pack=3, threads=1)
     _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
     values = [r.dataset[variable].values for r in packed]
-    if variable == "measured_position":  # not one noise three times
-        assert not np.array_equal(values[0], values[1])
-    else:  # the fault acts: rotor 1 of follower 1 at 70 %
+    if name == "paper-s2-rotor-fault":  # the fault acts: rotor 1 of follower 1 at 70 %
         assert values[0][-1, 0, 0] == pytest.approx(0.7) and values[0][0, 0, 0] == 1.0
+    elif name == "paper-s2-delay":  # the packets arrive late
+        assert values[0].max() > 0
+    elif name == "paper-s2-switching":  # the graph switches
+        assert len(np.unique(values[0])) > 1
+    else:  # the draws act, and differently in each run (their keys)
+        assert len(np.unique(values[0])) > 1 and not np.array_equal(values[0], values[1])
 
 
 def test_the_winds_of_a_pack_are_its_streams_in_run_order():
@@ -175,11 +181,12 @@ def test_only_what_may_be_packed_is():
     solve = _setups("paper-s2", [1, 2], controller_options={"abrinftsmc": {
         "formation_reference": "consensus", "neighbour_acceleration": "solve"}})
     assert packing.runs_per_pack(solve, threads=1) == 1
-    # an imperfection numbered by edge: the network's delivery (packet loss)
-    lossy = _setups("paper-s2-packet-loss", [1, 2])
+    # agent losses share their flags with the runs that left a pack
+    lossy = _setups("paper-s2-agent-loss", [1, 2])
     assert packing.runs_per_pack(lossy, threads=1) == 1
-    # sensor noise, rotor faults and the ground may be packed
-    for name in ("paper-s2-noise", "paper-s2-rotor-fault", "takeoff-6"):
+    # sensor noise, the network's delivery, rotor faults and the ground may be packed
+    for name in ("paper-s2-noise", "paper-s2-packet-loss", "paper-s2-delay",
+                 "paper-s2-switching", "paper-s2-rotor-fault", "takeoff-6"):
         assert packing.runs_per_pack(_setups(name, [1, 2], duration_s=0.1), threads=1) == 2
     # 24 agents or more fill a pack alone
     grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})

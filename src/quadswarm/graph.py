@@ -108,13 +108,17 @@ class Delivery(NamedTuple):
 
     Control instants are counted c = 0, 1, 2, … (t = c × control period); probabilities are
     per control instant and directed edge, drawn from the counter-based generator
-    (:mod:`quadswarm.rng`) with the run's ``key``.
+    (:mod:`quadswarm.rng`) with the run's key and the edge's index in the run, which every
+    edge carries (so that a run flown side by side with others, :mod:`quadswarm.packing`,
+    draws what it draws alone).
     """
 
     on: bool
     """Any imperfection (loss, delay, schedule, drop-outs, lost agents) is modelled."""
-    key: np.uint64
-    """The run's key of the counter-based generator."""
+    key: np.ndarray
+    """(E,) uint64: each edge's run's key of the counter-based generator (one value in a run)."""
+    edge: np.ndarray
+    """(E,) int: each edge's index in its run (0 … E − 1 in a run alone)."""
     loss: int
     """:data:`LOSS_NONE`, :data:`LOSS_BERNOULLI` or :data:`LOSS_GILBERT`."""
     loss_p: float
@@ -173,8 +177,10 @@ class Links(NamedTuple):
 
 def perfect_delivery(weights: np.ndarray, pinning: np.ndarray) -> Delivery:
     """The perfect network (``on`` False) of a graph with edge weights ``weights`` (E,)."""
-    return Delivery(False, np.uint64(0), LOSS_NONE, 0.0, 0.0, 0.0, 0, 0, False,
-                    np.zeros(1, np.int64), 0, np.asarray(weights, float)[None].copy(),
+    e = len(weights)
+    return Delivery(False, np.zeros(e, np.uint64), np.arange(e, dtype=np.int64), LOSS_NONE, 0.0,
+                    0.0, 0.0, 0, 0, False, np.zeros(1, np.int64), 0,
+                    np.asarray(weights, float)[None].copy(),
                     np.asarray(pinning, float)[None].copy(), 0.0, 0.0)
 
 
@@ -250,9 +256,9 @@ def packet_lost(delivery, links, c, k):
     """Whether the packet sent over edge ``k`` at instant ``c`` is lost (Bernoulli: with
     probability p; Gilbert-Elliott: when the channel, advanced one instant, is bad)."""
     if delivery.loss == LOSS_BERNOULLI:
-        return rng.uniform(delivery.key, c, rng.LOSS, k) < delivery.loss_p
+        return rng.uniform(delivery.key[k], c, rng.LOSS, delivery.edge[k]) < delivery.loss_p
     if delivery.loss == LOSS_GILBERT:
-        u = rng.uniform(delivery.key, c, rng.GILBERT, k)
+        u = rng.uniform(delivery.key[k], c, rng.GILBERT, delivery.edge[k])
         if c == 0:
             links.bad[k] = 1 if u < delivery.stationary_bad else 0
         elif links.bad[k] == 1:
@@ -270,7 +276,8 @@ def send(delivery, links, sensed, cmd, c, k, j, q):
     D + U{0, …, J} control periods, but never before the packet sent ahead of it."""
     d = delivery.delay
     if delivery.jitter > 0:
-        d += int(rng.uniform(delivery.key, c, rng.DELAY, k) * (delivery.jitter + 1))
+        u = rng.uniform(delivery.key[k], c, rng.DELAY, delivery.edge[k])
+        d += int(u * (delivery.jitter + 1))
     arrival = max(c + d, links.last_arrival[k])
     links.last_arrival[k] = arrival
     slot = k * q + (links.queue_head[k] + links.queue_size[k]) % q
@@ -301,7 +308,7 @@ def edge_dropouts(delivery, links, c):
         if c == 0:
             links.up[k] = 1
             continue
-        u = rng.uniform(delivery.key, c, rng.DROPOUT, k)
+        u = rng.uniform(delivery.key[k], c, rng.DROPOUT, delivery.edge[k])
         if links.up[k] == 1:
             if u < delivery.drop_p:
                 links.up[k] = 0
@@ -399,9 +406,11 @@ def delivery_model(formation: Formation, *, key: int = 0, loss: str | None = Non
         stationary = float(loss_rate)
     starts = np.array([0, *phase_start], dtype=np.int64)
     topology = bool(len(phases) or drop_p > 0 or agents_lost)
-    return network, Delivery(True, np.uint64(key), model, p, recover, stationary, int(delay),
-                             int(jitter), topology, starts, int(cycle), weights, pinning,
-                             float(drop_p), float(restore_p))
+    e = network.idx.size
+    return network, Delivery(True, np.full(e, key, np.uint64), np.arange(e, dtype=np.int64),
+                             model, p, recover, stationary, int(delay), int(jitter), topology,
+                             starts, int(cycle), weights, pinning, float(drop_p),
+                             float(restore_p))
 
 
 def union_network(formation: Formation, phases: Sequence[tuple[np.ndarray, np.ndarray]]

@@ -13,8 +13,8 @@ bit (``tests/test_packing.py``).
 
 Only what may be packed is: runs whose controller is :attr:`distributed
 <quadswarm.controllers.base.Controller.distributed>` with its options (no quantity over all
-agents), with the network's delivery and agent losses off (:data:`OFF`; sensor noise, rotor
-faults and the ground may be on), and equal, bit for bit, in everything that is not per
+agents), with agent losses off (:data:`OFF`; sensor noise, the network's delivery, rotor faults
+and the ground may be on), and equal, bit for bit, in everything that is not per
 agent, per edge or per wind stream (the timing, the controller's params, the leader, the
 gusts, the safety limits, …). Where one condition fails the batch flies its runs one by one,
 as before.
@@ -73,6 +73,8 @@ INPUT_AXES: dict[str, tuple[str, int]] = {
     "losses": (AGENTS, 0),
     "sensors.key": (AGENTS, 0),
     "sensors.agent": (AGENTS, 0),
+    "delivery.key": (EDGES, 0),
+    "delivery.edge": (EDGES, 0),
 }
 """The per-agent and per-edge fields of :class:`~quadswarm.simulator.Inputs` (a path names
 every array below it); ``network.ptr``, ``network.idx`` and ``disturbances.wind`` are packed
@@ -86,11 +88,12 @@ RECORD_AXES: dict[str, tuple[str, int]] = {
     "controller_offsets": ("", 0), "": (AGENTS, 1)}
 """:class:`~quadswarm.simulator.Records`: (n_rec, N, …) per agent, but the edges' records,
 the leader's and the recorded offsets (the same for every run of a pack)."""
-OFF = ("delivery.on", "losses.on")
-"""The imperfections that must be off for a pack: the network's delivery draws and keeps its
-state by edge, and lost agents change the graph (both numbered within the run). Sensor noise
-(each agent carries its run's key and its index in the run), rotor faults (per agent, drawn
-when the run is built) and the ground (per agent) may be packed."""
+OFF = ("losses.on",)
+"""The imperfections that must be off for a pack: agent losses (a run's diverged agents are
+marked in the same flags, :data:`quadswarm.simulator.RETIRED`). Sensor noise and the
+network's delivery (each agent and edge carries its run's key and its index in the run),
+rotor faults (per agent, drawn when the run is built) and the ground (per agent) may be
+packed."""
 
 
 class Unpackable(ValueError):
