@@ -48,7 +48,8 @@ def test_packed_runs_give_each_runs_own_result(name):
     ("paper-s2-packet-loss", 3.0, "packet_age"),  # and its own losses
     ("paper-s2-delay", 3.0, "packet_age"),
     ("paper-s2-switching", 12.0, "edge_weight_active"),  # past a switch of the graph
-    ("paper-s2-rotor-fault", 40.5, "rotor_effectiveness")])  # past the fault's onset at 40 s
+    ("paper-s2-rotor-fault", 40.5, "rotor_effectiveness"),  # past the fault's onset at 40 s
+    ("paper-s2-agent-loss", 51.0, "agent_active")])  # agent 3 lost at 50 s
 def test_packed_runs_with_imperfections_give_each_runs_own_result(name, seconds, variable):
     setups = _setups(name, [3, 4, 5], duration_s=seconds)
     packed = simulate_batch(setups, pack=3, threads=1)
@@ -60,6 +61,9 @@ def test_packed_runs_with_imperfections_give_each_runs_own_result(name, seconds,
         assert values[0].max() > 0
     elif name == "paper-s2-switching":  # the graph switches
         assert len(np.unique(values[0])) > 1
+    elif name == "paper-s2-agent-loss":  # agent 3 is lost, and its loss time recorded
+        assert values[0][-1].tolist() == [1, 1, 0]
+        assert packed[0].dataset["loss_time"].values[2] == pytest.approx(50.0)
     else:  # the draws act, and differently in each run (their keys)
         assert len(np.unique(values[0])) > 1 and not np.array_equal(values[0], values[1])
 
@@ -149,6 +153,19 @@ def test_runs_crashing_on_the_ground_in_one_step_of_a_pack_each_get_their_own_ex
     _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
 
 
+def test_a_run_that_diverged_in_a_pack_keeps_its_agent_losses():
+    # paper-s2-agent-loss loses agent 3 at 50 s: run 1 diverges after that (a NaN wind
+    # sample at 52 s), so its lost agent keeps its flag and loss time; the others fly on
+    setups = _setups("paper-s2-agent-loss", [1, 2, 3], duration_s=54.0)
+    series = setups[1].inputs.disturbances.wind.series
+    series[int(52.0 / setups[1].inputs.disturbances.wind.dt_s)] = np.nan
+    packed = simulate_batch(setups, pack=3, threads=1)
+    assert [r.status for r in packed] == ["ok", "diverged", "ok"]
+    lost_at = packed[1].dataset["loss_time"].values
+    assert np.isnan(lost_at[:2]).all() and lost_at[2] == pytest.approx(50.0)
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
+
+
 def test_a_pack_whose_runs_all_diverge_stops():
     setups = _setups("paper-s1", range(2), duration_s=1.0)
     for j in range(2):
@@ -181,12 +198,10 @@ def test_only_what_may_be_packed_is():
     solve = _setups("paper-s2", [1, 2], controller_options={"abrinftsmc": {
         "formation_reference": "consensus", "neighbour_acceleration": "solve"}})
     assert packing.runs_per_pack(solve, threads=1) == 1
-    # agent losses share their flags with the runs that left a pack
-    lossy = _setups("paper-s2-agent-loss", [1, 2])
-    assert packing.runs_per_pack(lossy, threads=1) == 1
-    # sensor noise, the network's delivery, rotor faults and the ground may be packed
+    # every imperfection may be packed
     for name in ("paper-s2-noise", "paper-s2-packet-loss", "paper-s2-delay",
-                 "paper-s2-switching", "paper-s2-rotor-fault", "takeoff-6"):
+                 "paper-s2-switching", "paper-s2-rotor-fault", "paper-s2-agent-loss",
+                 "takeoff-6"):
         assert packing.runs_per_pack(_setups(name, [1, 2], duration_s=0.1), threads=1) == 2
     # 24 agents or more fill a pack alone
     grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})

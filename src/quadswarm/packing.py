@@ -13,8 +13,8 @@ bit (``tests/test_packing.py``).
 
 Only what may be packed is: runs whose controller is :attr:`distributed
 <quadswarm.controllers.base.Controller.distributed>` with its options (no quantity over all
-agents), with agent losses off (:data:`OFF`; sensor noise, the network's delivery, rotor faults
-and the ground may be on), and equal, bit for bit, in everything that is not per
+agents), with any imperfection (sensor noise, the network's delivery, rotor faults, agent
+losses, the ground), and equal, bit for bit, in everything that is not per
 agent, per edge or per wind stream (the timing, the controller's params, the leader, the
 gusts, the safety limits, …). Where one condition fails the batch flies its runs one by one,
 as before.
@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from functools import reduce
 from typing import Any
 
 import numpy as np
@@ -88,14 +87,6 @@ RECORD_AXES: dict[str, tuple[str, int]] = {
     "controller_offsets": ("", 0), "": (AGENTS, 1)}
 """:class:`~quadswarm.simulator.Records`: (n_rec, N, …) per agent, but the edges' records,
 the leader's and the recorded offsets (the same for every run of a pack)."""
-OFF = ("losses.on",)
-"""The imperfections that must be off for a pack: agent losses (a run's diverged agents are
-marked in the same flags, :data:`quadswarm.simulator.RETIRED`). Sensor noise and the
-network's delivery (each agent and edge carries its run's key and its index in the run),
-rotor faults (per agent, drawn when the run is built) and the ground (per agent) may be
-packed."""
-
-
 class Unpackable(ValueError):
     """These runs cannot be flown side by side (the message says why)."""
 
@@ -104,8 +95,7 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
     """How many runs to fly side by side: at most ``pack`` if given (1: none), else as many as
     make about :data:`PACKED_AGENTS` agents, no more than keep every thread busy, and spread
     evenly over the packs that takes (9 runs in packs of at most 8: two packs of 5, one filled
-    up with a copy); 1 where the runs' controller is not distributed with its options or an
-    imperfection of :data:`OFF` is on."""
+    up with a copy); 1 where the runs' controller is not distributed with its options."""
     if pack is not None and (isinstance(pack, bool) or not isinstance(pack, int) or pack < 1):
         raise ValueError(f"pack must be a whole number of runs >= 1, got {pack!r}")
     b = len(setups)
@@ -116,8 +106,6 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
         return 1
     for s in setups:
         if not s.controller.is_distributed(s.controller_options):
-            return 1
-        if any(bool(reduce(getattr, path.split("."), s.inputs)) for path in OFF):
             return 1
     return math.ceil(b / math.ceil(b / pack))  # as many packs, as few copies filling up
 

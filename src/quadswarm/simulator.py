@@ -674,11 +674,14 @@ def exit_status(crash, x, leader_pos, safety, lost, trig):
 def retire(prog, exits, lost, step, status, agent):
     """Agent ``agent`` ended its run at ``step`` with ``status``: the run's exit into
     ``exits`` (:attr:`LiveState.exits`), and True when no run of the pack flies on (then the
-    loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents are
-    :data:`RETIRED` and the others fly on. A call, not inlined: the loop's hot path stays
-    as it was."""
+    loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents not
+    lost (:mod:`quadswarm.faults`: those keep their flag) are :data:`RETIRED` and the others
+    fly on. A run that has already ended is left as it is (False: a lost agent of it may still
+    get a NaN input). A call, not inlined: the loop's hot path stays as it was."""
     width = lost.shape[0] // exits.shape[0]
     j = agent // width
+    if exits[j, STATUS] != OK:
+        return False
     exits[j, STEP], exits[j, WRITTEN] = step, prog[WRITTEN]
     exits[j, STATUS], exits[j, AGENT] = status, agent - j * width
     flying = 0
@@ -689,7 +692,8 @@ def retire(prog, exits, lost, step, status, agent):
         prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
         return True
     for i in range(j * width, (j + 1) * width):
-        lost[i] = RETIRED
+        if lost[i] == 0:
+            lost[i] = RETIRED
     return False
 
 
@@ -774,7 +778,9 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
         step += 1
         leader_at(lead, step - first, leader)
         status, agent = exit_status(crash, x, leader[0], safety, s.lost, tilt)
-        while status != OK:  # in a pack, the others are checked again without that run
+        runs = s.exits.shape[0]  # each turn ends a run: at most that many turns
+        while status != OK and runs > 0:  # in a pack, the others are checked again
+            runs -= 1
             if retire(prog, s.exits, s.lost, step, status, agent):
                 return
             crash = crashed(plant.ground, s.impact, s.lost) if plant.ground.on else -1
@@ -1201,7 +1207,7 @@ def _imperfection_records(setup: SimulationSetup, rec: Records, live: LiveState,
     if inputs.losses.on:
         lost_at = inputs.losses.lost_from * setup.control_period_s
         out.update(agent_active=rec.active[k],
-                   loss_time_s=np.where(live.lost != 0, lost_at, np.nan))
+                   loss_time_s=np.where(live.lost > 0, lost_at, np.nan))
     if inputs.plant.rotor_faults.on:
         out["rotor_effectiveness"] = rec.effectiveness[k]
     if inputs.plant.ground.on:
