@@ -153,6 +153,45 @@ def test_runs_crashing_on_the_ground_in_one_step_of_a_pack_each_get_their_own_ex
     _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
 
 
+def test_the_ground_leaves_a_run_that_ended_in_a_pack_as_it_was():
+    # takeoff-6: run 1 flies away at the first step while its agent 3 is still falling onto
+    # the ground (5 cm above it at 2.9 m/s, 17 ms from a touchdown): alone its run ends first,
+    # and in the pack too
+    setups = _setups("takeoff-6", range(3), duration_s=0.5)
+
+    def falling(row):
+        row[POS + 2], row[VEL + 2] = 0.05, -2.9
+
+    _diverging(setups, 1, 2, falling)
+    _diverging(setups, 1, 0, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    _diverging(setups, 2, 2, falling)  # the same fall in a run that flies on: it touches down
+    packed = simulate_batch(setups, pack=3, threads=1)
+    assert [r.status for r in packed] == ["ok", "diverged", "ok"]
+    assert packed[2].dataset["ground_impact_speed"].values[2] > 2.0  # no crash: below 3 m/s
+    assert packed[1].dataset["ground_impact_speed"].values[2] == 0.0
+    _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
+
+
+def test_runs_set_aside_are_interrupted_there_if_ctrl_c_comes_before_their_second_flight():
+    setups = _setups("paper-s1", range(4), duration_s=1.0)
+    for j in (0, 2):
+        _diverging(setups, j, 1, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    calls = []
+
+    def second_flight_interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    real = simulator.simulate_batch
+    with mock.patch.object(simulator, "simulate_batch", side_effect=second_flight_interrupted):
+        out = simulator.simulate_batch(setups, pack=4, threads=1)
+    assert len(calls) == 2
+    assert [r.status for r in out] == ["diverged", "interrupted", "diverged", "interrupted"]
+    assert 0 < out[1].steps < 1000 and out[1].message.startswith("interrupted at t = ")
+
+
 def test_a_run_that_diverged_in_a_pack_keeps_its_agent_losses():
     # paper-s2-agent-loss loses agent 3 at 50 s: run 1 diverges after that (a NaN wind
     # sample at 52 s), so its lost agent keeps its flag and loss time; the others fly on

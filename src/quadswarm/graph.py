@@ -98,6 +98,11 @@ LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT = 0, 1, 2
 LOST_DROP, LOST_REPIN = 1, 2
 """Values of a lost agent's flag (0: not lost): its receivers drop its edges, or drop them and
 listen to the leader instead (b_i += a_ij)."""
+RETIRED, RETIRED_LOST = -1, -2
+"""Flags of the agents of a run that has ended in a pack whose other runs fly on
+(:mod:`quadswarm.packing`): not lost before its end, or lost before it. Every negative flag
+is such an agent: no longer checked, nor put on the ground (what it computes no longer
+matters, and reaches no other run)."""
 NEVER = 2**62
 """A control instant that never comes."""
 

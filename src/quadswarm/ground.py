@@ -51,10 +51,14 @@ def ground_contact(x, before, ground, contact, impact, lost):
     """Apply the ground to the states ``x`` (N, 12) at the end of a step; ``before`` (N, 3)
     holds x, y, ψ at the start of the step. Updates ``contact`` (N,) (1: on the ground) and
     ``impact`` (N,) (largest touchdown speed [m/s]). Returns the first agent (not lost) whose
-    touchdown is a crash, or −1."""
+    touchdown is a crash, or −1. Agents of a run that has ended in a pack (a negative ``lost``
+    flag, :data:`quadswarm.graph.RETIRED`) are left alone, so that their run's ``impact``
+    stays what it was at its end."""
     crash = -1
     h = ground.height_m
     for i in range(x.shape[0]):
+        if lost[i] < 0:
+            continue
         z, vz = x[i, POS + 2], x[i, VEL + 2]
         if z > h or (z == h and vz > 0.0):
             contact[i] = 0

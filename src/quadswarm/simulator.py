@@ -77,7 +77,7 @@ from .faults import (
     effectiveness,
     mark_lost,
 )
-from .graph import Delivery, Formation, Links, broadcast, links_state
+from .graph import RETIRED, RETIRED_LOST, Delivery, Formation, Links, broadcast, links_state
 from .ground import Ground, crashed, ground_contact
 from .lanes import (
     Lanes,
@@ -131,9 +131,6 @@ STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
 SET_ASIDE = -1
 """Status of a pack stopped between chunks because most of its runs diverged early: its runs
 still flying are flown again, side by side with others (:func:`_simulate_packed`)."""
-RETIRED = -1
-""":attr:`LiveState.lost` of the agents of a run that diverged in a pack whose other runs fly
-on: not checked any more (what they compute no longer matters, and reaches no other run)."""
 
 
 # --- the bundles (per run; stacked along a leading run axis for the loop) ----------------------
@@ -674,10 +671,10 @@ def exit_status(crash, x, leader_pos, safety, lost, trig):
 def retire(prog, exits, lost, step, status, agent):
     """Agent ``agent`` ended its run at ``step`` with ``status``: the run's exit into
     ``exits`` (:attr:`LiveState.exits`), and True when no run of the pack flies on (then the
-    loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents not
-    lost (:mod:`quadswarm.faults`: those keep their flag) are :data:`RETIRED` and the others
-    fly on. A run that has already ended is left as it is (False: a lost agent of it may still
-    get a NaN input). A call, not inlined: the loop's hot path stays as it was."""
+    loop's own progress ``prog`` says so, as a run alone's would); otherwise its agents are
+    marked :data:`~quadswarm.graph.RETIRED` (:data:`~quadswarm.graph.RETIRED_LOST` those
+    lost before, :mod:`quadswarm.faults`) and the others fly on. A run that has already ended
+    is left as it is (False). A call, not inlined: the loop's hot path stays as it was."""
     width = lost.shape[0] // exits.shape[0]
     j = agent // width
     if exits[j, STATUS] != OK:
@@ -692,8 +689,7 @@ def retire(prog, exits, lost, step, status, agent):
         prog[STEP], prog[STATUS], prog[AGENT] = step, status, agent
         return True
     for i in range(j * width, (j + 1) * width):
-        if lost[i] == 0:
-            lost[i] = RETIRED
+        lost[i] = RETIRED if lost[i] == 0 else RETIRED_LOST
     return False
 
 
@@ -758,7 +754,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
             prog[STEP] = step + 1
             return
         for i in range(n):
-            if s.lost[i] == RETIRED:
+            if s.lost[i] < 0:  # of a run that has ended (graph.RETIRED)
                 continue
             for c in range(4):
                 if not math.isfinite(s.u[i, c]):
@@ -1096,34 +1092,34 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
     :func:`_packed_args`). A run that diverges leaves its pack at that step, with its own
     exact result (:attr:`LiveState.exits`); the others fly on, unless at most half of the
     pack's runs are left in its first half (:func:`_set_aside`): those are flown again, side
-    by side with the others set aside (unless interrupted)."""
+    by side with the others set aside (unless interrupted: then they are reported
+    interrupted where they were set aside)."""
     spec, b = setups[0].controller, len(setups)
     total = setups[0].steps()[0] + 1
     live = args[1]
     wall, interrupted = _drive(args, spec, live, total, threads, chunk_s, progress,
                                lambda step: _set_aside(live, m, b, step, total))
-    results: list[SimulationResult | None] = []
-    again = []
+    results, again = [], []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
         run = packing.unpack(select(live, g), m, j, packing.LIVE_AXES)
-        own = run.exits[0]
+        own, aside = run.exits[0], False
         if own[STATUS] != OK:  # it diverged: its progress then, not the pack's
             run = run._replace(progress=own.copy())
-        elif run.progress[STATUS] == SET_ASIDE:
-            if not interrupted:
-                again.append(i)
-                results.append(None)
-                continue
+        elif run.progress[STATUS] == SET_ASIDE:  # interrupted there, unless flown again
             run = run._replace(progress=run.progress.copy())
-            run.progress[STATUS] = OK  # interrupted where its pack was set aside
+            run.progress[STATUS], aside = OK, True
+            again.append(i)
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, run, 0.0, interrupted))
-    if again:
-        rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s, threads=threads,
-                               pack=m)
+        results.append(_result(setup, rec, run, 0.0, interrupted or aside))
+    if again and not interrupted:
+        try:
+            rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s,
+                                   threads=threads, pack=m)
+        except KeyboardInterrupt:  # before or after its loop: they stay where they were set aside
+            rerun = []
         wall += sum(r.wall_time_s for r in rerun)
-        for i, r in zip(again, rerun, strict=True):
+        for i, r in zip(again, rerun, strict=False):
             results[i] = r
     for r in results:  # the batch's loop wall time, the second flights' included, over B
         r.wall_time_s = wall / b  # type: ignore[union-attr]
@@ -1207,7 +1203,8 @@ def _imperfection_records(setup: SimulationSetup, rec: Records, live: LiveState,
     if inputs.losses.on:
         lost_at = inputs.losses.lost_from * setup.control_period_s
         out.update(agent_active=rec.active[k],
-                   loss_time_s=np.where(live.lost > 0, lost_at, np.nan))
+                   loss_time_s=np.where((live.lost > 0) | (live.lost == RETIRED_LOST),
+                                        lost_at, np.nan))
     if inputs.plant.rotor_faults.on:
         out["rotor_effectiveness"] = rec.effectiveness[k]
     if inputs.plant.ground.on:
