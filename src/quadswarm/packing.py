@@ -14,10 +14,9 @@ bit (``tests/test_packing.py``).
 Only what may be packed is: runs whose controller is :attr:`distributed
 <quadswarm.controllers.base.Controller.distributed>` with its options (no quantity over all
 agents), with any imperfection (sensor noise, the network's delivery, rotor faults, agent
-losses, the ground), and equal, bit for bit, in everything that is not per
-agent, per edge or per wind stream (the timing, the controller's params, the leader, the
-gusts, the safety limits, …). Where one condition fails the batch flies its runs one by one,
-as before.
+losses, the ground), and equal, bit for bit, in everything that is not per agent, per edge or
+per wind stream (the timing, the controller's params, the leader, the gusts, the safety
+limits, …). Where one condition fails the batch flies its runs one by one, as before.
 
 A run that diverges leaves its pack at that step: its exit is kept (the pack's
 ``LiveState.exits``), its agents are no longer checked, and the other runs fly on; each
@@ -87,6 +86,8 @@ RECORD_AXES: dict[str, tuple[str, int]] = {
     "controller_offsets": ("", 0), "": (AGENTS, 1)}
 """:class:`~quadswarm.simulator.Records`: (n_rec, N, …) per agent, but the edges' records,
 the leader's and the recorded offsets (the same for every run of a pack)."""
+
+
 class Unpackable(ValueError):
     """These runs cannot be flown side by side (the message says why)."""
 
