@@ -615,19 +615,6 @@ def attitude_angles(att, psi_d):
         attitude_angles_at(flat, 3 * i, psi_d)
 
 
-@jit_inline
-def thrust_and_attitude(f, m, g, psi_d, sin_psi_d, cos_psi_d, use_atan2, vertical_floor,
-                        tilt_guard, tan_tilt_max, att_out):
-    """Total thrust and desired attitude from the commanded acceleration f (eq 33):
-    :func:`thrust_and_attitude_arguments`, then the angles into ``att_out`` (φ_d, θ_d, ψ_d).
-    ``sin_psi_d``, ``cos_psi_d``: sin ψ_d, cos ψ_d; ``tan_tilt_max``: the tangent of the tilt
-    limit (not the limit). Returns (u_z [N], limited)."""
-    uz, limited = thrust_and_attitude_arguments(f, m, g, use_atan2, vertical_floor, tilt_guard,
-                                                tan_tilt_max, sin_psi_d, cos_psi_d, att_out)
-    attitude_angles_at(att_out, 0, psi_d)
-    return uz, limited
-
-
 @jit_borrowing
 def cap_thrust(uz, f, g, thrust_max, m):
     """Thrust cap u_z ≤ T_max (+inf: none) keeping the thrust direction.

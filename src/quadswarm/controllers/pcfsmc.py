@@ -19,7 +19,7 @@ d_i = Σ_j a_ij + b_i, ë1 = d_i f_i − Σ_j a_ij ν̇_j − b_i ν̇_0):
 - control: the closed-form minimiser of (ŝ(t + h) − s*(t + h))², i.e. ṡ(f) = (s* − s)/h:
   f_i = [b_i ν̇_0 + Σ_j a_ij ν̇_j − (∂s/∂e1) e2 + (s* − s)/h] / d_i;
 - constraints: thrust and desired attitude from f by eq 33 with the tilt guard of
-  :func:`~quadswarm.controllers.common.thrust_and_attitude`, then the thrust cap
+  :func:`~quadswarm.controllers.common.thrust_commands`, then the thrust cap
   u_z ≤ T_max, which keeps the direction of f + g e_z and so is the exact minimiser of the
   (isotropic) prediction error over the thrust ball.
 
