@@ -12,9 +12,9 @@ from quadswarm import _jit
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.disturbances import (
     BLOCK_STEPS,
+    drag,
     gusts_active,
     one_minus_cosine,
-    quadratic_drag,
     shared_block,
     shared_disturbances,
     wind_at,
@@ -224,10 +224,9 @@ def test_discrete_gust_as_acceleration_gives_its_velocity_change():
 
 
 def test_quadratic_drag_eq64():
-    out = np.zeros(6)
-    quadratic_drag(np.array([1.0, -2.0, 0.0]), np.array([3.0, 0.0, 0.0]),
-                   np.array([0.04, 0.04, 0.04]), out)
-    np.testing.assert_allclose(out[:3], [0.04 * 4, 0.04 * 4, 0.0])  # pushed along the wind
+    velocity, wind = (1.0, -2.0, 0.0), (3.0, 0.0, 0.0)
+    got = [drag(0.5, v - w, 0.04) for v, w in zip(velocity, wind, strict=True)]
+    np.testing.assert_allclose(got, [0.5 + 0.04 * 4, 0.5 + 0.04 * 4, 0.5])  # along the wind
 
 
 def test_wind_interpolation_and_hold():

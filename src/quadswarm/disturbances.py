@@ -9,7 +9,7 @@ which the paper prints them), is evaluated in one place per RK4 stage:
    step so that the four RK4 stages agree) and the 1-cosine discrete gusts (MIL-F-8785C), as
    accelerations and as a wind velocity, and the wind of the series' streams where several
    agents share each (:func:`tabulated_streams`);
-2. :func:`agent_disturbance`, per agent and stage: the eq 62 gusts scaled by the agent's
+2. :func:`agent_accelerations`, per agent and stage: the eq 62 gusts scaled by the agent's
    gain, the direct accelerations, plus the wind drag of eq 64 with the wind at that agent
    (its turbulence stream plus the discrete gusts' wind).
 
@@ -36,12 +36,18 @@ __all__ = [
     "Disturbances",
     "Gusts",
     "Wind",
+    "agent_accelerations",
     "agent_disturbance",
     "agent_wind",
+    "agent_wind_at",
+    "drag",
+    "interpolated",
+    "sampled_wind",
+    "tabulated_wind",
+    "wind_interval",
     "no_gusts",
     "one_minus_cosine",
     "paper_gusts",
-    "quadratic_drag",
     "SHARED_WIDTH",
     "TIME_ONLY_WIDTH",
     "BLOCK_STEPS",
@@ -51,6 +57,7 @@ __all__ = [
     "shared_disturbances",
     "tabulated_streams",
     "wind_at",
+    "wind_sample",
 ]
 
 
@@ -246,31 +253,64 @@ def shared_disturbances(count, gusts, discrete, wind, block):
 
 
 @jit_inline
-def agent_disturbance(t, i, xi, dist, shared, wind_out, out):
-    """External accelerations (6,) on agent ``i`` with state ``xi`` at time ``t``: the eq 62
-    gusts scaled by the agent's gust gain, the direct accelerations, and the wind drag of
-    eq 64 with the total wind at the agent (written to ``wind_out`` (3,)); ``shared`` is the
-    time-only part (:func:`shared_disturbances`)."""
-    gain = dist.gusts.gain
-    for k in range(6):
-        out[k] = shared[k] * gain[i, k] + shared[6 + k]
-    agent_wind(t, i, dist.wind, shared, wind_out)
-    quadratic_drag(xi[VEL : VEL + 3], wind_out, dist.wind.drag_per_m, out)
+def agent_accelerations(i, v, w, dist, shared):
+    """External accelerations on agent ``i`` flying at the world velocity ``v`` in the total
+    wind ``w`` at it (3 floats each, m/s; :func:`agent_wind_at`), as a tuple (ẍ, ÿ, z̈
+    [m/s²], φ̈, θ̈, ψ̈ [rad/s²]): the eq 62 gusts scaled by the agent's gust gain, the direct
+    accelerations, and the wind drag of eq 64; ``shared`` is the time-only part
+    (:func:`shared_disturbances`).
+
+    It writes nothing, so that a loop over lanes of agents that calls it vectorizes
+    (:func:`quadswarm.lanes.disturbance_lanes`); :func:`agent_disturbance` is the same for
+    one agent of the row layout."""
+    g, kd = dist.gusts.gain, dist.wind.drag_per_m
+    return (drag(shared[0] * g[i, 0] + shared[6], v[0] - w[0], kd[0]),
+            drag(shared[1] * g[i, 1] + shared[7], v[1] - w[1], kd[1]),
+            drag(shared[2] * g[i, 2] + shared[8], v[2] - w[2], kd[2]),
+            shared[3] * g[i, 3] + shared[9], shared[4] * g[i, 4] + shared[10],
+            shared[5] * g[i, 5] + shared[11])
+
+
+@jit_inline
+def agent_disturbance(t, i, xi, dist, shared, out):
+    """:func:`agent_accelerations` of agent ``i`` with state ``xi`` (12,) at time ``t`` into
+    ``out`` (6,)."""
+    w = agent_wind_at(t, i, dist.wind, shared)
+    a = agent_accelerations(i, (xi[VEL], xi[VEL + 1], xi[VEL + 2]), w, dist, shared)
+    out[0], out[1], out[2], out[3], out[4], out[5] = a
+
+
+@jit_inline
+def tabulated_wind(i, wind, shared):
+    """The total wind [m/s] at agent ``i`` where the streams are tabulated
+    (:func:`tabulated_streams`): its stream's wind in the shared row ``shared`` plus the
+    discrete gusts' wind, a tuple of 3."""
+    at = TIME_ONLY_WIDTH + 3 * wind.stream[i]
+    return shared[at] + shared[12], shared[at + 1] + shared[13], shared[at + 2] + shared[14]
+
+
+@jit_inline
+def sampled_wind(sample, i, wind, shared):
+    """The total wind [m/s] at agent ``i`` where each agent interpolates its own stream: the
+    series between the samples of ``sample`` (:func:`wind_interval`) plus the discrete gusts'
+    wind, a tuple of 3."""
+    w = interpolated(wind.series, sample, wind.stream[i])
+    return w[0] + shared[12], w[1] + shared[13], w[2] + shared[14]
+
+
+@jit_inline
+def agent_wind_at(t, i, wind, shared):
+    """The total wind [m/s] at agent ``i`` at time ``t``, a tuple of 3
+    (:func:`tabulated_wind` or :func:`sampled_wind`)."""
+    if tabulated_streams(wind) > 0:
+        return tabulated_wind(i, wind, shared)
+    return sampled_wind(wind_interval(wind.series.shape[0], wind.dt_s, t), i, wind, shared)
 
 
 @jit_inline
 def agent_wind(t, i, wind, shared, out):
-    """The total wind [m/s] at agent ``i`` at time ``t`` into ``out`` (3,): its stream of the
-    series ``wind`` (read from the shared row ``shared`` where the streams are tabulated,
-    :func:`tabulated_streams`) plus the discrete gusts' wind."""
-    if tabulated_streams(wind) > 0:
-        at = TIME_ONLY_WIDTH + 3 * wind.stream[i]
-        for a in range(3):
-            out[a] = shared[at + a] + shared[12 + a]
-    else:
-        wind_at(wind.series, wind.dt_s, t, wind.stream[i], out)
-        for a in range(3):
-            out[a] += shared[12 + a]
+    """:func:`agent_wind_at` into ``out`` (3,)."""
+    out[0], out[1], out[2] = agent_wind_at(t, i, wind, shared)
 
 
 @jit_inline
@@ -280,29 +320,45 @@ def gusts_active(dist, t_step):
 
 
 @jit_inline
-def wind_at(wind, wind_dt, t, stream, out):
-    """Total wind [m/s] of ``stream`` at time ``t``: linear interpolation of the series
-    ``wind`` (n_samples, n_streams, 3) sampled every ``wind_dt`` seconds; held after its end."""
-    n = wind.shape[0]
+def wind_interval(n, wind_dt, t):
+    """Where time ``t`` [s] falls in a wind series of ``n`` samples every ``wind_dt`` seconds:
+    (k0, k1, w), the series at ``t`` being (1 − w) · sample k0 + w · sample k1 (linear
+    interpolation; held after the end, where k0 = k1 = n − 1 and w = 0, which is the last
+    sample exactly)."""
     pos = t / wind_dt
     k = int(math.floor(pos))
     if k >= n - 1:
-        for a in range(3):
-            out[a] = wind[n - 1, stream, a]
-        return
-    if k < 0:
-        k = 0
-    w = pos - k
-    for a in range(3):
-        out[a] = (1.0 - w) * wind[k, stream, a] + w * wind[k + 1, stream, a]
+        return n - 1, n - 1, 0.0
+    k = max(k, 0)
+    return k, k + 1, pos - k
 
 
 @jit_inline
-def quadratic_drag(velocity, wind, kd, out):
-    """Wind drag of eq 64 as accelerations [m/s²]: d = −K_d (ξ̇ − W)|ξ̇ − W| per axis.
+def interpolated(series, sample, stream):
+    """The wind [m/s] of ``stream`` of ``series`` (n_samples, n_streams, 3) at the point
+    ``sample`` of :func:`wind_interval`, a tuple of 3."""
+    k0, k1, w = sample
+    return ((1.0 - w) * series[k0, stream, 0] + w * series[k1, stream, 0],
+            (1.0 - w) * series[k0, stream, 1] + w * series[k1, stream, 1],
+            (1.0 - w) * series[k0, stream, 2] + w * series[k1, stream, 2])
 
-    ``kd`` (3,) in 1/m; adds into ``out[0:3]``.
-    """
-    for a in range(3):
-        rel = velocity[a] - wind[a]
-        out[a] -= kd[a] * rel * abs(rel)
+
+@jit_inline
+def wind_sample(series, wind_dt, t, stream):
+    """Total wind [m/s] of ``stream`` at time ``t``, a tuple of 3: linear interpolation of the
+    series ``series`` (n_samples, n_streams, 3) sampled every ``wind_dt`` seconds; held after
+    its end (:func:`wind_interval`)."""
+    return interpolated(series, wind_interval(series.shape[0], wind_dt, t), stream)
+
+
+@jit_inline
+def wind_at(wind, wind_dt, t, stream, out):
+    """:func:`wind_sample` into ``out`` (3,)."""
+    out[0], out[1], out[2] = wind_sample(wind, wind_dt, t, stream)
+
+
+@jit_inline
+def drag(accel, rel, kd):
+    """``accel`` plus the wind drag of eq 64 on one axis, −K_d r|r| [m/s²], for the velocity
+    relative to the air ``rel`` = ξ̇ − W [m/s] and K_d ``kd`` [1/m]."""
+    return accel - kd * rel * abs(rel)

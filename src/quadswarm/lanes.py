@@ -33,12 +33,20 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import jit, jit_borrowing, jit_inline
-from .disturbances import agent_disturbance
+from .disturbances import (
+    agent_accelerations,
+    sampled_wind,
+    tabulated_streams,
+    tabulated_wind,
+    wind_interval,
+)
 from .elementary import sincos
 from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
 
-__all__ = ["LaneWork", "Lanes", "RowTrig", "Rows", "attitude_trig", "from_lanes", "inputs_to_lanes",
-           "lane_work", "plant_lanes", "row_trig", "swarm_derivative_lanes", "to_lanes"]
+__all__ = ["LaneWork", "Lanes", "RowTrig", "Rows", "attitude_trig", "disturbance_lanes",
+           "from_lanes",
+           "inputs_to_lanes", "kinematics", "lane_derivative", "lane_work", "plant_lanes",
+           "row_trig", "swarm_derivative_lanes", "to_lanes", "wind_lanes_at"]
 
 
 class Rows(NamedTuple):
@@ -68,12 +76,8 @@ class LaneWork(NamedTuple):
     """(6, N) external accelerations of each agent at the stage time."""
     body: np.ndarray
     """(BODY_FIELDS, N) :func:`quadswarm.vehicle.body_constants` of each agent, in lanes."""
-    row: np.ndarray
-    """(12,) one agent's state as a row (for the row-layout disturbance functions)."""
     wind: np.ndarray
-    """(3,) scratch: the wind at one agent."""
-    acc_row: np.ndarray
-    """(6,) scratch: one agent's accelerations."""
+    """(3, N) the total wind [m/s] at each agent at the stage time."""
 
 
 class RowTrig(NamedTuple):
@@ -116,8 +120,7 @@ def lane_work(params):
         for f in range(BODY_FIELDS):
             body[f, i] = c[f]
     return LaneWork(np.empty((12, n)), np.empty((12, n)), np.empty((4, 12, n)),
-                    np.empty((5, n)), np.empty((6, n)), body, np.empty(12), np.empty(3),
-                    np.empty(6))
+                    np.empty((5, n)), np.empty((6, n)), body, np.empty((3, n)))
 
 
 @jit_inline
@@ -140,25 +143,38 @@ def from_lanes(xs, x):
 def plant_lanes(xs, inputs, accel, body, out):
     """Eq 11 for every lane: ``out`` (12, N) = d/dt of ``xs`` (12, N) with the held
     ``inputs`` (5, N) (thrust [N], three torques [N m], residual rotor speed [rad/s]), the
-    external accelerations ``accel`` (6, N) and ``body`` (BODY_FIELDS, N).
-
-    The accelerations (:func:`quadswarm.vehicle.rigid_body_accelerations`) are one loop that
-    LLVM vectorizes; the kinematic rows (ξ̇ = ν, η̇ = η̇) are copied in a second one (in the
-    same loop they double the stores that LLVM checks for overlap, and it stops vectorizing).
-    """
+    external accelerations ``accel`` (6, N) and ``body`` (BODY_FIELDS, N)
+    (:func:`lane_derivative` in one loop that LLVM vectorizes, then :func:`kinematics`)."""
     for i in range(xs.shape[1]):
-        sf, cf = sincos(xs[ATT, i])
-        st, ct = sincos(xs[ATT + 1, i])
-        sp, cp = sincos(xs[ATT + 2, i])
-        a = rigid_body_accelerations(
-            (sf, cf, st, ct, sp, cp), (xs[VEL, i], xs[VEL + 1, i], xs[VEL + 2, i]),
-            (xs[RATE, i], xs[RATE + 1, i], xs[RATE + 2, i]),
-            (inputs[0, i], inputs[1, i], inputs[2, i], inputs[3, i]), inputs[4, i],
-            (body[0, i], body[1, i], body[2, i], body[3, i], body[4, i], body[5, i], body[6, i],
-             body[7, i], body[8, i], body[9, i], body[10, i], body[11, i], body[12, i]),
-            (accel[0, i], accel[1, i], accel[2, i], accel[3, i], accel[4, i], accel[5, i]))
-        out[VEL, i], out[VEL + 1, i], out[VEL + 2, i] = a[0], a[1], a[2]
-        out[RATE, i], out[RATE + 1, i], out[RATE + 2, i] = a[3], a[4], a[5]
+        lane_derivative(i, xs, inputs, body, (accel[0, i], accel[1, i], accel[2, i],
+                                               accel[3, i], accel[4, i], accel[5, i]), out)
+    kinematics(xs, out)
+
+
+@jit_inline
+def lane_derivative(i, xs, inputs, body, d, out):
+    """The accelerations of eq 11 of lane ``i``
+    (:func:`quadswarm.vehicle.rigid_body_accelerations`, with the vectorizable
+    :func:`quadswarm.elementary.sincos`) into its rows ``VEL`` and ``RATE`` of ``out``; ``d``
+    the external accelerations (6 floats)."""
+    sf, cf = sincos(xs[ATT, i])
+    st, ct = sincos(xs[ATT + 1, i])
+    sp, cp = sincos(xs[ATT + 2, i])
+    a = rigid_body_accelerations(
+        (sf, cf, st, ct, sp, cp), (xs[VEL, i], xs[VEL + 1, i], xs[VEL + 2, i]),
+        (xs[RATE, i], xs[RATE + 1, i], xs[RATE + 2, i]),
+        (inputs[0, i], inputs[1, i], inputs[2, i], inputs[3, i]), inputs[4, i],
+        (body[0, i], body[1, i], body[2, i], body[3, i], body[4, i], body[5, i], body[6, i],
+         body[7, i], body[8, i], body[9, i], body[10, i], body[11, i], body[12, i]), d)
+    out[VEL, i], out[VEL + 1, i], out[VEL + 2, i] = a[0], a[1], a[2]
+    out[RATE, i], out[RATE + 1, i], out[RATE + 2, i] = a[3], a[4], a[5]
+
+
+@jit_inline
+def kinematics(xs, out):
+    """The kinematic rows of eq 11, ξ̇ = ν and d/dt η = η̇, of every lane into ``out``: a loop
+    of their own (in the loop of the accelerations they double the stores that LLVM checks
+    for overlap, and it stops vectorizing)."""
     for j in range(3):
         for i in range(xs.shape[1]):
             out[POS + j, i] = xs[VEL + j, i]
@@ -176,14 +192,44 @@ def inputs_to_lanes(u, omega_r, out):
 
 
 @jit_inline
+def wind_lanes_at(t, wind, shared, out):
+    """The total wind [m/s] at every agent at time ``t`` into ``out`` (3, N)
+    (:func:`quadswarm.disturbances.agent_wind_at`). Its own loop: its loads are indexed by
+    each agent's stream, which LLVM cannot bound against the stores of a loop that it would
+    vectorize. Which wind (tabulated or sampled per agent,
+    :func:`~quadswarm.disturbances.tabulated_streams`) and where ``t`` falls in the series
+    depend on ``t`` alone, so they are chosen once."""
+    if tabulated_streams(wind) > 0:
+        for i in range(out.shape[1]):
+            out[0, i], out[1, i], out[2, i] = tabulated_wind(i, wind, shared)
+    else:
+        sample = wind_interval(wind.series.shape[0], wind.dt_s, t)
+        for i in range(out.shape[1]):
+            out[0, i], out[1, i], out[2, i] = sampled_wind(sample, i, wind, shared)
+
+
+@jit_inline
+def disturbance_lanes(t, xs, dist, shared, wind_lanes, accel):
+    """The external accelerations of every lane into ``accel`` (6, N):
+    :func:`quadswarm.disturbances.agent_accelerations` of each agent, with its velocity from
+    the lane state ``xs`` (12, N) and its wind (:func:`wind_lanes_at`, into ``wind_lanes``
+    (3, N)), in a loop that LLVM vectorizes. Written into the loop of :func:`plant_lanes`,
+    that loop was no longer vectorized (LLVM's remark gives no reason), and the RK4 step
+    took twice as long."""
+    wind_lanes_at(t, dist.wind, shared, wind_lanes)
+    for i in range(xs.shape[1]):
+        a = agent_accelerations(i, (xs[VEL, i], xs[VEL + 1, i], xs[VEL + 2, i]),
+                                (wind_lanes[0, i], wind_lanes[1, i], wind_lanes[2, i]), dist,
+                                shared)
+        accel[0, i], accel[1, i], accel[2, i] = a[0], a[1], a[2]
+        accel[3, i], accel[4, i], accel[5, i] = a[3], a[4], a[5]
+
+
+@jit_inline
 def swarm_derivative_lanes(t, xs, dist, shared, w, dx):
     """:func:`quadswarm.simulator.swarm_derivative` in lanes: d/dt of ``xs`` (12, N) into
-    ``dx`` (12, N) at time ``t`` with the inputs ``w.inputs``; the disturbances agent by
-    agent, the plant in lanes."""
-    for i in range(xs.shape[1]):
-        for j in range(12):
-            w.row[j] = xs[j, i]
-        agent_disturbance(t, i, w.row, dist, shared, w.wind, w.acc_row)
-        for j in range(6):
-            w.accel[j, i] = w.acc_row[j]
+    ``dx`` (12, N) at time ``t`` with the inputs ``w.inputs``: the disturbances
+    (:func:`disturbance_lanes`), then the plant (:func:`plant_lanes`), each a loop over
+    lanes."""
+    disturbance_lanes(t, xs, dist, shared, w.wind, w.accel)
     plant_lanes(xs, w.inputs, w.accel, w.body, dx)

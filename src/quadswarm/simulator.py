@@ -413,11 +413,11 @@ def swarm_derivative(t, x, u, omega_r, params, dist, shared, scratch, trig, dx):
     plant records ``params`` (N,)) and the disturbances of :mod:`quadswarm.disturbances`
     (``shared``: their time-only part); ``trig`` is the row layout's scratch
     (:class:`~quadswarm.lanes.RowTrig`)."""
-    accel, wnd = scratch[1, :6], scratch[2, :3]
+    accel = scratch[1, :6]
     attitude_trig(x, trig)
     sin, cos = trig.sin, trig.cos
     for i in range(x.shape[0]):
-        agent_disturbance(t, i, x[i], dist, shared, wnd, accel)
+        agent_disturbance(t, i, x[i], dist, shared, accel)
         j = 3 * i
         plant_derivative_trig((sin[j], cos[j], sin[j + 1], cos[j + 1], sin[j + 2], cos[j + 2]),
                               x[i], u[i], omega_r[i], accel, params[i], dx[i])
