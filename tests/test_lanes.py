@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import quadswarm as qs
-from quadswarm import _jit, lanes, simulator
+from quadswarm import _jit, disturbances, lanes, simulator
+from quadswarm.disturbances import agent_disturbance
 from quadswarm.vehicle import ATT, VEL, QuadParams, plant_derivative
 
 from .helpers import libm_calls
@@ -151,3 +152,76 @@ def test_a_batch_does_not_mix_layouts():
     a, b = qs.build_setup(sc), qs.build_setup(sc.with_changes(state_layout="lanes"))
     with pytest.raises(ValueError, match="plant.layout .Lanes vs Rows.*one scenario structure"):
         qs.simulate_batch([a, b])
+
+
+def _wind_cases(n, rng):
+    """Disturbances of ``n`` agents with random gust gains, in both wind modes: one series
+    stream per agent (each agent interpolates its own) and 2 streams shared by the agents
+    (tabulated in the time-only row)."""
+    sc = qs.load_scenario("paper-s2")
+    dist = qs.build_setup(sc).inputs.disturbances
+    gusts = dist.gusts._replace(gain=rng.uniform(0.5, 2.0, (n, 6)))
+    own = dist.wind._replace(series=rng.normal(size=(50, n, 3)), dt_s=0.1,
+                             stream=np.arange(n, dtype=np.int64))
+    shared = dist.wind._replace(series=rng.normal(size=(50, 2, 3)), dt_s=0.1,
+                                stream=np.arange(n, dtype=np.int64) % 2)
+    return [dist._replace(gusts=gusts, wind=w) for w in (own, shared)]
+
+
+@numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)
+def _agents_one_by_one(t, xs, dist, shared, out):
+    row = np.empty(6)
+    for i in range(xs.shape[1]):
+        agent_disturbance(t, i, np.ascontiguousarray(xs[:, i]), dist, shared, row)
+        out[:, i] = row
+
+
+@pytest.mark.parametrize("t", [0.0, 1.234, 4.9, 99.0])  # 99 s: past the series, held
+def test_disturbances_in_lanes_equal_them_agent_by_agent(t):
+    rng = np.random.default_rng(3)
+    n = 21
+    for dist in _wind_cases(n, rng):
+        streams = disturbances.tabulated_streams(dist.wind)
+        shared = rng.normal(size=disturbances.TIME_ONLY_WIDTH + 3 * streams)
+        if streams:  # the tabulated winds are those of the series at t
+            for s in range(streams):
+                at = disturbances.TIME_ONLY_WIDTH + 3 * s
+                disturbances.wind_at(dist.wind.series, dist.wind.dt_s, t, s,
+                                     shared[at:at + 3])
+        xs = rng.normal(size=(12, n)) * 3.0
+        want, got, wind = np.empty((6, n)), np.empty((6, n)), np.empty((3, n))
+        _agents_one_by_one(t, xs, dist, shared, want)
+        lanes.disturbance_lanes(t, xs, dist, shared, wind, got)
+        np.testing.assert_allclose(got, want, rtol=1e-15, atol=1e-15)
+        # and the wind is the agent's stream at t, plus the discrete gusts' wind
+        series = dist.wind.series[:, dist.wind.stream]  # (samples, N, 3)
+        pos = min(t / dist.wind.dt_s, series.shape[0] - 1)
+        k = min(int(pos), series.shape[0] - 2)
+        expect = (1 - (pos - k)) * series[k] + (pos - k) * series[k + 1]
+        np.testing.assert_allclose(wind.T, expect + shared[12:15], rtol=0, atol=1e-13)
+
+
+@pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
+def test_the_disturbance_loop_over_lanes_is_vectorized():
+    rng = np.random.default_rng(4)
+    dist = _wind_cases(16, rng)[1]
+    fresh = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(
+        lanes.disturbance_lanes.py_func)
+    fresh(1.0, rng.normal(size=(12, 16)), dist, rng.normal(size=21), np.empty((3, 16)),
+          np.empty((6, 16)))
+    asm = fresh.inspect_asm(fresh.signatures[0])
+    assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 10
+
+
+@pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
+def test_a_lane_loop_shorter_than_its_vector_body_still_runs_in_vectors():
+    # LLVM's main vector body of the plant takes 32 lanes at once; a pack of 8 runs of 3 agents
+    # has 24, which without a vectorized epilogue would all run in scalar code
+    fresh = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(lanes.plant_lanes.py_func)
+    params, x, u, omega_r, accel = _agents(24, np.random.default_rng(5))
+    fresh(np.ascontiguousarray(x.T), np.ascontiguousarray(np.vstack([u.T, omega_r])), accel,
+          lanes.lane_work(params).body, np.empty((12, 24)))
+    ir = fresh.inspect_llvm(fresh.signatures[0])
+    # the fewest lanes with which each vectorized loop enters vector code (LLVM's checks)
+    least = [int(v) for v in re.findall(r"%min\.iters\.check\d* = icmp ult i64 %[\w.]+, (\d+)", ir)]
+    assert least and max(least) <= 16, f"a loop runs fewer lanes than {max(least)} in scalar code"
