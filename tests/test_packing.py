@@ -124,6 +124,26 @@ def test_a_pack_with_half_its_runs_diverged_early_is_flown_again():
     _assert_same(packed, simulate_batch(setups, pack=1, threads=1))
 
 
+def test_progress_goes_on_through_the_second_flights_and_never_back():
+    setups = _setups("paper-s1", range(8), duration_s=1.0)
+    for j in (0, 2):  # runs 1 and 3 are flown again
+        _diverging(setups, j, 1, lambda row: row.__setitem__(POS, row[POS] + 500.0))
+    seen, before_second = [], []
+    real = simulator.simulate_batch
+
+    def flight(*args, **kwargs):
+        before_second.append(len(seen))
+        return real(*args, **kwargs)
+
+    with mock.patch.object(simulator, "simulate_batch", side_effect=flight):
+        simulator.simulate_batch(setups, pack=4, threads=1, chunk_s=1e-4, progress=seen.append)
+    first = seen[: before_second[1]]  # what the first flight reported
+    assert seen == sorted(seen) and len(set(seen)) == len(seen)  # only forward
+    assert first and max(first) <= 6 / 8  # the share of the six runs not set aside
+    assert len(seen) - len(first) >= 2  # the two runs flown again are seen to advance
+    assert seen[-1] == 1.0
+
+
 def test_runs_diverging_at_the_same_step_of_a_pack_each_get_their_own_exit():
     # runs 2 and 3 fly away at the first check, after run 1's nan input stopped nothing
     setups = _setups("paper-s1", range(5), duration_s=1.0)

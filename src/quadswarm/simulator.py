@@ -1097,24 +1097,30 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
     spec, b = setups[0].controller, len(setups)
     total = setups[0].steps()[0] + 1
     live = args[1]
-    wall, interrupted = _drive(args, spec, live, total, threads, chunk_s, progress,
-                               lambda step: _set_aside(live, m, b, step, total))
-    results, again = [], []
+    report = _Progress(progress)
+    # the first flight's share: the runs not set aside (so far), all done at its end
+    wall, interrupted = _drive(
+        args, spec, live, total, threads, chunk_s,
+        lambda done: report(done * (b - len(_flown_again(live, m, b))) / b),
+        lambda step: _set_aside(live, m, b, step, total))
+    again = _flown_again(live, m, b)
+    results = []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
         run = packing.unpack(select(live, g), m, j, packing.LIVE_AXES)
-        own, aside = run.exits[0], False
+        own = run.exits[0]
         if own[STATUS] != OK:  # it diverged: its progress then, not the pack's
             run = run._replace(progress=own.copy())
         elif run.progress[STATUS] == SET_ASIDE:  # interrupted there, unless flown again
             run = run._replace(progress=run.progress.copy())
-            run.progress[STATUS], aside = OK, True
-            again.append(i)
+            run.progress[STATUS] = OK
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, run, 0.0, interrupted or aside))
+        results.append(_result(setup, rec, run, 0.0, interrupted or i in again))
     if again and not interrupted:
+        start = report.last
         try:
             rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s,
+                                   progress=lambda done: report(start + (1 - start) * done),
                                    threads=threads, pack=m)
         except KeyboardInterrupt:  # before or after its loop: they stay where they were set aside
             rerun = []
@@ -1124,6 +1130,27 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
     for r in results:  # the batch's loop wall time, the second flights' included, over B
         r.wall_time_s = wall / b  # type: ignore[union-attr]
     return results  # type: ignore[return-value]
+
+
+def _flown_again(live: LiveState, m: int, b: int) -> list[int]:
+    """The runs (of B flown ``m`` at a time) still flying in a pack that was set aside
+    (:func:`_set_aside`): those to fly again."""
+    return [i for i in range(b) if live.progress[i // m, STATUS] == SET_ASIDE
+            and live.exits[i // m, i % m, STATUS] == OK]
+
+
+class _Progress:
+    """A batch's ``progress`` callback (or None) told only fractions above the last one, so
+    that what it shows never goes back (a set-aside pack's runs count as not done)."""
+
+    def __init__(self, progress: Callable[[float], None] | None) -> None:
+        self.progress, self.last = progress, 0.0
+
+    def __call__(self, done: float) -> None:
+        if done > self.last:
+            self.last = done
+            if self.progress is not None:
+                self.progress(done)
 
 
 def _set_aside(live: LiveState, m: int, b: int, step: int, total: int) -> None:
