@@ -8,7 +8,8 @@ Usage::
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
 cores, metrics only), each optionally with ``@CONTROLLER`` (``paper-s1@pcfsmc``; default
-the preset's), or ``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all
+the preset's) and ``+LAYOUT`` (``paper-s2+lanes``: the scenario's ``state_layout``), or
+``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all
 cores, one in every EVERY diverging: started 500 m away, so that it flies away at the first
 step, or with AT, a fraction of the flight, given a NaN wind sample there; the loop's wall
 time, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
@@ -45,16 +46,18 @@ DRAWS = {"random_mass": [-0.3, 0.3], "random_inertia": [-0.3, 0.3]}
 repeats, out = int(sys.argv[1]), {}
 qs.run("paper-s1", duration_s=0.01)
 for case in sys.argv[2:]:
-    spec, _, controller = case.partition("@")
+    spec, _, layout = case.partition("+")
+    spec, _, controller = spec.partition("@")
     name, *rest = spec.split(":")
     controller = controller or None
+    laid = {"state_layout": layout} if layout else {}
     best = float("inf")
     if name == "diverging":
         from quadswarm.config import build_setup, load_scenario
         from quadswarm.simulator import simulate_batch
         runs, seconds, every = int(rest[0]), float(rest[1]), int(rest[2])
         at = float(rest[3]) if len(rest) > 3 else 0.0
-        sc = load_scenario("paper-s2").with_changes(duration_s=seconds)
+        sc = load_scenario("paper-s2").with_changes(duration_s=seconds, **laid)
         setups = [build_setup(sc.with_changes(seed=s)) for s in range(runs)]
         for s in setups[::every]:
             if at > 0:
@@ -69,14 +72,15 @@ for case in sys.argv[2:]:
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):
             b = qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
-                             duration_s=seconds, uncertainty=DRAWS)
+                             duration_s=seconds, uncertainty=DRAWS, **laid)
             best = min(best, float(b.metrics["wall_time_s"].sum()))
     else:
         changes = {"duration_s": float(rest[0])} if rest else {}
+        changes.update(laid)
         for _ in range(repeats):
             r = qs.run(name, controller, **changes)
             best = min(best, r.wall_time_s)
-        np.save(f"position-{case.replace(':', '-').replace('@', '-')}.npy",
+        np.save(f"position-{case.replace(':', '-').replace('@', '-').replace('+', '-')}.npy",
                 r.dataset["position"].values)
     out[case] = best
 print(json.dumps(out))
@@ -125,7 +129,7 @@ def main() -> None:
         for case in a.cases:
             diff = "(metrics only)"
             if not case.startswith(("batch", "diverging")):
-                name = f"position-{case.replace(':', '-').replace('@', '-')}.npy"
+                name = f"position-{case.replace(':', '-').replace('@', '-').replace('+', '-')}.npy"
                 pa, pb = (np.load(w / name) for w in work)
                 diff = f"{float(np.nanmax(np.abs(pa - pb))):.1e} m"
             ta, tb = best[0][case], best[1][case]
