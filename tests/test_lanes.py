@@ -211,17 +211,3 @@ def test_the_disturbance_loop_over_lanes_is_vectorized():
           np.empty((6, 16)))
     asm = fresh.inspect_asm(fresh.signatures[0])
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 10
-
-
-@pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
-def test_a_lane_loop_shorter_than_its_vector_body_still_runs_in_vectors():
-    # LLVM's main vector body of the plant takes 32 lanes at once; a pack of 8 runs of 3 agents
-    # has 24, which without a vectorized epilogue would all run in scalar code
-    fresh = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(lanes.plant_lanes.py_func)
-    params, x, u, omega_r, accel = _agents(24, np.random.default_rng(5))
-    fresh(np.ascontiguousarray(x.T), np.ascontiguousarray(np.vstack([u.T, omega_r])), accel,
-          lanes.lane_work(params).body, np.empty((12, 24)))
-    ir = fresh.inspect_llvm(fresh.signatures[0])
-    # the fewest lanes with which each vectorized loop enters vector code (LLVM's checks)
-    least = [int(v) for v in re.findall(r"%min\.iters\.check\d* = icmp ult i64 %[\w.]+, (\d+)", ir)]
-    assert least and max(least) <= 16, f"a loop runs fewer lanes than {max(least)} in scalar code"

@@ -37,14 +37,12 @@ Vectorizing
     writes do not overlap the ones it reads; its default budget for such checks (8 pointer
     pairs) is too small for a loop that reads and writes many rows of state
     (:func:`quadswarm.lanes.plant_lanes`: "too many memory checks needed").
-    :data:`VECTORIZER_OPTIONS` raise it for the process when the package is imported. LLVM
-    also picks 32 lanes for the main vector body of such a loop, and leaves what remains (up to
-    31 lanes) to scalar code: a pack of 8 runs of 3 agents, 24 lanes, then ran the plant
-    entirely in scalar code. The third option vectorizes that remainder 8 lanes at a time
-    (``-epilogue-vectorization-force-VF=8``; the plant over 24 lanes took 11.6 against 39.7 ns
-    per lane, ``docs/performance.md``). They change only whether LLVM may vectorize (behind
-    the checks, with the scalar loop where they fail), not what any loop computes; they are
-    part of the cache key.
+    :data:`VECTORIZER_OPTIONS` raise it for the process when the package is imported. They
+    change only whether LLVM may vectorize (behind the checks, with the scalar loop where they
+    fail), not what any loop computes; they are part of the cache key. (LLVM gives such a loop
+    a main vector body of 32 lanes and leaves the rest to scalar code; vectorizing that rest
+    too, ``-epilogue-vectorization-force-VF=8``, made the lane layout's packs faster but the
+    default row layout's slower, so it is not set: ``docs/performance.md``.)
 
 Fused multiply-add
     Every function is compiled with LLVM's ``contract`` flag (numba's ``fastmath={"contract"}``,
@@ -130,8 +128,7 @@ FASTMATH = {"contract"} if FMA else False
 loops over its functions use it too, to test the code the simulation runs)."""
 
 VECTORIZER_OPTIONS = ("-runtime-memory-check-threshold=1024",
-                      "-vectorize-memory-check-threshold=1024",
-                      "-epilogue-vectorization-force-VF=8")
+                      "-vectorize-memory-check-threshold=1024")
 """LLVM options set at import (see *Vectorizing* above)."""
 for _option in VECTORIZER_OPTIONS:
     llvmlite.binding.set_option("quadswarm", _option)

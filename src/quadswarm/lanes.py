@@ -8,14 +8,14 @@ one vectorized loop per RK4 stage (:func:`attitude_trig`). In the lane layout (`
 and stores and no call in its body: with the vectorizable :func:`quadswarm.elementary.sincos`
 LLVM turns it into packed AVX2/AVX-512 code, four or eight agents per instruction.
 
-What is in lanes and what is not (yet): the plant's derivative (eq 11) and RK4's stage sums
-are lane loops; the external disturbances (gusts scaled per agent, the wind interpolated from
-each agent's stream, the drag of eq 64: gathers and a branch) are still evaluated agent by
-agent, and so are the mixer, the controllers and the network, in the row layout. Lanes span
-the agents of one run (a batch runs its runs one after the other, as before). The option
-``state_layout: lanes`` of a scenario selects it (:mod:`quadswarm.config`); ``rows``,
-the default, is the reference it is measured and tested against (``bench/lanes.py``,
-``tests/test_lanes.py``).
+What is in lanes and what is not (yet): the plant's derivative (eq 11), the external
+disturbances (:func:`disturbance_lanes`: the wind at every agent gathered by its stream first,
+then the gusts scaled per agent and the drag of eq 64 in one vectorized loop) and RK4's stage
+sums are lane loops; the mixer, the controllers and the network are agent by agent, in the
+row layout. Lanes span the agents of one run, or of a pack of runs flown side by side
+(:mod:`quadswarm.packing`). The option ``state_layout: lanes`` of a scenario selects it
+(:mod:`quadswarm.config`); ``rows``, the default, is the reference it is measured and tested
+against (``bench/lanes.py``, ``bench/lane_remainder.py``, ``tests/test_lanes.py``).
 
 Results: the same equations in the same order of operations, with the same sin and cos
 (:mod:`quadswarm.elementary`, within 2 units in the last place of libm's): the two layouts
