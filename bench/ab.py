@@ -8,8 +8,8 @@ Usage::
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
 ``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
 cores, metrics only), each optionally with ``@CONTROLLER`` (``paper-s1@pcfsmc``; default
-the preset's) and ``+LAYOUT`` (``paper-s2+lanes``: the scenario's ``state_layout``), or
-``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all
+the preset's) and ``+LAYOUT`` (``paper-s2+lanes``: the scenario's ``state_layout``; the
+two in either order), or ``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all
 cores, one in every EVERY diverging: started 500 m away, so that it flies away at the first
 step, or with AT, a fraction of the flight, given a NaN wind sample there; the loop's wall
 time, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
@@ -47,7 +47,9 @@ repeats, out = int(sys.argv[1]), {}
 qs.run("paper-s1", duration_s=0.01)
 for case in sys.argv[2:]:
     spec, _, layout = case.partition("+")
+    layout, _, late = layout.partition("@")  # +LAYOUT and @CONTROLLER in either order
     spec, _, controller = spec.partition("@")
+    controller = controller or late
     name, *rest = spec.split(":")
     controller = controller or None
     laid = {"state_layout": layout} if layout else {}

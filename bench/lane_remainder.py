@@ -99,7 +99,7 @@ for layout in ("rows", "lanes") if runs else ():
         t0 = time.perf_counter()
         sim.simulate_batch(batch, threads=1)
         t = min(t, time.perf_counter() - t0)
-    out[f"batch {layout}"] = t / (runs * 3 * batch[0].steps()[0]) * 1e9
+    out[f"batch {layout}"] = t / (runs * batch[0].x0.shape[0] * batch[0].steps()[0]) * 1e9
 print(json.dumps(out))
 """
 
@@ -117,8 +117,9 @@ def main() -> None:
             for v in VARIANTS:
                 env = dict(os.environ, QUADSWARM_CACHE_DIR=os.path.join(tmp, v.replace(" ", "-")))
                 done = subprocess.run([sys.executable, "-c", CHILD, v, str(a.runs)], env=env,
-                                      check=True,
                                       capture_output=True, text=True)
+                if done.returncode != 0:
+                    sys.exit(f"the child '{v}' failed:\n{done.stderr}")
                 for key, t in json.loads(done.stdout.strip().splitlines()[-1]).items():
                     best[v][key] = min(best[v].get(key, float("inf")), t)
     print(f"`python bench/lane_remainder.py --rounds {a.rounds} --runs {a.runs}`: Python "

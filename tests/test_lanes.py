@@ -176,7 +176,7 @@ def _agents_one_by_one(t, xs, dist, shared, out):
         out[:, i] = row
 
 
-@pytest.mark.parametrize("t", [0.0, 1.234, 4.9, 99.0])  # 99 s: past the series, held
+@pytest.mark.parametrize("t", [-0.05, 0.0, 1.234, 4.85, 4.9, 99.0])  # from 4.9 s on: held
 def test_disturbances_in_lanes_equal_them_agent_by_agent(t):
     rng = np.random.default_rng(3)
     n = 21
@@ -193,12 +193,19 @@ def test_disturbances_in_lanes_equal_them_agent_by_agent(t):
         _agents_one_by_one(t, xs, dist, shared, want)
         lanes.disturbance_lanes(t, xs, dist, shared, wind, got)
         np.testing.assert_allclose(got, want, rtol=1e-15, atol=1e-15)
-        # and the wind is the agent's stream at t, plus the discrete gusts' wind
+        # the wind: the agent's stream at t (linear, extrapolated before the first sample,
+        # held after the last), plus the discrete gusts' wind
         series = dist.wind.series[:, dist.wind.stream]  # (samples, N, 3)
         pos = min(t / dist.wind.dt_s, series.shape[0] - 1)
         k = min(int(pos), series.shape[0] - 2)
         expect = (1 - (pos - k)) * series[k] + (pos - k) * series[k + 1]
         np.testing.assert_allclose(wind.T, expect + shared[12:15], rtol=0, atol=1e-13)
+        # the accelerations: the gusts times each agent's gain plus the direct ones (eq 62),
+        # minus the drag K_d r|r| of eq 64 on the velocity relative to that wind
+        accel = shared[:6, None] * dist.gusts.gain.T + shared[6:12, None]
+        rel = xs[VEL:VEL + 3] - wind
+        accel[:3] -= dist.wind.drag_per_m[:, None] * rel * np.abs(rel)
+        np.testing.assert_allclose(got, accel, rtol=1e-14, atol=1e-14)
 
 
 @pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")

@@ -32,31 +32,31 @@ from .trajectory import SumOfSines, sum_of_sines, sum_of_sines_work
 from .vehicle import VEL
 
 __all__ = [
+    "BLOCK_STEPS",
+    "SHARED_WIDTH",
+    "TIME_ONLY_WIDTH",
     "DiscreteGusts",
     "Disturbances",
     "Gusts",
+    "SharedBlock",
     "Wind",
     "agent_accelerations",
     "agent_disturbance",
     "agent_wind",
     "agent_wind_at",
+    "discrete_gusts_at",
     "drag",
     "interpolated",
-    "sampled_wind",
-    "tabulated_wind",
-    "wind_interval",
     "no_gusts",
     "one_minus_cosine",
     "paper_gusts",
-    "SHARED_WIDTH",
-    "TIME_ONLY_WIDTH",
-    "BLOCK_STEPS",
-    "SharedBlock",
-    "discrete_gusts_at",
+    "sampled_wind",
     "shared_block",
     "shared_disturbances",
     "tabulated_streams",
+    "tabulated_wind",
     "wind_at",
+    "wind_interval",
     "wind_sample",
 ]
 
@@ -160,7 +160,7 @@ SHARED_WIDTH = TIME_ONLY_WIDTH + 3
 @jit_inline
 def tabulated_streams(wind):
     """How many streams of the wind series ``wind`` are tabulated with the time-only part
-    (:func:`shared_disturbances`, read by :func:`agent_wind`): all where several agents share
+    (:func:`shared_disturbances`, read by :func:`tabulated_wind`): all where several agents share
     each stream on average (one stream for all, or the runs of a pack, :mod:`quadswarm.packing`:
     at most half as many streams as agents), none where each agent flies its own."""
     s = wind.series.shape[1]
@@ -225,7 +225,7 @@ def shared_disturbances(count, gusts, discrete, wind, block):
     accelerations, ``[12:15]`` the discrete gusts' wind [m/s] (``discrete``), then the wind
     [m/s] of each tabulated stream s of the series at ``[15 + 3 s : 18 + 3 s]`` (``wind``,
     :func:`tabulated_streams`; with a stream per agent each agent interpolates its own,
-    :func:`agent_disturbance`). Tabulated ahead for a
+    :func:`sampled_wind`). Tabulated ahead for a
     block of steps, so that the gusts' sines of all its stage times are one vectorized loop
     (the value of the sum of sines, :func:`~quadswarm.trajectory.sum_of_sines`). It takes the
     bundles it reads, not the run's :class:`Disturbances` (numba passes each array as 7 to 11
@@ -324,7 +324,8 @@ def wind_interval(n, wind_dt, t):
     """Where time ``t`` [s] falls in a wind series of ``n`` samples every ``wind_dt`` seconds:
     (k0, k1, w), the series at ``t`` being (1 − w) · sample k0 + w · sample k1 (linear
     interpolation; held after the end, where k0 = k1 = n − 1 and w = 0, which is the last
-    sample exactly)."""
+    sample exactly where it is finite; an infinite one gives NaN, 0 · inf, and the run
+    diverges all the same)."""
     pos = t / wind_dt
     k = int(math.floor(pos))
     if k >= n - 1:

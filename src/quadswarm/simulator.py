@@ -1098,12 +1098,15 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
     total = setups[0].steps()[0] + 1
     live = args[1]
     report = _Progress(progress)
-    # the first flight's share: the runs not set aside (so far), all done at its end
-    wall, interrupted = _drive(
-        args, spec, live, total, threads, chunk_s,
-        lambda done: report(done * (b - len(_flown_again(live, m, b))) / b),
-        lambda step: _set_aside(live, m, b, step, total))
+
+    def first_flight(done: float) -> None:  # its share: the runs not set aside (so far)
+        report(done * (b - len(_flown_again(live, m, b))) / b)
+
+    wall, interrupted = _drive(args, spec, live, total, threads, chunk_s,
+                               first_flight if progress is not None else None,
+                               lambda step: _set_aside(live, m, b, step, total))
     again = _flown_again(live, m, b)
+    flown_again = set(again)
     results = []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
@@ -1115,7 +1118,7 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
             run = run._replace(progress=run.progress.copy())
             run.progress[STATUS] = OK
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, run, 0.0, interrupted or i in again))
+        results.append(_result(setup, rec, run, 0.0, interrupted or i in flown_again))
     if again and not interrupted:
         start = report.last
         try:
@@ -1135,8 +1138,8 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
 def _flown_again(live: LiveState, m: int, b: int) -> list[int]:
     """The runs (of B flown ``m`` at a time) still flying in a pack that was set aside
     (:func:`_set_aside`): those to fly again."""
-    return [i for i in range(b) if live.progress[i // m, STATUS] == SET_ASIDE
-            and live.exits[i // m, i % m, STATUS] == OK]
+    flying = (live.progress[:, STATUS, None] == SET_ASIDE) & (live.exits[:, :, STATUS] == OK)
+    return [int(i) for i in np.flatnonzero(flying.ravel()[:b])]  # not the last pack's copies
 
 
 class _Progress:
