@@ -44,9 +44,8 @@ from .elementary import sincos
 from .vehicle import ATT, BODY_FIELDS, POS, RATE, VEL, body_constants, rigid_body_accelerations
 
 __all__ = ["LaneWork", "Lanes", "RowTrig", "Rows", "attitude_trig", "disturbance_lanes",
-           "from_lanes",
-           "inputs_to_lanes", "kinematics", "lane_derivative", "lane_work", "plant_lanes",
-           "row_trig", "swarm_derivative_lanes", "to_lanes", "wind_lanes_at"]
+           "from_lanes", "inputs_to_lanes", "kinematics", "lane_derivative", "lane_work",
+           "plant_lanes", "row_trig", "swarm_derivative_lanes", "to_lanes", "wind_lanes_at"]
 
 
 class Rows(NamedTuple):

@@ -1121,9 +1121,13 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
         results.append(_result(setup, rec, run, 0.0, interrupted or i in flown_again))
     if again and not interrupted:
         start = report.last
+
+        def second_flight(done: float) -> None:  # the rest of the way
+            report(start + (1 - start) * done)
+
         try:
             rerun = simulate_batch([setups[i] for i in again], chunk_s=chunk_s,
-                                   progress=lambda done: report(start + (1 - start) * done),
+                                   progress=second_flight if progress is not None else None,
                                    threads=threads, pack=m)
         except KeyboardInterrupt:  # before or after its loop: they stay where they were set aside
             rerun = []
