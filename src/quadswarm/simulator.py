@@ -1106,19 +1106,18 @@ def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chu
                                first_flight if progress is not None else None,
                                lambda step: _set_aside(live, m, b, step, total))
     again = _flown_again(live, m, b)
-    flown_again = set(again)
     results = []
     for i, setup in enumerate(setups):
         g, j = divmod(i, m)
         run = packing.unpack(select(live, g), m, j, packing.LIVE_AXES)
-        own = run.exits[0]
+        own, aside = run.exits[0], False
         if own[STATUS] != OK:  # it diverged: its progress then, not the pack's
             run = run._replace(progress=own.copy())
         elif run.progress[STATUS] == SET_ASIDE:  # interrupted there, unless flown again
             run = run._replace(progress=run.progress.copy())
-            run.progress[STATUS] = OK
+            run.progress[STATUS], aside = OK, True  # one of `again`
         rec = packing.unpack(select(args[2], g), m, j, packing.RECORD_AXES)
-        results.append(_result(setup, rec, run, 0.0, interrupted or i in flown_again))
+        results.append(_result(setup, rec, run, 0.0, interrupted or aside))
     if again and not interrupted:
         start = report.last
 
