@@ -64,7 +64,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
             broadcast(network, delivery, s.links, s.lost, x, cmd, it)
         elif which == 1:
             controller_step(tag, 0.0, dt, x, leader, network, ctrl.nominal, ctrl.params[0],
-                            ctrl.state, ctrl.work, cmd)
+                            ctrl.state, ctrl.work, cmd, ctrl.lanes)
         elif which == 2:
             for i in range(na):
                 s.omega_r[i] = apply_mixer(s.u_cmd[i], plant.mixer, plant.mixer_inv,

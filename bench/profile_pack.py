@@ -2,13 +2,14 @@
 
 Usage::
 
-    python bench/profile_pack.py [--seconds 1500] [--runs 8] &
+    python bench/profile_pack.py [--seconds 1500] [--runs 8] [--layout rows|lanes] &
     # when it prints its process id:
     perf record -F 4000 -p PID -o perf.data -- sleep 8
     perf report -i perf.data --no-children --sort sym
 
 Flies ``--runs`` paper-s2 runs (one pack of 8 by default) for ``--seconds`` of flight on one
-thread. Before the long flight it writes ``/tmp/perf-PID.map``, the map in which ``perf``
+thread, in the state layout ``--layout`` (default the scenario's, rows), all in one pack
+(``pack=runs``). Before the long flight it writes ``/tmp/perf-PID.map``, the map in which ``perf``
 looks up the names of JIT code: every function the compiled loop's libraries define, at the
 address the JIT engine gives it, each reaching up to the next one (perf needs a size; the
 last gets 4 KiB). Without the map perf reports numba's code as anonymous ``[JIT]``
@@ -50,14 +51,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=1500.0)
     ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--layout", choices=("rows", "lanes"), default="rows")
     args = ap.parse_args()
-    sc = load_scenario("paper-s2").with_changes(duration_s=args.seconds, record_period_s=1.0)
+    sc = load_scenario("paper-s2").with_changes(duration_s=args.seconds, record_period_s=1.0,
+                                                state_layout=args.layout)
     setups = [build_setup(sc.with_changes(seed=s)) for s in range(args.runs)]
     warm = build_setup(sc.with_changes(duration_s=0.01))
     simulate_batch([warm, warm], threads=1)  # compile or load the loop (a pack: the same types)
     print(f"{write_perf_map()} functions mapped; process id {os.getpid()}", flush=True)
     t = time.perf_counter()
-    simulate_batch(setups, threads=1)
+    simulate_batch(setups, threads=1, pack=args.runs)
     print(f"flown in {time.perf_counter() - t:.1f} s", flush=True)
 
 

@@ -14,7 +14,13 @@ import pytest
 from pydantic import ValidationError
 
 from quadswarm.config import build_setup, load_scenario
-from quadswarm.controllers import REGISTRY, STEP_PARAMETERS, Controller, ControllerError
+from quadswarm.controllers import (
+    LANE_STEP_PARAMETERS,
+    REGISTRY,
+    STEP_PARAMETERS,
+    Controller,
+    ControllerError,
+)
 from quadswarm.controllers.base import pack_record, record_dtype
 from quadswarm.controllers.common import COMMON_PARAMS, COMMON_STATE, COMMON_WORK, CommonOptions
 from quadswarm.simulator import simulate
@@ -52,7 +58,8 @@ def test_declaration_keeps_the_contract(name):
     spec = REGISTRY[name]
     spec.check()  # raises ControllerError naming what is wrong
     step = getattr(spec.step, "py_func", spec.step)
-    assert len(inspect.signature(step).parameters) == len(STEP_PARAMETERS) <= 12
+    want = LANE_STEP_PARAMETERS if spec.takes_lanes else STEP_PARAMETERS
+    assert len(inspect.signature(step).parameters) == len(want) <= 12
     for dtype in (spec.state_dtype, spec.work_dtype):  # floats only
         assert all(dtype.fields[f][0].base == np.float64 for f in dtype.names)
     labels = spec.recorded_names
@@ -145,6 +152,24 @@ def test_a_wrong_step_signature_is_refused():
 
     with pytest.raises(ControllerError, match="step takes 3 parameters"):
         _spec(step=step).check()
+
+
+def test_lanes_and_the_step_signature_agree():
+    def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+        pass
+
+    def lane_step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
+        pass
+
+    _spec(step=step).check()
+    _spec(step=lane_step, lanes=(2, 3)).check()
+    with pytest.raises(ControllerError, match=r"declares lanes \(2, 3\), so the contract is 11"):
+        _spec(step=step, lanes=(2, 3)).check()
+    with pytest.raises(ControllerError, match="declares no lanes, so the contract is 10"):
+        _spec(step=lane_step).check()
+    for bad in ((0, 3), (2,), (2.0, 3), [2, 3], (True, 3)):
+        with pytest.raises(ControllerError, match="lanes must be"):
+            _spec(step=lane_step, lanes=bad).check()
 
 
 def test_a_recorded_entry_without_its_field_is_refused():

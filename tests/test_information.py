@@ -61,17 +61,20 @@ def _inputs(setup, rng):
     flat += rng.normal(0.0, 0.1, flat.shape)
     state["leader_est_valid"] = (rng.random(N) < 0.7).astype(float)
     work = rng.normal(0.0, 1.0, (N, ctrl.work.dtype.itemsize // 8)).view(ctrl.work.dtype)[:, 0]
+    lanes = rng.normal(0.0, 1.0, ctrl.lanes.shape)
     network = net._replace(rx=rx)
-    return sensed, leader, network, ctrl.nominal.copy(), ctrl.params[0], state, work
+    return sensed, leader, network, ctrl.nominal.copy(), ctrl.params[0], state, (work, lanes)
 
 
 def _step(setup, sensed, leader, network, nominal, p, state, work):
-    """One step on copies; returns (command, new state) as plain arrays."""
+    """One step on copies (``work``: the scratch records and the lane scratch); returns
+    (command, new state) as plain arrays."""
     cmd = Command(np.full((N, 4), np.nan), np.full((N, 3), np.nan), np.full((N, 3), np.nan),
                   np.full((N, 3, 3), np.nan), np.full(N, np.nan))
-    cs, wk = state.copy(), work.copy()
+    cs, wk, lanes = state.copy(), work[0].copy(), work[1].copy()
+    extra = (lanes,) if setup.controller.takes_lanes else ()
     setup.controller.step(0.5, setup.control_period_s, sensed.copy(), leader.copy(), network,
-                          nominal.copy(), p, cs, wk, cmd)
+                          nominal.copy(), p, cs, wk, cmd, *extra)
     return cmd, cs.view(np.float64).reshape(N, -1)
 
 
@@ -79,13 +82,13 @@ def _poisoned(i, sensed, leader, network, nominal, state, work):
     """The inputs with everything agent i may not know set to NaN."""
     others = np.arange(N) != i
     sensed, leader, nominal = sensed.copy(), leader.copy(), nominal.copy()
-    state, work = state.copy(), work.copy()
+    state, work = state.copy(), (work[0].copy(), np.full_like(work[1], np.nan))
     sensed[others] = np.nan
     if PINNING[i] == 0.0:
         leader[:] = np.nan
     nominal.view(np.float64).reshape(N, -1)[others] = np.nan
     state.view(np.float64).reshape(N, -1)[others] = np.nan
-    work.view(np.float64).reshape(N, -1)[:] = np.nan  # scratch: written before it is read
+    work[0].view(np.float64).reshape(N, -1)[:] = np.nan  # scratch: written before it is read
     rx = network.rx.copy()
     ptr = network.ptr
     mine = np.zeros(rx.shape, bool)

@@ -262,18 +262,24 @@ def test_only_what_may_be_packed_is():
                  "paper-s2-switching", "paper-s2-rotor-fault", "paper-s2-agent-loss",
                  "takeoff-6"):
         assert packing.runs_per_pack(_setups(name, [1, 2], duration_s=0.1), threads=1) == 2
-    # 24 agents or more fill a pack alone
-    grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": 25})
+    # more than half of PACKED_AGENTS fill a pack alone
+    big = packing.PACKED_AGENTS // 2 + 1
+    grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": big})
     assert packing.runs_per_pack(grid, threads=1) == 1
 
 
 def test_packs_are_filled_evenly_and_a_bad_size_is_refused():
-    nine = _setups("paper-s2", range(9), duration_s=0.01)
-    assert packing.runs_per_pack(nine, threads=1) == 5  # two packs of 5, not 8 + 1 (+ 7 copies)
-    assert packing.runs_per_pack(nine, threads=2) == 5
-    assert packing.runs_per_pack(nine[:8], threads=1) == 8
+    full = packing.PACKED_AGENTS // 3  # paper-s2's runs of three agents in a full pack
+    runs = _setups("paper-s2", range(1), duration_s=0.01) * (full + 1)
+    half = (full + 2) // 2  # two packs of half, not a full one + 1 (+ full - 1 copies)
+    assert packing.runs_per_pack(runs, threads=1) == half
+    assert packing.runs_per_pack(runs, threads=2) == half
+    assert packing.runs_per_pack(runs[:full], threads=1) == full
+    assert packing.runs_per_pack(runs[:full], threads=2) == full // 2  # a pack per thread
+    nine = runs[:9]
     assert packing.runs_per_pack(nine, threads=1, pack=3) == 3
     assert packing.runs_per_pack(nine, threads=1, pack=100) == 9
+    assert packing.runs_per_pack(nine, threads=1, pack=8) == 5  # two packs of 5, not 8 + 1
     for bad in (0, -2, 2.5, True, "8"):
         with pytest.raises(ValueError, match="pack must be"):
             simulate_batch(nine, pack=bad)
@@ -322,6 +328,64 @@ def test_a_controller_from_a_file_is_packed_when_it_says_it_is_distributed():
     undeclared = [dataclasses.replace(s, controller=dataclasses.replace(
         s.controller, distributed=False)) for s in setups]
     assert packing.runs_per_pack(undeclared, threads=1) == 1  # the default: one by one
+
+
+LANE_CONTROLLER = """
+import math
+from quadswarm.controllers import Controller, ControllerOptions, jit
+from quadswarm.vehicle import ATT, RATE, VEL
+
+
+class Options(ControllerOptions):
+    pass
+
+
+@jit
+def {name}(t, period, sensed, leader, network, nominal, p, cs, work, cmd{lanes}):
+    n = sensed.shape[0]
+    {scratch}
+    if scratch.shape[0] != 2 or scratch.shape[1] != 3 * n:
+        cmd.u[:] = math.nan  # not the contract's (R, C N): the run stops at once
+        return
+    for i in range(n):  # agent i's columns 3 i ... 3 i + 2: its attitude errors and rates
+        for a in range(3):
+            scratch[0, 3 * i + a] = -sensed[i, ATT + a]
+            scratch[1, 3 * i + a] = sensed[i, RATE + a]
+    for c in range(3 * n):  # one loop over every agent's columns
+        scratch[0, c] = 40.0 * scratch[0, c] - 12.0 * scratch[1, c]
+    for i in range(n):
+        climb = 2.0 - 2.0 * sensed[i, VEL + 2]  # twice the nominal weight at rest: climbs
+        cmd.u[i, 0] = nominal[i].mass_kg * nominal[i].gravity_mps2 * climb
+        for a in range(3):
+            cmd.u[i, 1 + a] = nominal[i].inertia_kgm2[a] * scratch[0, 3 * i + a]
+
+
+HOLD = Controller(name="hold", summary="attitude hold, climbing", options=Options,
+                  params=(), state=(), work=(), build=lambda o, x0, period: ({{}}, {{}}),
+                  step={name}, distributed=True{declared})
+"""
+
+
+def test_a_lane_scratch_holds_each_agents_columns_alone_and_in_a_pack(tmp_path):
+    # the same hold law with its scratch in the contract's lanes, and with an array of its own
+    with_lanes = tmp_path / "with_lanes.py"
+    with_lanes.write_text(LANE_CONTROLLER.format(name="lane_step", lanes=", lanes",
+                                                 scratch="scratch = lanes",
+                                                 declared=", lanes=(2, 3)"))
+    own = tmp_path / "own.py"
+    own.write_text(LANE_CONTROLLER.format(name="own_step", lanes="",
+                                          scratch="scratch = np.empty((2, 3 * n))",
+                                          declared="").replace("import math",
+                                                               "import math\nimport numpy as np"))
+    sc = load_scenario("paper-s2").with_changes(duration_s=1.0)
+    setups = [build_setup(sc.with_changes(seed=s), f"{with_lanes}:HOLD") for s in (1, 2, 3)]
+    assert setups[0].inputs.controller.lanes.shape == (2, 9)
+    packed, alone = simulate_batch(setups, pack=3), simulate_batch(setups, pack=1)
+    assert all(r.status == "ok" for r in alone)
+    _assert_same(packed, alone)
+    for seed, r in zip((1, 2, 3), alone, strict=True):
+        theirs = simulator.simulate(build_setup(sc.with_changes(seed=seed), f"{own}:HOLD"))
+        np.testing.assert_array_equal(r.dataset.position.values, theirs.dataset.position.values)
 
 
 def test_an_interrupted_pack_with_a_diverged_run_reports_the_others_interrupted():

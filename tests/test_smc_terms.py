@@ -1,5 +1,5 @@
-"""Powers in lanes (quadswarm.smc.sig_term, power_term, evaluate_terms) against the scalar
-building blocks they stand for (smc.sig, smc.adaptive_gain_rates)."""
+"""Powers in lanes (quadswarm.smc.sig_term, power_term, evaluate_terms, evaluate_lanes)
+against the scalar building blocks they stand for (smc.sig, smc.adaptive_gain_rates)."""
 
 from __future__ import annotations
 
@@ -77,20 +77,25 @@ def test_a_gathered_power_is_the_adaptive_law_power():
 @pytest.mark.skipif(not _host_has_avx2(), reason="the CPU has no AVX2: nothing to vectorize to")
 @pytest.mark.skipif(_jit.LIBM, reason="QUADSWARM_LIBM=1: the powers are libm's")
 @pytest.mark.parametrize("controller", [abrinftsmc, pcfsmc], ids=["abrinftsmc", "pcfsmc"])
-def test_the_powers_of_a_work_record_are_evaluated_in_packed_avx(controller):
-    # as the controllers' steps do (smc.evaluate_all): the (3, TERMS) field of every agent's
-    # work record
+def test_the_powers_of_a_lane_scratch_are_evaluated_in_packed_avx(controller):
+    # as the controllers' steps do (smc.evaluate_lanes): the (3, TERMS N) lane scratch, agent
+    # i's columns at i TERMS ... (smc.agent_columns)
     TERMS = controller.TERMS
-    work = np.zeros(5, controller.CONTROLLER.work_dtype)
-    work["terms"][:, 0] = np.linspace(-1.0, 1.0, TERMS)
-    work["terms"][:, 1] = np.linspace(0.1, 3.0, TERMS)
-    work["terms"][:, 2] = -0.4
-    want = work["terms"][:, 0] * work["terms"][:, 1] ** -0.4
+    assert controller.CONTROLLER.lanes == (3, TERMS)
+    lanes = controller.CONTROLLER.lane_scratch(5)
+    for i in range(5):
+        mine = smc.agent_columns(lanes, i, TERMS)
+        mine[0] = np.linspace(-1.0, 1.0, TERMS) * (i + 1)
+        mine[1] = np.linspace(0.1, 3.0, TERMS) + i
+        mine[2] = -0.4
+    assert lanes[1, TERMS] == 1.1  # a view: agent 1's first column
+    want = lanes[0] * lanes[1] ** -0.4
 
-    # smc.evaluate_all's own body, compiled afresh (its cached machine code has no listing)
-    evaluate = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(smc.evaluate_all.py_func)
-    evaluate(work)
-    np.testing.assert_allclose(work["terms"][:, 0], want, rtol=1e-15)
+    # smc.evaluate_lanes's own body, compiled afresh (its cached machine code has no listing)
+    evaluate = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(
+        smc.evaluate_lanes.py_func)
+    evaluate(lanes)
+    np.testing.assert_allclose(lanes[0], want, rtol=1e-15)
     asm = evaluate.inspect_asm(evaluate.signatures[0])
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
     assert not libm_calls(asm), "libm in the loop"

@@ -46,10 +46,12 @@ __all__ = [
     "unpack",
 ]
 
-PACKED_AGENTS = 24
-"""Agents a pack aims at: m = PACKED_AGENTS // N runs side by side (8 runs of the paper's
-three agents; 24 agents fill three 8-wide vectors). Measured in ``docs/performance.md``:
-packing 2 to 16 runs of paper-s2 took 0.72-0.8 of the time per agent-step of a run alone."""
+PACKED_AGENTS = 96
+"""Agents a pack aims at: m = PACKED_AGENTS // N runs side by side (32 runs of the paper's
+three agents). LLVM runs the plant's loop over lanes (``state_layout: lanes``) in vector
+bodies of 32 lanes and leaves fewer to scalar code, so a pack of 8 such runs (24 agents)
+never reached its vectors; in the row layout packs of 8 to 64 runs cost about the same per
+agent-step. Measured in ``docs/performance.md`` ("Packs of 96 agents")."""
 
 AGENTS, EDGES, RUNS = "agents", "edges", "runs"
 """What a field's axis runs over: the agents of the run, the edges of its graph, or the runs
@@ -61,6 +63,7 @@ INPUT_AXES: dict[str, tuple[str, int]] = {
     "controller.state": (AGENTS, 0),
     "controller.work": (AGENTS, 0),
     "controller.nominal": (AGENTS, 0),
+    "controller.lanes": (AGENTS, 1),
     "network.pinning": (AGENTS, 0),
     "network.offsets_m": (AGENTS, 0),
     "network.weight": (EDGES, 0),

@@ -77,8 +77,8 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
     parts = {
         "records": 2 * records * (n * (26 + k) + 6) * _FLOAT,
         "graph matrices": 5 * n * n * _FLOAT,
-        "work arrays": n * ((12 * 12 + 4 * 8) * _FLOAT + spec.work_dtype.itemsize
-                            + spec.state_dtype.itemsize),
+        "work arrays": n * ((12 * 12 + 4 * 8 + spec.lanes[0] * spec.lanes[1]) * _FLOAT
+                            + spec.work_dtype.itemsize + spec.state_dtype.itemsize),
     }
     detail = {
         "records": f"{records:,} records of {n:,} agents: raise record_period_s (now "

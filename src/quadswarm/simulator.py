@@ -191,6 +191,9 @@ class ControllerData(NamedTuple):
     """(N,) scratch records."""
     nominal: np.ndarray
     """(N,) :data:`~quadswarm.controllers.base.NOMINAL` records: the model it designs with."""
+    lanes: np.ndarray
+    """(R, C N) lane scratch (:attr:`~quadswarm.controllers.base.Controller.lanes`; (0, 0)
+    when the controller declares none)."""
 
 
 class Leader(NamedTuple):
@@ -731,7 +734,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
                 mark_lost(losses, c, ctrl.state, s.lost, s.frozen)
             broadcast(network, delivery, s.links, s.lost, sensed, cmd, c)
             controller_step(tag, t, period, sensed, leader, network, ctrl.nominal, p,
-                            ctrl.state, ctrl.work, cmd)
+                            ctrl.state, ctrl.work, cmd, ctrl.lanes)
             if losses.on:
                 command_lost(losses, sensed, ctrl.nominal, ctrl.state, s.lost, s.frozen,
                              s.contact, cmd)

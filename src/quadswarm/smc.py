@@ -11,9 +11,9 @@ import math
 from . import elementary
 from ._jit import jit_borrowing, jit_inline
 
-__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "evaluate_all", "evaluate_terms",
-           "power_rate", "power_rate_from", "power_term", "reaching_law", "reaching_law_from",
-           "saturation", "sig", "sig_parts", "sig_term"]
+__all__ = ["adaptive_gain_rates", "adaptive_gain_rates_from", "agent_columns", "evaluate_lanes",
+           "evaluate_terms", "power_rate", "power_rate_from", "power_term", "reaching_law",
+           "reaching_law_from", "saturation", "sig", "sig_parts", "sig_term"]
 
 
 @jit_inline
@@ -87,10 +87,12 @@ def adaptive_gain_rates_from(s: float, power_s: float, gamma1: float, gamma2: fl
 # --- powers in lanes: gather the terms of many surfaces, evaluate them in one loop -------------
 #
 # A controller with many fractional powers per step (ABRINFTSMC: 24 per agent) stores each as a
-# column (factor, base, exponent) of a terms array, then evaluates all columns in one loop that
-# LLVM vectorizes (elementary.power has no libm call); one power at a time, libm is faster
-# (docs/performance.md, "Lanes"). With QUADSWARM_LIBM=1 the results are those of sig and
-# adaptive_gain_rates above bit for bit: the same pow of the same base, times x or ±1.
+# column (factor, base, exponent) of its lane scratch (controllers.base.LANE_STEP_PARAMETERS:
+# agent i's columns in agent_columns), then evaluates every agent's columns in one loop that
+# LLVM vectorizes (evaluate_lanes; elementary.power has no libm call); one power at a time,
+# libm is faster (docs/performance.md, "Lanes"). With QUADSWARM_LIBM=1 the results are those
+# of sig and adaptive_gain_rates above bit for bit: the same pow of the same base, times x or
+# ±1.
 
 
 @jit_inline
@@ -117,13 +119,20 @@ def evaluate_terms(terms) -> None:
         terms[0, k] = terms[0, k] * elementary.power(terms[1, k], terms[2, k])
 
 
+@jit_inline
+def agent_columns(lanes, i: int, columns: int):
+    """Agent i's ``columns`` columns of a run's lane scratch ``lanes`` (R, columns · N): the
+    view (R, columns) in which a step stores that agent's terms."""
+    return lanes[:, i * columns:(i + 1) * columns]
+
+
 @jit_borrowing
-def evaluate_all(work) -> None:
-    """:func:`evaluate_terms` of every agent's ``terms`` field (``work``: the controller's
-    per-agent work records); a call, not inlined, so that one compiled copy of the power
-    serves every loop of a step and the compile stays short."""
-    for i in range(work.shape[0]):
-        evaluate_terms(work[i].terms)
+def evaluate_lanes(terms) -> None:
+    """:func:`evaluate_terms` of a whole lane scratch (3, K N): every agent's K terms in one
+    loop over contiguous columns, whose vectors are full whatever K; a call, not inlined, so
+    that one compiled copy of the power serves every loop of a step and the compile stays
+    short."""
+    evaluate_terms(terms)
 
 
 @jit_inline

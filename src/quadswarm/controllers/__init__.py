@@ -28,6 +28,7 @@ from numba.extending import overload
 from .._jit import jit, jit_counting
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 from .base import (
+    LANE_STEP_PARAMETERS,
     STEP_PARAMETERS,
     Command,
     Controller,
@@ -38,6 +39,7 @@ from .base import (
 
 __all__ = [
     "BUILTIN_TAGS",
+    "LANE_STEP_PARAMETERS",
     "REGISTRY",
     "STEP_PARAMETERS",
     "Command",
@@ -170,29 +172,41 @@ def spec_for_tag(tag: str) -> Controller:
     return _BY_TAG[tag]
 
 
-def controller_step(tag, *args):
-    """Call the step of the controller registered under ``tag`` with the step's arguments
+def controller_step(tag, t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
+    """Call the step of the controller registered under ``tag`` with the arguments of
+    :data:`LANE_STEP_PARAMETERS`; ``lanes`` is left out for a step that declares none
     (:data:`STEP_PARAMETERS`). In compiled code ``tag`` is a literal string and the call is
     resolved when the loop is compiled."""
-    _BY_TAG[tag].step(*args)
+    spec = _BY_TAG[tag]
+    args = (t, period, sensed, leader, network, nominal, p, cs, work, cmd)
+    if spec.takes_lanes:
+        spec.step(*args, lanes)
+    else:
+        spec.step(*args)
 
 
 @overload(controller_step)
-def _controller_step_compiled(tag, *args):
+def _controller_step_compiled(tag, t, period, sensed, leader, network, nominal, p, cs, work,
+                              cmd, lanes):
     if not isinstance(tag, types.StringLiteral):
         return None  # numba retries with the literal tag
     spec = _BY_TAG.get(tag.literal_value)
     if spec is None:
         raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
     step = spec.step
+    types_ = (t, period, sensed, leader, network, nominal, p, cs, work, cmd)
     if spec.source:  # what a step returned would never be released in the loop
-        step.compile(tuple(args))
-        returned = step.overloads[tuple(args)].signature.return_type
+        signature = (*types_, lanes) if spec.takes_lanes else types_
+        step.compile(signature)
+        returned = step.overloads[signature].signature.return_type
         if returned != types.none:
             raise ControllerError(f"its step returns {returned}: a step returns nothing (it "
                                   "writes its commands into cmd)")
 
-    def impl(tag, *args):
-        step(*args)
-
+    if spec.takes_lanes:
+        def impl(tag, t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
+            step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes)
+    else:
+        def impl(tag, t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
+            step(t, period, sensed, leader, network, nominal, p, cs, work, cmd)
     return impl

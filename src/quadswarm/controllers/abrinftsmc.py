@@ -41,7 +41,8 @@ from pydantic import Field, model_validator
 from .._jit import jit_borrowing, jit_inline
 from ..smc import (
     adaptive_gain_rates_from,
-    evaluate_all,
+    agent_columns,
+    evaluate_lanes,
     power_rate_from,
     power_term,
     reaching_law_from,
@@ -167,11 +168,14 @@ TERMS = 12
 """Powers per agent and loop: sig^λ of e2, σ, s per axis (columns 0-2, 3-5, 6-8) and
 |s|^(λ+1) (9-11)."""
 WORK = (*COMMON_WORK, ("rate1", 3), ("rate2", 3), ("s", 3), ("e2", 3), ("sigma", 3),
-        ("outer_power", 3), ("inner", (5, 3)), ("terms", (3, TERMS)))
+        ("outer_power", 3), ("inner", (5, 3)))
 """Per-agent scratch of one control step (no allocation inside the loop): the shared block,
 then the two outer surface integrands α e + β sig(e) (eq 26), s, e2, σ and |s|^(λ+1) of the
-outer loop, the inner loop's η̈_d, ė1η, e2η, σ_η and s_η (rows) and the gathered powers of
-one loop (:func:`~quadswarm.smc.sig_term`)."""
+outer loop, the inner loop's η̈_d, ė1η, e2η, σ_η and s_η (rows)."""
+LANES = (3, TERMS)
+"""The lane scratch: the gathered powers of one loop, :data:`TERMS` columns (factor, base,
+exponent) per agent (:func:`~quadswarm.smc.sig_term`), all agents' evaluated in one loop
+(:func:`~quadswarm.smc.evaluate_lanes`)."""
 
 
 def build(options: ABRINFTSMCOptions, x0: np.ndarray, period_s: float):
@@ -216,12 +220,13 @@ def surface_terms(a, e2, sg, s, lam, eps, terms):
 
 
 @jit_borrowing
-def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds.
 
-    Each loop's 12 powers per agent are gathered first and evaluated together
-    (:func:`~quadswarm.smc.evaluate_terms`); the order of every agent's own operations is that
+    Each loop's 12 powers per agent are gathered into the lane scratch ``lanes`` (:data:`LANES`)
+    first and evaluated together, all agents' in one loop
+    (:func:`~quadswarm.smc.evaluate_lanes`); the order of every agent's own operations is that
     of the equations."""
     x = sensed
     n = x.shape[0]
@@ -236,11 +241,11 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             sg = e2 + c.i1[a]
             s = sg + c.i2[a]
             wi.e2[a], wi.sigma[a], wi.s[a] = e2, sg, s
-            surface_terms(a, e2, sg, s, lam, eps, wi.terms)
-    evaluate_all(work)
+            surface_terms(a, e2, sg, s, lam, eps, agent_columns(lanes, i, TERMS))
+    evaluate_lanes(lanes)
     for i in range(n):
         c, wi = cs[i], work[i]
-        d, sig = wi.deg, wi.terms[0]
+        d, sig = wi.deg, agent_columns(lanes, i, TERMS)[0]
         for a in range(3):
             kxi = p.k_xi[a]
             r1 = power_rate_from(wi.e2[a], p.alpha1[a], p.beta1[a], sig[a])
@@ -264,12 +269,12 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             se = sge + c.j2[a]
             wi.inner[0, a], wi.inner[1, a], wi.inner[2, a] = ddref, de1e, e2e
             wi.inner[3, a], wi.inner[4, a] = sge, se
-            surface_terms(a, e2e, sge, se, lam_e, eps_e, wi.terms)
+            surface_terms(a, e2e, sge, se, lam_e, eps_e, agent_columns(lanes, i, TERMS))
             advance_filter(i, a, p, cs, cmd.att)
-    evaluate_all(work)
+    evaluate_lanes(lanes)
     for i in range(n):
         c, wi = cs[i], work[i]
-        sig = wi.terms[0]
+        sig = agent_columns(lanes, i, TERMS)[0]
         # the torques with the nominal coupling f_η of eq 16
         for a in range(3):
             ddref, de1e, e2e, sge, se = (wi.inner[0, a], wi.inner[1, a], wi.inner[2, a],
@@ -296,11 +301,11 @@ CONTROLLER = Controller(
     name="abrinftsmc",
     summary="the paper's ABRINFTSMC (RFDCFCP + RFASC + adaptive gains), clean defaults",
     options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED, distributed=distributed,
+    recorded=RECORDED, distributed=distributed, lanes=LANES,
 )
 LITERAL = Controller(
     name="abrinftsmc-literal",
     summary="ABRINFTSMC read literally (sign-based sig, atan, no guard, slow filter): diverges",
     options=ABRINFTSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED, option_defaults=LITERAL_OPTIONS, distributed=distributed,
+    recorded=RECORDED, option_defaults=LITERAL_OPTIONS, distributed=distributed, lanes=LANES,
 )

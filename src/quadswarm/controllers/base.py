@@ -13,11 +13,14 @@
   (a missing or unknown name fails here, at build time, with the field named); state values
   broadcast to (N, width), unnamed state fields start at zero;
 - ``step``: a compiled function (``quadswarm.controllers.jit``) with the signature of
-  :data:`STEP_PARAMETERS`, called at every control instant for all agents at once;
+  :data:`STEP_PARAMETERS`, called at every control instant for all agents at once; a step
+  that declares ``lanes`` takes one parameter more (:data:`LANE_STEP_PARAMETERS`), the run's
+  lane scratch;
 - ``recorded``: ``(label, field, index)`` of the state entries stored in the results.
 
 The compiled step reads everything by name: ``p.k_xi[a]`` (params record), ``cs[i].f[a]``
-(state of agent i), ``work[i].e1[a]``, ``nominal[i].mass_kg``, ``network.rx[k].vel[a]``.
+(state of agent i), ``work[i].e1[a]``, ``nominal[i].mass_kg``, ``network.rx[k].vel[a]``;
+the lane scratch by index, ``lanes[r, i * columns + c]``.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "ControllerOptions",
+    "LANE_STEP_PARAMETERS",
     "Network",
     "NOMINAL",
     "PACKET",
@@ -62,6 +66,14 @@ STEP_PARAMETERS = ("t", "period", "sensed", "leader", "network", "nominal", "p",
 - ``p`` the params record, ``cs`` (N,) state records, ``work`` (N,) scratch records;
 - ``cmd`` a :class:`Command` to fill for every agent.
 """
+LANE_STEP_PARAMETERS = (*STEP_PARAMETERS, "lanes")
+"""The parameters of a step whose controller declares :attr:`Controller.lanes` (rows R,
+columns C per agent): those of :data:`STEP_PARAMETERS`, then ``lanes``, an (R, C N) float
+scratch of the run in which agent i owns the columns i C … (i + 1) C − 1. A loop over a row's
+C N columns runs over every agent of the run at once, contiguously, and LLVM vectorizes it,
+where a loop over one agent's few columns of ``work[i]`` leaves most of a vector empty. Of
+runs flown side by side (:mod:`quadswarm.packing`) it holds the columns of all their agents,
+run after run. Scratch, like ``work``: a step writes a column before it reads it."""
 
 
 class ControllerError(ValueError):
@@ -180,6 +192,10 @@ class Controller:
     step: Any
     recorded: Sequence[tuple[str, str, int]] = ()
     option_defaults: Mapping[str, Any] = field(default_factory=dict)
+    lanes: tuple[int, int] = (0, 0)
+    """(rows R, columns C per agent) of the run's lane scratch, an (R, C N) float array that
+    the step receives as its last parameter (:data:`LANE_STEP_PARAMETERS`); (0, 0): none, and
+    the step takes :data:`STEP_PARAMETERS`."""
     tag: str = ""
     source: str = ""
     distributed: bool | Callable[[BaseModel], bool] = False
@@ -222,6 +238,16 @@ class Controller:
         return record_dtype(self.work, f"controller {self.name!r} work", floats_only=True)
 
     @property
+    def takes_lanes(self) -> bool:
+        """Whether the step takes the lane scratch (:attr:`lanes` declared)."""
+        return self.lanes != (0, 0)
+
+    def lane_scratch(self, n: int) -> np.ndarray:
+        """A zeroed lane scratch for ``n`` agents: (R, C n) floats (:attr:`lanes`)."""
+        rows, columns = self.lanes
+        return np.zeros((rows, columns * n))
+
+    @property
     def recorded_names(self) -> list[str]:
         """Labels of the recorded state entries, in order."""
         return [label for label, _, _ in self.recorded]
@@ -259,6 +285,12 @@ class Controller:
                                   "(derive it from ControllerOptions)")
         state = self.state_dtype
         self.params_dtype, self.work_dtype  # noqa: B018 - builds (and checks) the layouts
+        lanes = self.lanes
+        if not (isinstance(lanes, tuple) and len(lanes) == 2
+                and all(isinstance(k, int) and not isinstance(k, bool) for k in lanes)
+                and (lanes == (0, 0) or min(lanes) >= 1)):
+            raise ControllerError(f"{what}: lanes must be (rows, columns per agent), both "
+                                  f">= 1, or (0, 0) for none; got {lanes!r}")
         for label, name, k in self.recorded:
             if name not in (state.names or ()):
                 raise ControllerError(f"{what}: recorded {label!r} names no state field "
@@ -273,7 +305,10 @@ class Controller:
         if not callable(fn):
             raise ControllerError(f"{what}: step is not a function")
         params = tuple(inspect.signature(fn).parameters)
-        if len(params) != len(STEP_PARAMETERS):
+        want = LANE_STEP_PARAMETERS if self.takes_lanes else STEP_PARAMETERS
+        if len(params) != len(want):
+            because = (f"it declares lanes {lanes}" if self.takes_lanes
+                       else "it declares no lanes")
             raise ControllerError(
-                f"{what}: step takes {len(params)} parameters ({', '.join(params)}); the "
-                f"contract is {len(STEP_PARAMETERS)}: ({', '.join(STEP_PARAMETERS)})")
+                f"{what}: step takes {len(params)} parameters ({', '.join(params)}); "
+                f"{because}, so the contract is {len(want)}: ({', '.join(want)})")

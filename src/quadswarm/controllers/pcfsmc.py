@@ -43,7 +43,7 @@ import numpy as np
 from pydantic import Field
 
 from .._jit import jit_borrowing, jit_inline
-from ..smc import evaluate_all, power_term, sig, sig_term
+from ..smc import agent_columns, evaluate_lanes, power_term, sig, sig_term
 from ..vehicle import ATT, RATE
 from .base import Controller
 from .common import (
@@ -119,10 +119,12 @@ RECORDED = record_entries(("s", "s", XYZ), ("s_eta", "s", ANGLES)) + COMMON_RECO
 TERMS = 6
 """Powers per agent and round of a loop: |e1|^p and |e1|^q per axis (columns 0-2, 3-5), then
 sig^a(s) and sig^b(s) (the same columns)."""
-WORK = (*COMMON_WORK, ("slope", 3), ("inner", (3, 3)), ("terms", (3, TERMS)))
+WORK = (*COMMON_WORK, ("slope", 3), ("inner", (3, 3)))
 """Per-agent scratch of one control step: the shared block, ∂s/∂e1 per axis of the loop being
-computed, the inner loop's η̈_d, e1η, ė1η (rows) and the gathered powers of one round
-(:func:`~quadswarm.smc.evaluate_all`)."""
+computed and the inner loop's η̈_d, e1η, ė1η (rows)."""
+LANES = (3, TERMS)
+"""The lane scratch: the gathered powers of one round, :data:`TERMS` columns per agent, all
+agents' evaluated in one loop (:func:`~quadswarm.smc.evaluate_lanes`)."""
 
 
 def build(options: PCFSMCOptions, x0: np.ndarray, period_s: float):
@@ -228,47 +230,48 @@ def reaching_terms(a, s, exp_a, exp_b, terms):
 
 
 @jit_inline
-def surfaces_round(e1, e2, alpha1, alpha2, p, q, eps, l1, l2, exp_a, exp_b, s, wi):
-    """One loop's surfaces of an agent from its evaluated |e1|^p, |e1|^q (``wi.terms``): s per
-    axis into ``s`` (the agent's state field), ∂s/∂e1 into ``wi.slope``, and sig^a(s),
-    sig^b(s) as the next round's terms. ``e1``, ``e2``, the gains: per axis."""
+def surfaces_round(e1, e2, alpha1, alpha2, p, q, eps, l1, l2, exp_a, exp_b, s, wi, terms):
+    """One loop's surfaces of an agent from its evaluated |e1|^p, |e1|^q (its columns
+    ``terms`` of the lane scratch): s per axis into ``s`` (the agent's state field), ∂s/∂e1
+    into ``wi.slope``, and sig^a(s), sig^b(s) as the next round's terms. ``e1``, ``e2``, the
+    gains: per axis."""
     for a in range(3):
         sa, ds = fixed_time_surface_from(e1[a], e2[a], alpha1[a], alpha2[a], p, q, eps, l1, l2,
-                                         wi.terms[0, a], wi.terms[0, 3 + a])
+                                         terms[0, a], terms[0, 3 + a])
         s[a], wi.slope[a] = sa, ds
-        reaching_terms(a, sa, exp_a, exp_b, wi.terms)
+        reaching_terms(a, sa, exp_a, exp_b, terms)
 
 
 # --- the controller ---------------------------------------------------------------------------
 
 
 @jit_borrowing
-def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
+def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
     """One control instant for all agents: fills ``cmd`` (u, the eq 33 η_d, the broadcast f)
     and advances the controller state ``cs`` by ``period`` seconds.
 
-    Each loop's powers are gathered over all agents and evaluated together in two rounds
-    (|e1|^p, |e1|^q of the surfaces, then sig^a, sig^b of the reaching law;
-    :func:`~quadswarm.smc.evaluate_all`); the order of every agent's own operations is that
-    of the equations."""
+    Each loop's powers are gathered over all agents into the lane scratch ``lanes``
+    (:data:`LANES`) and evaluated together in two rounds (|e1|^p, |e1|^q of the surfaces,
+    then sig^a, sig^b of the reaching law; :func:`~quadswarm.smc.evaluate_lanes`); the order
+    of every agent's own operations is that of the equations."""
     x = sensed
     n = x.shape[0]
     # outer loop: every agent's surface powers, its surfaces, their reaching powers, its f
     formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(n):
         for a in range(3):
-            fixed_time_terms(a, work[i].e1[a], p.p, p.q, work[i].terms)
-    evaluate_all(work)
+            fixed_time_terms(a, work[i].e1[a], p.p, p.q, agent_columns(lanes, i, TERMS))
+    evaluate_lanes(lanes)
     for i in range(n):
         wi = work[i]
         surfaces_round(wi.e1, wi.de1, p.alpha1, p.alpha2, p.p, p.q, p.patch, p.l1, p.l2, p.a,
-                       p.b, cs[i].s, wi)
-    evaluate_all(work)
+                       p.b, cs[i].s, wi, agent_columns(lanes, i, TERMS))
+    evaluate_lanes(lanes)
     for i in range(n):
-        wi = work[i]
+        wi, terms = work[i], agent_columns(lanes, i, TERMS)
         for a in range(3):
             rate = predicted_reaching_rate_from(cs[i].s[a], p.k1[a], p.k2[a], p.h,
-                                                wi.terms[0, a], wi.terms[0, 3 + a])
+                                                terms[0, a], terms[0, 3 + a])
             wi.own[a] = (wi.lead_acc[a] - wi.slope[a] * wi.de1[a] + rate) / wi.deg
     neighbour_accelerations(network, p, cs, work)
     # inner loop: every agent's eq 33 command and attitude errors, then as the outer loop
@@ -279,19 +282,20 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
             e1e = x[i, ATT + a] - ref
             wi.inner[0, a], wi.inner[1, a], wi.inner[2, a] = ddref, e1e, x[i, RATE + a] - dref
-            fixed_time_terms(a, e1e, p.p_eta, p.q_eta, wi.terms)
+            fixed_time_terms(a, e1e, p.p_eta, p.q_eta, agent_columns(lanes, i, TERMS))
             advance_filter(i, a, p, cs, cmd.att)
-    evaluate_all(work)
+    evaluate_lanes(lanes)
     for i in range(n):
         wi = work[i]
         surfaces_round(wi.inner[1], wi.inner[2], p.alpha1_eta, p.alpha2_eta, p.p_eta, p.q_eta,
-                       p.patch_eta, p.l1_eta, p.l2_eta, p.a_eta, p.b_eta, cs[i].s_eta, wi)
-    evaluate_all(work)
+                       p.patch_eta, p.l1_eta, p.l2_eta, p.a_eta, p.b_eta, cs[i].s_eta, wi,
+                       agent_columns(lanes, i, TERMS))
+    evaluate_lanes(lanes)
     for i in range(n):
-        wi = work[i]
+        wi, terms = work[i], agent_columns(lanes, i, TERMS)
         for a in range(3):
             rate = predicted_reaching_rate_from(cs[i].s_eta[a], p.k1_eta[a], p.k2_eta[a],
-                                                p.h_eta, wi.terms[0, a], wi.terms[0, 3 + a])
+                                                p.h_eta, terms[0, a], terms[0, 3 + a])
             ctrl = (wi.inner[0, a] - agent_coupling(i, a, x, nominal)
                     - wi.slope[a] * wi.inner[2, a] + rate)
             torque_command(i, a, ctrl, nominal, p, cmd)
@@ -301,5 +305,5 @@ CONTROLLER = Controller(
     name="pcfsmc",
     summary="baseline [35], reconstructed: predictor-based constrained fixed-time SMC",
     options=PCFSMCOptions, params=PARAMS, state=STATE, work=WORK, build=build, step=step,
-    recorded=RECORDED, distributed=distributed,
+    recorded=RECORDED, distributed=distributed, lanes=LANES,
 )
