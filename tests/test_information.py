@@ -61,7 +61,7 @@ def _inputs(setup, rng):
     flat += rng.normal(0.0, 0.1, flat.shape)
     state["leader_est_valid"] = (rng.random(N) < 0.7).astype(float)
     work = rng.normal(0.0, 1.0, (N, ctrl.work.dtype.itemsize // 8)).view(ctrl.work.dtype)[:, 0]
-    lanes = rng.normal(0.0, 1.0, ctrl.lanes.shape)
+    lanes = rng.normal(0.0, 1.0, setup.controller.lane_scratch(N).shape)
     network = net._replace(rx=rx)
     return sensed, leader, network, ctrl.nominal.copy(), ctrl.params[0], state, (work, lanes)
 

@@ -344,14 +344,14 @@ class Options(ControllerOptions):
 def {name}(t, period, sensed, leader, network, nominal, p, cs, work, cmd{lanes}):
     n = sensed.shape[0]
     {scratch}
-    if scratch.shape[0] != 2 or scratch.shape[1] != 3 * n:
-        cmd.u[:] = math.nan  # not the contract's (R, C N): the run stops at once
+    if scratch.shape[0] != 2 or scratch.shape[1] != (3 * n + 7) // 8 * 8:
+        cmd.u[:] = math.nan  # not the contract's (R, C N to a multiple of 8): it stops at once
         return
     for i in range(n):  # agent i's columns 3 i ... 3 i + 2: its attitude errors and rates
         for a in range(3):
             scratch[0, 3 * i + a] = -sensed[i, ATT + a]
             scratch[1, 3 * i + a] = sensed[i, RATE + a]
-    for c in range(3 * n):  # one loop over every agent's columns
+    for c in range(scratch.shape[1]):  # one loop over every agent's columns (and the padding)
         scratch[0, c] = 40.0 * scratch[0, c] - 12.0 * scratch[1, c]
     for i in range(n):
         climb = 2.0 - 2.0 * sensed[i, VEL + 2]  # twice the nominal weight at rest: climbs
@@ -374,12 +374,12 @@ def test_a_lane_scratch_holds_each_agents_columns_alone_and_in_a_pack(tmp_path):
                                                  declared=", lanes=(2, 3)"))
     own = tmp_path / "own.py"
     own.write_text(LANE_CONTROLLER.format(name="own_step", lanes="",
-                                          scratch="scratch = np.empty((2, 3 * n))",
+                                          scratch="scratch = np.zeros((2, (3 * n + 7) // 8 * 8))",
                                           declared="").replace("import math",
                                                                "import math\nimport numpy as np"))
     sc = load_scenario("paper-s2").with_changes(duration_s=1.0)
     setups = [build_setup(sc.with_changes(seed=s), f"{with_lanes}:HOLD") for s in (1, 2, 3)]
-    assert setups[0].inputs.controller.lanes.shape == (2, 9)
+    assert setups[0].controller.lane_scratch(3).shape == (2, 16)  # 9 columns and padding
     packed, alone = simulate_batch(setups, pack=3), simulate_batch(setups, pack=1)
     assert all(r.status == "ok" for r in alone)
     _assert_same(packed, alone)

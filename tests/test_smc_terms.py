@@ -89,13 +89,16 @@ def test_the_powers_of_a_lane_scratch_are_evaluated_in_packed_avx(controller):
         mine[1] = np.linspace(0.1, 3.0, TERMS) + i
         mine[2] = -0.4
     assert lanes[1, TERMS] == 1.1  # a view: agent 1's first column
-    want = lanes[0] * lanes[1] ** -0.4
+    used = 5 * TERMS
+    assert lanes.shape[1] % 8 == 0 and lanes.shape[1] - 8 < used <= lanes.shape[1]
+    want = lanes[0, :used] * lanes[1, :used] ** -0.4
 
     # smc.evaluate_lanes's own body, compiled afresh (its cached machine code has no listing)
     evaluate = numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)(
         smc.evaluate_lanes.py_func)
     evaluate(lanes)
-    np.testing.assert_allclose(lanes[0], want, rtol=1e-15)
+    np.testing.assert_allclose(lanes[0, :used], want, rtol=1e-15)
+    assert not lanes[0, used:].any()  # the padding: 0 · 0^0
     asm = evaluate.inspect_asm(evaluate.signatures[0])
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
     assert not libm_calls(asm), "libm in the loop"

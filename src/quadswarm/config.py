@@ -749,8 +749,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     params, state = spec.instantiate(options, x0, period)
     nominal = nominal_records(nominal_params.mass_kg, nominal_params.inertia_kgm2,
                               nominal_params.gravity_mps2, n)
-    ctrl = ControllerData(params.reshape(1), state, np.zeros(n, spec.work_dtype), nominal,
-                          spec.lane_scratch(n))
+    ctrl = ControllerData(params.reshape(1), state, np.zeros(n, spec.work_dtype), nominal)
     s = sc.safety
     safety = Safety(math.cos(math.radians(s.tilt_limit_deg)), float(s.ground_z_m),
                     float(s.flyaway_m))

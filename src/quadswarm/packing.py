@@ -63,7 +63,6 @@ INPUT_AXES: dict[str, tuple[str, int]] = {
     "controller.state": (AGENTS, 0),
     "controller.work": (AGENTS, 0),
     "controller.nominal": (AGENTS, 0),
-    "controller.lanes": (AGENTS, 1),
     "network.pinning": (AGENTS, 0),
     "network.offsets_m": (AGENTS, 0),
     "network.weight": (EDGES, 0),

@@ -69,6 +69,7 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
     one agent: the scenario is refused for that reason when it is built.
     """
     from .controllers import get_controller
+    from .controllers.base import lane_width
 
     spec = get_controller(controller if controller is not None else scenario.controller)
     n = scenario.formation.n_followers or 1
@@ -77,8 +78,9 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
     parts = {
         "records": 2 * records * (n * (26 + k) + 6) * _FLOAT,
         "graph matrices": 5 * n * n * _FLOAT,
-        "work arrays": n * ((12 * 12 + 4 * 8 + spec.lanes[0] * spec.lanes[1]) * _FLOAT
-                            + spec.work_dtype.itemsize + spec.state_dtype.itemsize),
+        "work arrays": (n * ((12 * 12 + 4 * 8) * _FLOAT + spec.work_dtype.itemsize
+                             + spec.state_dtype.itemsize)
+                        + spec.lanes[0] * lane_width(spec.lanes[1], n) * _FLOAT),
     }
     detail = {
         "records": f"{records:,} records of {n:,} agents: raise record_period_s (now "

@@ -58,7 +58,14 @@ from pydantic import BaseModel
 
 from . import _jit, packing
 from ._jit import jit, jit_borrowing, jit_inline
-from .controllers import Command, Controller, ControllerError, Network, controller_step
+from .controllers import (
+    Command,
+    Controller,
+    ControllerError,
+    Network,
+    controller_step,
+    lane_scratch,
+)
 from .disturbances import (
     BLOCK_STEPS,
     Disturbances,
@@ -191,9 +198,6 @@ class ControllerData(NamedTuple):
     """(N,) scratch records."""
     nominal: np.ndarray
     """(N,) :data:`~quadswarm.controllers.base.NOMINAL` records: the model it designs with."""
-    lanes: np.ndarray
-    """(R, C N) lane scratch (:attr:`~quadswarm.controllers.base.Controller.lanes`; (0, 0)
-    when the controller declares none)."""
 
 
 class Leader(NamedTuple):
@@ -289,6 +293,10 @@ class LoopWork(NamedTuple):
     """(N, 3) x, y, ψ at the start of a step (the ground's friction)."""
     tilt: RowTrig
     """The divergence check's sines and cosines (:func:`check_state`)."""
+    lanes: np.ndarray
+    """The controller's lane scratch for this run's (or pack's) N agents
+    (:meth:`~quadswarm.controllers.base.Controller.lane_scratch`; (0, 0) if it declares
+    none)."""
 
 
 class PathBlock(NamedTuple):
@@ -654,7 +662,7 @@ def run_loop(tag, inputs, live, records, b, stop):
     path = select(inputs.leader, b)
     work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
                     np.zeros((3, 6)), shared_block(dist), path_block(path), np.zeros((n, 3)),
-                    row_trig(n))
+                    row_trig(n), lane_scratch(tag, n))
     advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
             select(inputs.network, b), path, dist, select(inputs.safety, b),
             select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
@@ -707,7 +715,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt, k, leader, scratch, block, lead, before, tilt = work
+    xt, k, leader, scratch, block, lead, before, tilt, lanes = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
@@ -734,7 +742,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
                 mark_lost(losses, c, ctrl.state, s.lost, s.frozen)
             broadcast(network, delivery, s.links, s.lost, sensed, cmd, c)
             controller_step(tag, t, period, sensed, leader, network, ctrl.nominal, p,
-                            ctrl.state, ctrl.work, cmd, ctrl.lanes)
+                            ctrl.state, ctrl.work, cmd, lanes)
             if losses.on:
                 command_lost(losses, sensed, ctrl.nominal, ctrl.state, s.lost, s.frozen,
                              s.contact, cmd)

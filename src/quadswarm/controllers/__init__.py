@@ -22,12 +22,14 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 from numba import types
 from numba.extending import overload
 
 from .._jit import jit, jit_counting
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 from .base import (
+    LANE_ALIGN,
     LANE_STEP_PARAMETERS,
     STEP_PARAMETERS,
     Command,
@@ -48,6 +50,7 @@ __all__ = [
     "ControllerOptions",
     "Network",
     "controller_step",
+    "lane_scratch",
     "get_controller",
     "jit",
     "register",
@@ -183,6 +186,24 @@ def controller_step(tag, t, period, sensed, leader, network, nominal, p, cs, wor
         spec.step(*args, lanes)
     else:
         spec.step(*args)
+
+
+def lane_scratch(tag, n):
+    """The zeroed lane scratch of ``n`` agents for the controller registered under ``tag``
+    (:meth:`Controller.lane_scratch`); made in compiled code too, with the tag a literal."""
+    return _BY_TAG[tag].lane_scratch(n)
+
+
+@overload(lane_scratch)
+def _lane_scratch_compiled(tag, n):
+    if not isinstance(tag, types.StringLiteral):
+        return None  # numba retries with the literal tag
+    rows, columns = _BY_TAG[tag.literal_value].lanes
+
+    def impl(tag, n):  # base.lane_width, in compiled code
+        return np.zeros((rows, -(-columns * n // LANE_ALIGN) * LANE_ALIGN))
+
+    return impl
 
 
 @overload(controller_step)

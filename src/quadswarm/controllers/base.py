@@ -20,7 +20,7 @@
 
 The compiled step reads everything by name: ``p.k_xi[a]`` (params record), ``cs[i].f[a]``
 (state of agent i), ``work[i].e1[a]``, ``nominal[i].mass_kg``, ``network.rx[k].vel[a]``;
-the lane scratch by index, ``lanes[r, i * columns + c]``.
+the lane scratch by index, ``lanes[r, i * C + c]``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "ControllerOptions",
+    "LANE_ALIGN",
     "LANE_STEP_PARAMETERS",
     "Network",
     "NOMINAL",
@@ -47,6 +48,7 @@ __all__ = [
     "STEP_PARAMETERS",
     "nominal_records",
     "pack_record",
+    "lane_width",
     "record_dtype",
 ]
 
@@ -68,12 +70,23 @@ STEP_PARAMETERS = ("t", "period", "sensed", "leader", "network", "nominal", "p",
 """
 LANE_STEP_PARAMETERS = (*STEP_PARAMETERS, "lanes")
 """The parameters of a step whose controller declares :attr:`Controller.lanes` (rows R,
-columns C per agent): those of :data:`STEP_PARAMETERS`, then ``lanes``, an (R, C N) float
-scratch of the run in which agent i owns the columns i C … (i + 1) C − 1. A loop over a row's
-C N columns runs over every agent of the run at once, contiguously, and LLVM vectorizes it,
-where a loop over one agent's few columns of ``work[i]`` leaves most of a vector empty. Of
-runs flown side by side (:mod:`quadswarm.packing`) it holds the columns of all their agents,
-run after run. Scratch, like ``work``: a step writes a column before it reads it."""
+columns C per agent): those of :data:`STEP_PARAMETERS`, then ``lanes``, the run's float
+scratch (R, W) in which agent i owns the columns i C … (i + 1) C − 1; W is C N rounded up to
+a multiple of :data:`LANE_ALIGN` (:func:`lane_width`), the columns after C N are padding. A
+loop over a row's W columns runs over every agent of the run at once, contiguously, in whole
+vectors, and LLVM vectorizes it, where a loop over one agent's few columns of ``work[i]``
+leaves most of a vector empty and a loop over C N columns leaves a remainder to scalar code.
+Of runs flown side by side (:mod:`quadswarm.packing`) it holds the columns of all their
+agents, run after run. Scratch, like ``work``: a step writes a column before it reads it."""
+LANE_ALIGN = 8
+"""The lane scratch's width is a multiple of this many columns: one AVX-512 vector of
+doubles, two of AVX2."""
+
+
+def lane_width(columns: int, n: int) -> int:
+    """Columns of the lane scratch of ``n`` agents of ``columns`` each: columns · n rounded up
+    to a multiple of :data:`LANE_ALIGN`."""
+    return -(-columns * n // LANE_ALIGN) * LANE_ALIGN
 
 
 class ControllerError(ValueError):
@@ -193,9 +206,9 @@ class Controller:
     recorded: Sequence[tuple[str, str, int]] = ()
     option_defaults: Mapping[str, Any] = field(default_factory=dict)
     lanes: tuple[int, int] = (0, 0)
-    """(rows R, columns C per agent) of the run's lane scratch, an (R, C N) float array that
-    the step receives as its last parameter (:data:`LANE_STEP_PARAMETERS`); (0, 0): none, and
-    the step takes :data:`STEP_PARAMETERS`."""
+    """(rows R, columns C per agent) of the run's lane scratch, an (R, :func:`lane_width`)
+    float array that the step receives as its last parameter (:data:`LANE_STEP_PARAMETERS`);
+    (0, 0): none, and the step takes :data:`STEP_PARAMETERS`."""
     tag: str = ""
     source: str = ""
     distributed: bool | Callable[[BaseModel], bool] = False
@@ -243,9 +256,10 @@ class Controller:
         return self.lanes != (0, 0)
 
     def lane_scratch(self, n: int) -> np.ndarray:
-        """A zeroed lane scratch for ``n`` agents: (R, C n) floats (:attr:`lanes`)."""
+        """A zeroed lane scratch for ``n`` agents: (R, :func:`lane_width`) floats
+        (:attr:`lanes`), as the loop makes it for every run (and pack of runs)."""
         rows, columns = self.lanes
-        return np.zeros((rows, columns * n))
+        return np.zeros((rows, lane_width(columns, n)))
 
     @property
     def recorded_names(self) -> list[str]:
