@@ -54,7 +54,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
     leader, scratch = np.zeros((3, 3)), np.zeros((3, 6))
     shared = np.zeros((3, disturbances.SHARED_WIDTH))
     block, lead = disturbances.shared_block(dist), simulator.path_block(path)
-    lanes = lane_scratch(tag, na)  # the controller's, as run_loop makes it
+    lane_columns = lane_scratch(tag, na)  # the controller's, as run_loop makes it
     trig = lanes.row_trig(na)  # the row layout's scratch
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     simulator.tabulate(0, 1, dt, path, dist, block, lead)
@@ -65,7 +65,7 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
             broadcast(network, delivery, s.links, s.lost, x, cmd, it)
         elif which == 1:
             controller_step(tag, 0.0, dt, x, leader, network, ctrl.nominal, ctrl.params[0],
-                            ctrl.state, ctrl.work, cmd, lanes)
+                            ctrl.state, ctrl.work, cmd, lane_columns)
         elif which == 2:
             for i in range(na):
                 s.omega_r[i] = apply_mixer(s.u_cmd[i], plant.mixer, plant.mixer_inv,

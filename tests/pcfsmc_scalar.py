@@ -74,5 +74,5 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd):
             advance_filter(i, a, p, cs, cmd.att)
 
 
-SCALAR = dataclasses.replace(CONTROLLER, name="pcfsmc-scalar", step=step,
+SCALAR = dataclasses.replace(CONTROLLER, name="pcfsmc-scalar", step=step, lanes=(0, 0),
                              summary="PCFSMC, one power at a time (tests)")

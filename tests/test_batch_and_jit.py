@@ -161,7 +161,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)
     # and nothing else counts but what selects the run and makes its scratch
     allowed = r"(9simulator8run_loop|9simulator9run_range|6select|11layout_work|9row_trig|" \
-              r"9lane_work|12shared_block|^cpython\.|^cfunc\.|NRT_)"
+              r"9lane_work|12shared_block|12lane_scratch|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
     # the powers of ABRINFTSMC and the PCFSMC, eq 33's asin and atan2, the gusts' sines, the
@@ -171,7 +171,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
     libm = got["libm"]
     assert any("cos" in names for names in libm.values()), libm
     if not _jit.LIBM:
-        for pattern, banned in ((r"abrinftsmc4step|12evaluate_all", {"pow", "asin", "atan2"}),
+        for pattern, banned in ((r"abrinftsmc4step|14evaluate_lanes", {"pow", "asin", "atan2"}),
                                 (r"15attitude_angles", {"asin", "atan2", "atan"}),
                                 (r"6pcfsmc", {"pow"}),  # its step and its helpers
                                 (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)

@@ -7,12 +7,14 @@ how well a controller flies: tuning properties belong to each controller's own t
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from quadswarm import resources
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import (
     LANE_STEP_PARAMETERS,
@@ -170,6 +172,18 @@ def test_lanes_and_the_step_signature_agree():
     for bad in ((0, 3), (2,), (2.0, 3), [2, 3], (True, 3)):
         with pytest.raises(ControllerError, match="lanes must be"):
             _spec(step=lane_step, lanes=bad).check()
+
+
+@pytest.mark.parametrize("name", ["abrinftsmc", "pcfsmc"])
+def test_the_memory_estimate_counts_the_lane_scratch(name, scenario, monkeypatch):
+    spec = REGISTRY[name]
+    n = 1000
+    grid = scenario.with_changes(formation={"shape": "grid", "n_agents": n, "graph": "grid",
+                                            "spacing_m": 3.0})
+    with_lanes = resources.estimate(grid, name).parts["work arrays"]
+    monkeypatch.setitem(REGISTRY, name, dataclasses.replace(spec, lanes=(0, 0)))
+    without = resources.estimate(grid, name).parts["work arrays"]
+    assert with_lanes - without == spec.lane_scratch(n).nbytes > 0
 
 
 def test_a_recorded_entry_without_its_field_is_refused():

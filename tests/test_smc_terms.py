@@ -3,12 +3,15 @@ against the scalar building blocks they stand for (smc.sig, smc.adaptive_gain_ra
 
 from __future__ import annotations
 
+import re
+
 import numba
 import numpy as np
 import pytest
 
 from quadswarm import _jit, smc
 from quadswarm.controllers import abrinftsmc, pcfsmc
+from quadswarm.controllers.base import LANE_ALIGN
 
 from .helpers import libm_calls
 from .test_elementary import PACKED, _host_has_avx2
@@ -78,8 +81,8 @@ def test_a_gathered_power_is_the_adaptive_law_power():
 @pytest.mark.skipif(_jit.LIBM, reason="QUADSWARM_LIBM=1: the powers are libm's")
 @pytest.mark.parametrize("controller", [abrinftsmc, pcfsmc], ids=["abrinftsmc", "pcfsmc"])
 def test_the_powers_of_a_lane_scratch_are_evaluated_in_packed_avx(controller):
-    # as the controllers' steps do (smc.evaluate_lanes): the (3, TERMS N) lane scratch, agent
-    # i's columns at i TERMS ... (smc.agent_columns)
+    # as the controllers' steps do (smc.evaluate_lanes): the lane scratch (3, W), W = TERMS N
+    # padded to a multiple of LANE_ALIGN, agent i's columns at i TERMS ... (smc.agent_columns)
     TERMS = controller.TERMS
     assert controller.CONTROLLER.lanes == (3, TERMS)
     lanes = controller.CONTROLLER.lane_scratch(5)
@@ -102,3 +105,8 @@ def test_the_powers_of_a_lane_scratch_are_evaluated_in_packed_avx(controller):
     asm = evaluate.inspect_asm(evaluate.signatures[0])
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
     assert not libm_calls(asm), "libm in the loop"
+    # the vector body takes LANE_ALIGN columns at a time: a scratch padded to a multiple of it
+    # never reaches the loop's scalar remainder
+    bodies = re.findall(r"%min\.iters\.check = icmp ult i64 %[\w.]+, (\d+)",
+                        evaluate.inspect_llvm(evaluate.signatures[0]))
+    assert bodies and all(int(k) == LANE_ALIGN for k in bodies), bodies

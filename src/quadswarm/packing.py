@@ -51,7 +51,8 @@ PACKED_AGENTS = 96
 three agents). LLVM runs the plant's loop over lanes (``state_layout: lanes``) in vector
 bodies of 32 lanes and leaves fewer to scalar code, so a pack of 8 such runs (24 agents)
 never reached its vectors; in the row layout packs of 8 to 64 runs cost about the same per
-agent-step. Measured in ``docs/performance.md`` ("Packs of 96 agents")."""
+agent-step. Measured in ``docs/performance.md`` ("The powers of all agents in one loop, and
+packs of 96 agents")."""
 
 AGENTS, EDGES, RUNS = "agents", "edges", "runs"
 """What a field's axis runs over: the agents of the run, the edges of its graph, or the runs

@@ -121,17 +121,18 @@ def evaluate_terms(terms) -> None:
 
 @jit_inline
 def agent_columns(lanes, i: int, columns: int):
-    """Agent i's ``columns`` columns of a run's lane scratch ``lanes`` (R, columns · N): the
-    view (R, columns) in which a step stores that agent's terms."""
+    """Agent i's ``columns`` columns of a run's lane scratch ``lanes`` (R, W), W = columns · N
+    padded (:func:`~quadswarm.controllers.base.lane_width`): the view (R, columns) in which a
+    step stores that agent's terms."""
     return lanes[:, i * columns:(i + 1) * columns]
 
 
 @jit_borrowing
 def evaluate_lanes(terms) -> None:
-    """:func:`evaluate_terms` of a whole lane scratch (3, K N): every agent's K terms in one
-    loop over contiguous columns, whose vectors are full whatever K; a call, not inlined, so
-    that one compiled copy of the power serves every loop of a step and the compile stays
-    short."""
+    """:func:`evaluate_terms` of a whole lane scratch (3, W), W = K N padded to a multiple of
+    8: every agent's K terms in one loop over contiguous columns, whose vectors are all full
+    (the padding evaluates 0 · 0⁰ = 0); a call, not inlined, so that one compiled copy of the
+    power serves every loop of a step and the compile stays short."""
     evaluate_terms(terms)
 
 

@@ -198,7 +198,10 @@ def lane_scratch(tag, n):
 def _lane_scratch_compiled(tag, n):
     if not isinstance(tag, types.StringLiteral):
         return None  # numba retries with the literal tag
-    rows, columns = _BY_TAG[tag.literal_value].lanes
+    spec = _BY_TAG.get(tag.literal_value)
+    if spec is None:
+        raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
+    rows, columns = spec.lanes
 
     def impl(tag, n):  # base.lane_width, in compiled code
         return np.zeros((rows, -(-columns * n // LANE_ALIGN) * LANE_ALIGN))

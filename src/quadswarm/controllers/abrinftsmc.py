@@ -234,14 +234,14 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
     # outer loop, part 1: surfaces and the agent's own part of f (eqs 18-32)
     formation_pass(period, x, leader, network, p, cs, work, cmd)
     for i in range(n):
-        c, wi = cs[i], work[i]
+        c, wi, terms = cs[i], work[i], agent_columns(lanes, i, TERMS)
         d = wi.deg
         for a in range(3):
             e2 = x[i, VEL + a] - (wi.nu_ref[a] - p.k_xi[a] * wi.e1[a]) / d
             sg = e2 + c.i1[a]
             s = sg + c.i2[a]
             wi.e2[a], wi.sigma[a], wi.s[a] = e2, sg, s
-            surface_terms(a, e2, sg, s, lam, eps, agent_columns(lanes, i, TERMS))
+            surface_terms(a, e2, sg, s, lam, eps, terms)
     evaluate_lanes(lanes)
     for i in range(n):
         c, wi = cs[i], work[i]
@@ -257,7 +257,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
     # inner loop (eqs 34-38): every agent's eq 33 command, its attitude errors, their powers
     thrust_commands(nominal, p, p.atan2, cs, work, cmd)
     for i in range(n):
-        c, wi = cs[i], work[i]
+        c, wi, terms = cs[i], work[i], agent_columns(lanes, i, TERMS)
         for a in range(3):
             if p.filtered:
                 ref, dref, ddref = attitude_reference(i, a, p, cs, cmd.att)
@@ -269,7 +269,7 @@ def step(t, period, sensed, leader, network, nominal, p, cs, work, cmd, lanes):
             se = sge + c.j2[a]
             wi.inner[0, a], wi.inner[1, a], wi.inner[2, a] = ddref, de1e, e2e
             wi.inner[3, a], wi.inner[4, a] = sge, se
-            surface_terms(a, e2e, sge, se, lam_e, eps_e, agent_columns(lanes, i, TERMS))
+            surface_terms(a, e2e, sge, se, lam_e, eps_e, terms)
             advance_filter(i, a, p, cs, cmd.att)
     evaluate_lanes(lanes)
     for i in range(n):
