@@ -29,7 +29,6 @@ from numba.extending import overload
 from .._jit import jit, jit_counting
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 from .base import (
-    LANE_ALIGN,
     LANE_STEP_PARAMETERS,
     STEP_PARAMETERS,
     Command,
@@ -37,6 +36,7 @@ from .base import (
     ControllerError,
     ControllerOptions,
     Network,
+    lane_width,
 )
 
 __all__ = [
@@ -203,8 +203,8 @@ def _lane_scratch_compiled(tag, n):
         raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
     rows, columns = spec.lanes
 
-    def impl(tag, n):  # base.lane_width, in compiled code
-        return np.zeros((rows, -(-columns * n // LANE_ALIGN) * LANE_ALIGN))
+    def impl(tag, n):
+        return np.zeros((rows, lane_width(columns, n)))
 
     return impl
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 from pydantic import BaseModel, ConfigDict
 
 from ..graph import PACKET, Network
@@ -83,9 +84,10 @@ LANE_ALIGN = 8
 doubles, two of AVX2."""
 
 
+@register_jitable
 def lane_width(columns: int, n: int) -> int:
     """Columns of the lane scratch of ``n`` agents of ``columns`` each: columns · n rounded up
-    to a multiple of :data:`LANE_ALIGN`."""
+    to a multiple of :data:`LANE_ALIGN` (plain Python, and callable from compiled code)."""
     return -(-columns * n // LANE_ALIGN) * LANE_ALIGN
 
 
