@@ -283,6 +283,11 @@ def test_packs_are_filled_evenly_and_a_bad_size_is_refused():
     for bad in (0, -2, 2.5, True, "8"):
         with pytest.raises(ValueError, match="pack must be"):
             simulate_batch(nine, pack=bad)
+    # the lane layout aims at its own size, whose loops reach their vectors
+    wide = packing.PACKED_LANES // 3
+    lanes = _setups("paper-s2", range(1), duration_s=0.01, state_layout="lanes") * wide
+    assert wide > full and packing.runs_per_pack(lanes, threads=1) == wide
+    assert packing.runs_per_pack(lanes[:full + 1], threads=1) == full + 1
 
 
 def test_runs_that_differ_in_a_shared_value_are_flown_one_by_one():

@@ -37,8 +37,11 @@ from typing import Any
 
 import numpy as np
 
+from .lanes import Lanes
+
 __all__ = [
     "PACKED_AGENTS",
+    "PACKED_LANES",
     "Unpackable",
     "pack_inputs",
     "pack_live",
@@ -46,13 +49,15 @@ __all__ = [
     "unpack",
 ]
 
-PACKED_AGENTS = 96
-"""Agents a pack aims at: m = PACKED_AGENTS // N runs side by side (32 runs of the paper's
-three agents). LLVM runs the plant's loop over lanes (``state_layout: lanes``) in vector
-bodies of 32 lanes and leaves fewer to scalar code, so a pack of 8 such runs (24 agents)
-never reached its vectors; in the row layout packs of 8 to 64 runs cost about the same per
-agent-step. Measured in ``docs/performance.md`` ("The powers of all agents in one loop, and
-packs of 96 agents")."""
+PACKED_AGENTS = 24
+"""Agents a pack aims at in the row layout: m = PACKED_AGENTS // N runs side by side (8 runs
+of the paper's three agents). Measured in ``docs/performance.md``: packing 2 to 16 runs of
+paper-s2 took 0.72-0.8 of the time per agent-step of a run alone; packs of 32 runs were no
+faster in rows ("The powers of all agents in one loop, and packs for the lane layout")."""
+PACKED_LANES = 96
+"""Agents a pack aims at in the lane layout (``state_layout: lanes``; 32 runs of three
+agents): LLVM runs the plant's loop over lanes in vector bodies of 32 lanes and leaves fewer
+to scalar code, so a pack of 24 agents never reaches its vectors."""
 
 AGENTS, EDGES, RUNS = "agents", "edges", "runs"
 """What a field's axis runs over: the agents of the run, the edges of its graph, or the runs
@@ -97,7 +102,8 @@ class Unpackable(ValueError):
 
 def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) -> int:
     """How many runs to fly side by side: at most ``pack`` if given (1: none), else as many as
-    make about :data:`PACKED_AGENTS` agents, no more than keep every thread busy, and spread
+    make about :data:`PACKED_AGENTS` agents (:data:`PACKED_LANES` in the lane layout), no more
+    than keep every thread busy, and spread
     evenly over the packs that takes (9 runs in packs of at most 8: two packs of 5, one filled
     up with a copy); 1 where the runs' controller is not distributed with its options."""
     if pack is not None and (isinstance(pack, bool) or not isinstance(pack, int) or pack < 1):
@@ -105,7 +111,8 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
     b = len(setups)
     if pack is None:
         n = max(1, setups[0].x0.shape[0])
-        pack = min(PACKED_AGENTS // n, math.ceil(b / max(1, threads)))
+        aim = PACKED_LANES if isinstance(setups[0].inputs.plant.layout, Lanes) else PACKED_AGENTS
+        pack = min(aim // n, math.ceil(b / max(1, threads)))
     if pack < 2 or b < 2:
         return 1
     for s in setups:
