@@ -77,7 +77,19 @@ def main() -> None:
     rows.append((f"{n_runs} runs of paper-s2 (100 s each, +-30 % draws, 10 Hz record), batched",
                  f"{wall:.1f} s total", f"{sim_only:.1f} s in the compiled loop; {ok} ok"))
 
-    # 3. large team: 1000 agents for 10 s, cost per agent-step against the 3-agent case
+    # the same Monte Carlo in the lane layout (not the default: its results differ from the
+    # rows' by a few units in the last place, so a batch does not switch by itself)
+    qs.run_batch(mc, [0, 1], duration_s=0.01, state_layout="lanes")
+    t0 = time.perf_counter()
+    out = qs.run_batch(mc, range(n_runs), keep_datasets=False, state_layout="lanes")
+    wall = time.perf_counter() - t0
+    rows.append(("same, `state_layout: lanes`", f"{wall:.1f} s total",
+                 f"{float(out.metrics['wall_time_s'].sum()):.1f} s in the compiled loop; "
+                 f"{int(out.ok.sum())} ok"))
+
+    # 3. large team: 1000 agents for 10 s, cost per agent-step against the 3-agent cases: the
+    # single run above, and a batch of 3-agent runs on one thread (packed as by default), the
+    # issue's reference: a single run of 1000 agents is one thread's work too
     n_big = 200 if args.quick else 1000
     big = qs.load_scenario("grid-1000").with_changes(
         formation={**qs.load_scenario("grid-1000").formation.model_dump(), "n_agents": n_big})
@@ -85,9 +97,15 @@ def main() -> None:
     wall_big = qs.run(big).wall_time_s
     per_big = wall_big / (n_big * 10_000)
     per_small = compiled / (3 * 100_000)
+    n_small = 16 if args.quick else 64
+    per_batch = best_of(lambda: float(qs.run_batch(
+        mc, range(n_small), keep_datasets=False, threads=1, duration_s=10.0
+    ).metrics["wall_time_s"].sum()), 3) / (n_small * 3 * 10_000)
     rows.append((f"{n_big} agents (grid, 4-neighbour lattice), 10 s at 1 ms", f"{wall_big:.2f} s",
-                 f"{per_big * 1e9:.0f} ns per agent-step = {per_big / per_small:.2f}x the "
-                 f"3-agent case ({per_small * 1e9:.0f} ns)"))
+                 f"{per_big * 1e9:.0f} ns per agent-step = {per_big / per_batch:.2f}x the "
+                 f"3-agent batch case ({per_batch * 1e9:.0f} ns: {n_small} paper-s2 runs of "
+                 f"10 s on one thread), {per_big / per_small:.2f}x the 3-agent single run "
+                 f"({per_small * 1e9:.0f} ns)"))
     rec_bytes = n_big * (12 + 4 + 3 + 4 + 3 + 12) * 8 * 101
     rows.append(("records of that run at 10 Hz", f"{rec_bytes / 2**20:.0f} MiB",
                  "memory ~ agents x record rate x duration, not x steps"))
