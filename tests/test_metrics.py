@@ -407,3 +407,24 @@ def test_shipped_json_schema_is_the_generated_one():
     assert json.loads(shipped.read_text()) == json.loads(json.dumps(metrics_json_schema())), (
         "docs/metrics.schema.json is stale: run python tools/metrics_schema.py")
     assert set(metrics_json_schema()["required"]) == TOP_KEYS
+
+
+def test_consensus_error_is_eq_19_for_a_weighted_directed_graph():
+    # the dataset's consensus error e1 = (L + B) e (eq 19, computed sparse) against the dense
+    # product of the formation's own L and B, on a graph with unequal weights, one-way edges
+    # and pinning on some agents only
+    rng = np.random.default_rng(3)
+    n = 7
+    adjacency = np.where(rng.uniform(size=(n, n)) < 0.4, rng.uniform(0.2, 2.0, (n, n)), 0.0)
+    np.fill_diagonal(adjacency, 0.0)
+    pinning = np.where(np.arange(n) % 3 == 0, 1.5, 0.0)
+    formation = graph.Formation(adjacency, pinning, rng.normal(size=(n, 3)))
+    t = grid(1.0)
+    error = rng.normal(size=(t.size, n, 3))
+    ds = make_dataset(formation, t, error)
+    want = np.matmul(formation.laplacian + formation.leader_matrix,
+                     ds.formation_error.values)
+    got = ds.consensus_error.values
+    assert got.shape == (t.size, n, 3)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+    assert np.abs(got).max() > 1.0  # not trivially zero
