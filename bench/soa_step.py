@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 from numba import njit
+from revision import print_table  # bench/ is on sys.path when run as a script
 
 from quadswarm._jit import FASTMATH
 from quadswarm.controllers.base import lane_width
@@ -169,12 +170,11 @@ def main() -> None:
         step_lanes(fields2, deg2, np.zeros_like(soa_lanes), 50)
         gap = np.abs(rec2["k2"].T - fields2[FIELDS3.index("k2")]).max()
         rows.append(f"| {n} | {t_rec:.1f} | {t_soa:.1f} | {t_soa / t_rec:.2f} | {gap:.1e} |")
-    print(f"`python bench/soa_step.py --agents {' '.join(map(str, a.agents))} --rounds "
-          f"{a.rounds}`, load {os.getloadavg()[0]:.1f} at the end\n")
-    print("| agents | records [ns per agent-step] | lanes [ns per agent-step] | ratio | "
-          "largest difference of k̂2 after 50 steps |")
-    print("|---|---|---|---|---|")
-    print("\n".join(rows))
+    print_table(f"python bench/soa_step.py --agents {' '.join(map(str, a.agents))} --rounds "
+                f"{a.rounds}", ("agents", "records [ns per agent-step]",
+                                "lanes [ns per agent-step]", "ratio",
+                                "largest difference of k̂2 after 50 steps"), rows)
+    print(f"\nload {os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":
