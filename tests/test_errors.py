@@ -400,6 +400,9 @@ The output directory then holds what was computed (`timeseries.nc`, `metrics.jso
 before anything was computed leaves `--out` as it was
 (`quadswarm: interrupted: interrupted (Ctrl-C); runs/x: left as it was`). Temporary files and
 folders are removed on the way out, SIGTERM included. `tests/test_interrupts.py` checks this.
+A signal that comes while Python runs a garbage-collection callback or a finalizer (where
+Python drops the exception a handler raises, as it happened under Dask) is delivered again
+50 ms later instead of being lost (`tests/test_result_dirs.py`).
 
 `quadswarm sweep` writes its `--out` chunk by chunk instead, each file atomically, so that an
 interrupted sweep can be resumed: it exits with 130 or 143 after one line such as

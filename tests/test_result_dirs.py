@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import signal
@@ -34,10 +35,12 @@ from quadswarm.results import (
 def handlers():
     """Install the command line's signal handlers; restore the previous ones afterwards."""
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook = sys.unraisablehook
     install_signal_handlers()
     yield
     for s, h in old.items():
         signal.signal(s, h)
+    sys.unraisablehook = hook
 
 
 def _hidden(folder):
@@ -137,6 +140,44 @@ def test_signals_are_held_back_while_temporaries_move(handlers):
             time.sleep(0.05)
             reached = True  # the signal did not cut the block short
     assert reached and info.value.exit_status == 143
+
+
+def test_a_signal_during_a_garbage_collection_callback_is_not_lost(handlers, capsys):
+    # Python drops an exception raised in a gc callback (it prints "Exception ignored in"):
+    # a SIGTERM handled there once let a Dask sweep run to its end. It must come again.
+    calls = []
+
+    def callback(phase, info):
+        if phase == "start" and not calls:
+            calls.append(phase)
+            os.kill(os.getpid(), signal.SIGTERM)  # handled here, inside the callback
+            time.sleep(0.01)
+
+    gc.callbacks.append(callback)
+    try:
+        with pytest.raises(Interrupted) as info:
+            gc.collect()
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:  # the redelivered signal arrives in here
+                time.sleep(0.01)
+    finally:
+        gc.callbacks.remove(callback)
+    assert calls and info.value.exit_status == 143
+    assert "Exception ignored" not in capsys.readouterr().err  # and nothing was printed
+
+
+def test_other_unraisable_exceptions_still_reach_the_previous_hook(handlers):
+    seen = []
+    sys.unraisablehook = seen.append
+    install_signal_handlers()  # over a hook of the user's: kept as the one to pass on to
+
+    class Broken:
+        def __del__(self):
+            raise ValueError("from a finalizer")
+
+    Broken()
+    gc.collect()
+    assert [type(u.exc_value) for u in seen] == [ValueError]
 
 
 def test_sigterm_while_writing_leaves_no_temporary(tmp_path):

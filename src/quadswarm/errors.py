@@ -30,10 +30,12 @@ type                    status  when
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import errno
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from typing import Any
@@ -171,11 +173,39 @@ def _signal_text(signum: int) -> str:
 
 def install_signal_handlers() -> None:
     """Handle SIGINT and SIGTERM with :func:`on_signal` (the command line does); the record
-    of received signals (:func:`last_signal`) starts afresh."""
+    of received signals (:func:`last_signal`) starts afresh. An interrupt that Python drops
+    is delivered again (:func:`_redeliver_dropped_interrupt`)."""
     _received.clear()
     _pending.clear()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, on_signal)
+    if sys.unraisablehook is not _redeliver_dropped_interrupt:
+        _hooks[:] = [sys.unraisablehook]
+        sys.unraisablehook = _redeliver_dropped_interrupt
+
+
+_hooks: list[Any] = [sys.__unraisablehook__]  # the unraisable hook before ours
+
+
+def _redeliver_dropped_interrupt(unraisable: Any) -> None:
+    """``sys.unraisablehook`` of :func:`install_signal_handlers`: an :class:`Interrupted`
+    that Python could not raise, because the signal came while a garbage-collection callback
+    or a finalizer ran (Python prints such exceptions and drops them: a sweep on Dask went on
+    to its end after a SIGTERM), is raised again in the main thread, and nothing is printed;
+    any other unraisable exception goes to the hook there was before. The signal comes again
+    from a helper thread :data:`REDELIVERY_DELAY_S` later (``_thread.interrupt_main``,
+    through :func:`on_signal`): raised from the hook itself it would be dropped once more."""
+    exc = unraisable.exc_value
+    if isinstance(exc, Interrupted):
+        again = threading.Timer(REDELIVERY_DELAY_S, _thread.interrupt_main, (exc.signum,))
+        again.daemon = True
+        again.start()
+        return
+    _hooks[0](unraisable)
+
+
+REDELIVERY_DELAY_S = 0.05
+"""How long after it was dropped an interrupt is delivered again [s]."""
 
 
 def last_signal() -> int:
