@@ -239,8 +239,18 @@ def predict_leader(z, tau, out):
         out[2, a] = z[2, a]
 
 
-@jit_borrowing
+@jit_inline
 def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
+    """:func:`leader_estimates` with the arrays of ``network`` and ``cmd`` it reads (inlined:
+    a call passes only those, 91 machine arguments where the bundles made 125)."""
+    leader_estimates(period, x, leader, network.ptr, network.rx, network.weight,
+                     network.pinning, network.offsets_m, gain, cs, work, cmd.leader_estimate,
+                     cmd.leader_estimate_valid)
+
+
+@jit_borrowing
+def leader_estimates(period, x, leader, ptr, rx, weight, pinning, offsets_m, gain, cs, work,
+                     estimate, estimate_valid):
     """Every agent's estimate of the leader's state at this instant into ``work[i].leader_ref``,
     and its prediction for the next instant into ``cs[i].leader_est`` and the broadcast
     ``cmd.leader_estimate[i]`` (a discrete-time distributed observer of the leader).
@@ -262,11 +272,10 @@ def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
     with the coupling normalized by the in-degree: a convex combination, stable for every
     0 < g ≤ 1; g < 1 keeps the bipartite modes of two-way chains from oscillating).
     """
-    ptr, rx, weight = network.ptr, network.rx, network.weight
     for i in range(x.shape[0]):
         c, ref = cs[i], work[i].leader_ref
         valid = True
-        if network.pinning[i] > 0.0:
+        if pinning[i] > 0.0:
             for r in range(3):
                 for a in range(3):
                     ref[r, a] = leader[r, a]
@@ -296,26 +305,33 @@ def leader_estimate_pass(period, x, leader, network, gain, cs, work, cmd):
             else:  # no estimate yet: hold the position, at rest
                 valid = False
                 for a in range(3):
-                    ref[0, a] = x[i, POS + a] - network.offsets_m[i, a]
+                    ref[0, a] = x[i, POS + a] - offsets_m[i, a]
         predict_leader(ref, period, c.leader_est)
         c.leader_est_valid = 1.0 if valid else 0.0
-        cmd.leader_estimate_valid[i] = c.leader_est_valid
+        estimate_valid[i] = c.leader_est_valid
         for r in range(3):
             for a in range(3):
-                cmd.leader_estimate[i, r, a] = c.leader_est[r, a]
+                estimate[i, r, a] = c.leader_est[r, a]
 
 
-@jit_borrowing
+@jit_inline
 def tracking_pass(x, network, work):
     """The errors of every agent against its own leader estimate ``work[i].leader_ref``, as if
     it were pinned to it alone (d_i = 1): e1 = ξ_i − ξ̂_0 − δ_i0, ė1 = ν_i − ν̂_0,
-    ``nu_ref`` = ν̂_0, ``lead_acc`` = ν̇̂_0."""
+    ``nu_ref`` = ν̂_0, ``lead_acc`` = ν̇̂_0 (inlined: :func:`tracking_errors`, given only the
+    offsets, takes 27 machine arguments where the network's bundle made 62)."""
+    tracking_errors(x, network.offsets_m, work)
+
+
+@jit_borrowing
+def tracking_errors(x, offsets_m, work):
+    """:func:`tracking_pass` with the offsets δ_i0 ``offsets_m`` (N, 3) [m]."""
     for i in range(x.shape[0]):
         wi = work[i]
         ref = wi.leader_ref
         wi.deg = 1.0
         for a in range(3):
-            wi.e1[a] = x[i, POS + a] - ref[0, a] - network.offsets_m[i, a]
+            wi.e1[a] = x[i, POS + a] - ref[0, a] - offsets_m[i, a]
             wi.de1[a] = x[i, VEL + a] - ref[1, a]
             wi.nu_ref[a] = ref[1, a]
             wi.lead_acc[a] = ref[2, a]
@@ -490,8 +506,15 @@ def check_graph_supported(adjacency: np.ndarray, pinning: np.ndarray, options,
                 "followers"), stacklevel=3)
 
 
-@jit_borrowing
+@jit_inline
 def neighbour_accelerations(network, p, cs, work):
+    """:func:`neighbour_sums` with the arrays of ``network`` it reads (inlined: the call passes
+    four of its six arrays, 46 machine arguments where the bundle made 61)."""
+    return neighbour_sums(network.ptr, network.idx, network.weight, network.rx, p, cs, work)
+
+
+@jit_borrowing
+def neighbour_sums(ptr, idx, w, rx, p, cs, work):
     """Accelerations f_i = own_i + (Σ_j a_ij f_j) / d_i of all agents, into ``cs[i].f``.
 
     The eq 32 equivalent control needs the neighbours' accelerations ν̇_j. With
@@ -505,7 +528,6 @@ def neighbour_accelerations(network, p, cs, work):
     Returns the number of passes made. ``own`` and ``deg`` come from ``work``.
     """
     n = cs.shape[0]
-    ptr, idx, w = network.ptr, network.idx, network.weight
     mode = p.accel_mode
     if mode == ACCEL_ZERO:
         for i in range(n):
@@ -517,7 +539,7 @@ def neighbour_accelerations(network, p, cs, work):
             for a in range(3):
                 acc = 0.0
                 for k in range(ptr[i], ptr[i + 1]):
-                    acc += w[k] * network.rx[k].accel[a]
+                    acc += w[k] * rx[k].accel[a]
                 work[i].own[a] = work[i].own[a] + acc / work[i].deg
         for i in range(n):
             for a in range(3):
