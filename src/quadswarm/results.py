@@ -156,14 +156,14 @@ def stacked_consensus_error(formation: Formation, err: np.ndarray) -> np.ndarray
 
     L + B as a sparse matrix (its N diagonal entries d_i + b_i and one −a_ij per edge), so
     that the cost is linear in samples × (agents + edges): the dense (N, N) product took
-    1.2 s for 1000 agents and 101 samples, more than a third of that run's flight."""
+    1.2 s for 1000 agents and 101 samples, about a quarter of that run's time in its loop."""
     n = formation.n_agents
     receiver, sender = np.nonzero(formation.adjacency)
     diagonal = formation.adjacency.sum(axis=1) + formation.pinning
-    rows, cols = np.arange(n), np.arange(n)
+    agents = np.arange(n)
     matrix = scipy.sparse.csr_array(
         (np.concatenate([diagonal, -formation.adjacency[receiver, sender]]),
-         (np.concatenate([rows, receiver]), np.concatenate([cols, sender]))), shape=(n, n))
+         (np.concatenate([agents, receiver]), np.concatenate([agents, sender]))), shape=(n, n))
     by_agent = np.ascontiguousarray(err.transpose(1, 0, 2)).reshape(n, -1)
     product = (matrix @ by_agent).reshape(n, err.shape[0], err.shape[2])
     return np.ascontiguousarray(product.transpose(1, 0, 2))
