@@ -94,7 +94,7 @@ def main() -> None:
     big = qs.load_scenario("grid-1000").with_changes(
         formation={**qs.load_scenario("grid-1000").formation.model_dump(), "n_agents": n_big})
     qs.run(big, duration_s=0.01)
-    wall_big = qs.run(big).wall_time_s
+    wall_big = best_of(lambda: qs.run(big).wall_time_s, 3)  # best of 3, as the batch below
     per_big = wall_big / (n_big * 10_000)
     per_small = compiled / (3 * 100_000)
     n_small = 16 if args.quick else 64
