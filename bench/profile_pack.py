@@ -25,6 +25,7 @@ import os
 import time
 
 from numba.core.registry import cpu_target
+from team_scaling import lattice_team  # bench/ is on sys.path when run as a script
 
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.simulator import simulate, simulate_batch
@@ -71,15 +72,13 @@ def main() -> None:
 
 def team(args: argparse.Namespace) -> None:
     """The long flight of one lattice team of ``args.agents`` agents."""
-    grid = load_scenario("grid-1000")
-    sc = grid.with_changes(formation={**grid.formation.model_dump(), "n_agents": args.agents},
-                           duration_s=args.seconds, record_period_s=1.0,
-                           state_layout=args.layout)
+    sc = lattice_team(args.agents, duration_s=args.seconds, record_period_s=1.0,
+                      state_layout=args.layout)
     simulate(build_setup(sc.with_changes(duration_s=0.01)))  # compile or load the loop
     setup = build_setup(sc)
     print(f"{write_perf_map()} functions mapped; process id {os.getpid()}", flush=True)
     wall = simulate(setup).wall_time_s
-    steps = round(args.seconds / sc.dt_s)
+    steps = setup.steps()[0]
     print(f"flown in {wall:.1f} s: {wall / (steps * args.agents) * 1e9:.0f} ns per agent-step",
           flush=True)
 

@@ -19,11 +19,20 @@ from __future__ import annotations
 
 import argparse
 
+from run_benchmarks import load_mc_scenario  # bench/ is on sys.path when run as a script
+
 import quadswarm as qs
 from quadswarm.config import build_setup
 from quadswarm.simulator import simulate, simulate_batch
 
 LAYOUTS = ("rows", "lanes")
+
+
+def lattice_team(n: int, **changes) -> qs.Scenario:
+    """``grid-1000``'s lattice with ``n`` agents, and ``changes``."""
+    grid = qs.load_scenario("grid-1000")
+    return grid.with_changes(formation={**grid.formation.model_dump(), "n_agents": n},
+                             **changes)
 
 
 def main() -> None:
@@ -34,12 +43,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--sizes", default="", help="comma-separated team sizes (default none)")
     args = ap.parse_args()
-    grid = qs.load_scenario("grid-1000")
-    grid = grid.with_changes(formation={**grid.formation.model_dump(), "n_agents": args.agents},
-                             duration_s=args.seconds)
-    mc = qs.load_scenario("paper-s2").with_changes(
-        duration_s=args.seconds, record_period_s=0.1,
-        uncertainty={"random_mass": [-0.3, 0.3], "random_inertia": [-0.3, 0.3]})
+    grid = lattice_team(args.agents, duration_s=args.seconds)
+    mc = load_mc_scenario().with_changes(duration_s=args.seconds)
     team, batch = {}, {}
     for layout in LAYOUTS:
         team[layout] = build_setup(grid.with_changes(state_layout=layout))
@@ -57,30 +62,28 @@ def main() -> None:
             print(f"round {r + 1}, {layout}: team {t_team:.2f} s, batch {t_batch:.2f} s",
                   flush=True)
     steps = round(args.seconds / grid.dt_s)
+    agents = {"team": args.agents, "batch": 3 * args.runs}
+    per = {key: t / (agents[key[1]] * steps) * 1e9 for key, t in best.items()}  # ns
     print(f"\n| layout | {args.agents} agents [ns per agent-step] | 3-agent batch, "
           f"{args.runs} runs, one thread [ns] | ratio |\n|---|---|---|---|")
     for layout in LAYOUTS:
-        per_team = best[layout, "team"] / (args.agents * steps) * 1e9
-        per_batch = best[layout, "batch"] / (3 * args.runs * steps) * 1e9
-        print(f"| {layout} | {per_team:.0f} | {per_batch:.0f} | {per_team / per_batch:.2f} |")
-    rows_batch = best["rows", "batch"] / (3 * args.runs * steps) * 1e9
-    lanes_team = best["lanes", "team"] / (args.agents * steps) * 1e9
+        team_ns, batch_ns = per[layout, "team"], per[layout, "batch"]
+        print(f"| {layout} | {team_ns:.0f} | {batch_ns:.0f} | {team_ns / batch_ns:.2f} |")
     print(f"\n{args.agents} agents in lanes against the batch in rows (the default): "
-          f"{lanes_team / rows_batch:.2f}")
+          f"{per['lanes', 'team'] / per['rows', 'batch']:.2f}")
     if args.sizes:
-        sizes_table(grid, [int(v) for v in args.sizes.split(",")], args.rounds)
+        sizes_table([int(v) for v in args.sizes.split(",")], args.rounds)
 
 
-def sizes_table(grid: qs.Scenario, sizes: list[int], rounds: int) -> None:
+def sizes_table(sizes: list[int], rounds: int) -> None:
     """Print the cost per agent-step of the lattice at each team size (rows, 2 s)."""
-    setups = {n: build_setup(grid.with_changes(
-        formation={**grid.formation.model_dump(), "n_agents": n}, duration_s=2.0,
-        state_layout="rows")) for n in sizes}
+    setups = {n: build_setup(lattice_team(n, duration_s=2.0, state_layout="rows"))
+              for n in sizes}
     best: dict[int, float] = {}
     for _ in range(rounds):
         for n, setup in setups.items():
-            per = simulate(setup).wall_time_s / (n * round(2.0 / grid.dt_s)) * 1e9
-            best[n] = min(best.get(n, per), per)
+            ns = simulate(setup).wall_time_s / (n * setup.steps()[0]) * 1e9
+            best[n] = min(best.get(n, ns), ns)
     print("\n| agents | ns per agent-step | against the smallest |\n|---|---|---|")
     for n in sizes:
         print(f"| {n} | {best[n]:.0f} | {best[n] / best[sizes[0]]:.2f} |")
