@@ -11,6 +11,7 @@ import pytest
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import Command
 from quadswarm.controllers.common import (
+    _GRAPH_NUMBERS,
     CONSENSUS_MU_LIMIT,
     ESTIMATE_TAU_LIMIT_S,
     leader_estimate_pass,
@@ -86,3 +87,16 @@ def test_consensus_build_warns_below_the_measured_mu_limit():
 def test_no_warning_where_the_law_holds(name, options):
     sc = load_scenario(name).with_changes(controller_options={"abrinftsmc": options})
     assert _graph_warnings(sc) == []
+
+
+def test_graph_numbers_follow_the_graph_not_the_array_object():
+    """The kept time constant is keyed by the graph's values: the same array changed in place
+    (a pin added) gives the new graph's number, the one a fresh computation gives."""
+    a, b = _two_way_chain(12)
+    tau_chain = leader_estimate_time_constant(a, b, 0.001, 0.5)
+    b[6] = 1.0  # the same array object, now a second pinned agent
+    tau_pinned = leader_estimate_time_constant(a, b, 0.001, 0.5)
+    _GRAPH_NUMBERS.clear()
+    assert tau_pinned == leader_estimate_time_constant(a, b, 0.001, 0.5)
+    assert tau_pinned < tau_chain
+    assert leader_estimate_time_constant(a, b, 0.001, 0.9) != tau_pinned  # another gain

@@ -322,6 +322,26 @@ def test_same_seed_identical_and_different_seed_differs():
     assert not np.allclose(a, c)
 
 
+def test_filter_discretization_kept_for_the_process_and_read_only():
+    """The Dryden filter's discretization is computed once per parameter set: a series made
+    from the kept matrices is the series made from freshly computed ones, bit for bit, and
+    the kept matrices cannot be changed by whoever holds them."""
+    from quadswarm.wind import _second_order_discretization
+
+    def series():
+        return wind_series(400, 0.05, np.random.default_rng(7), MEAN_X, TURB, n_streams=2)
+
+    _second_order_discretization.cache_clear()
+    fresh = series()
+    hits = _second_order_discretization.cache_info().hits
+    kept = series()
+    assert _second_order_discretization.cache_info().hits == hits + 2  # the v and w filters
+    np.testing.assert_array_equal(kept, fresh)
+    phi = _second_order_discretization(1.0, 20.0, 8.0, 0.05)[0]
+    with pytest.raises(ValueError, match="read-only"):
+        phi[0, 0] = 0.0
+
+
 def test_streams_and_components_uncorrelated():
     rng = np.random.default_rng(5)
     x = wind_series(100_000, 1.0, rng, MEAN_X, TURB, n_streams=3)

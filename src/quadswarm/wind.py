@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
@@ -386,6 +387,26 @@ def _ou_series(
     return lfilter([1.0], [1.0, -phi], drive, axis=-1)
 
 
+@lru_cache(maxsize=64)
+def _second_order_discretization(
+    sigma: float, length_m: float, airspeed_mps: float, dt_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(Φ, L_d, L_p, C)`` of :func:`_second_order_series`: the transition matrix over
+    ``dt_s``, the factors of the discrete drive's and of the stationary covariance, and the
+    output matrix. Kept for the process (read-only arrays): the runs of a Monte Carlo batch
+    share their turbulence parameters, and these matrix exponentials and factorizations were
+    a sixth of a batch's work outside its loop."""
+    a, b, c = _state_space("v", sigma, length_m, airspeed_mps)
+    phi, qd = _van_loan(a, b @ b.T, dt_s)
+    if abs(phi[1, 0]) > 1e-12 * float(np.max(np.abs(phi))):  # pragma: no cover - invariant
+        raise RuntimeError("internal error: expected an upper-triangular transition matrix")
+    l_d = _psd_cholesky(qd)
+    l_p = _psd_cholesky(solve_continuous_lyapunov(a, -(b @ b.T)))
+    for m in (phi, l_d, l_p, c):
+        m.flags.writeable = False
+    return phi, l_d, l_p, c
+
+
 def _second_order_series(
     n_samples: int,
     n_streams: int,
@@ -402,14 +423,7 @@ def _second_order_series(
     :func:`_state_space` is upper triangular, so ``Φ`` is too and the recursion is two cascaded
     first-order filters, each run with :func:`scipy.signal.lfilter`.
     """
-    a, b, c = _state_space("v", sigma, length_m, airspeed_mps)
-    phi, qd = _van_loan(a, b @ b.T, dt_s)
-    if abs(phi[1, 0]) > 1e-12 * float(np.max(np.abs(phi))):  # pragma: no cover - invariant
-        raise RuntimeError("internal error: expected an upper-triangular transition matrix")
-    l_d = _psd_cholesky(qd)
-    p = solve_continuous_lyapunov(a, -(b @ b.T))
-    l_p = _psd_cholesky(p)
-
+    phi, l_d, l_p, c = _second_order_discretization(sigma, length_m, airspeed_mps, dt_s)
     n0 = rng.standard_normal((2, n_streams))
     x0 = l_p @ n0  # (2, n_streams) stationary initial state
     # Innovations n_k ~ N(0, I_2) for k >= 1 (column 0 is overwritten by the initial state).

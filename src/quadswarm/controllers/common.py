@@ -23,8 +23,10 @@ controller that uses a helper and lacks its field fails to compile, naming the f
 
 from __future__ import annotations
 
+import hashlib
 import math
 import warnings
+from collections.abc import Callable
 from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
@@ -462,19 +464,45 @@ def _extreme_eigenvalue(m: scipy.sparse.spmatrix, which: str) -> complex:
     return complex(scipy.sparse.linalg.eigs(m, k=1, which=which, return_eigenvectors=False)[0])
 
 
+_GRAPH_NUMBERS: dict[tuple, float] = {}
+"""What :func:`graph_number` computed, by graph (a digest of its arrays) and parameters."""
+
+
+def graph_number(what: str, adjacency: np.ndarray, pinning: np.ndarray,
+                 compute: Callable[[], float], *parameters: float) -> float:
+    """``compute()``, a number of the graph (A, B) and ``parameters`` named ``what``, kept
+    for the process: the runs of a batch (and every build of a scenario) share their graph,
+    and its eigenvalues were a tenth of a batch's work outside its loop. The key holds a
+    digest of the arrays, not the arrays; at most 64 numbers are kept."""
+    a, b = np.asarray(adjacency, dtype=float), np.asarray(pinning, dtype=float)
+    digest = hashlib.blake2b(a.tobytes(), digest_size=16)
+    digest.update(b.tobytes())
+    key = (what, a.shape, b.shape, digest.hexdigest(), *parameters)
+    if key not in _GRAPH_NUMBERS:
+        if len(_GRAPH_NUMBERS) >= 64:
+            _GRAPH_NUMBERS.clear()
+        _GRAPH_NUMBERS[key] = compute()
+    return _GRAPH_NUMBERS[key]
+
+
 def leader_estimate_time_constant(adjacency: np.ndarray, pinning: np.ndarray,
                                   period_s: float, gain: float) -> float:
     """Time constant [s] of the slowest mode of the leader-estimate error
     (:func:`leader_estimate_pass`): the unpinned agents' error contracts per period by
     c = max |1 − g + g λ| over the eigenvalues λ of D⁻¹ A restricted to them (D their
     in-degrees), so τ = −T / ln c; 0 when every agent is pinned."""
-    a = scipy.sparse.csr_matrix(adjacency, dtype=float)
-    free = np.flatnonzero(np.asarray(pinning, dtype=float) <= 0.0)
-    if free.size == 0:
-        return 0.0
-    m = scipy.sparse.diags(1.0 / a[free].sum(axis=1).A1) @ a[free][:, free]
-    c = abs(_extreme_eigenvalue((1.0 - gain) * scipy.sparse.eye(free.size) + gain * m, "LM"))
-    return math.inf if c >= 1.0 else (-period_s / math.log(c) if c > 0.0 else 0.0)
+    def compute() -> float:
+        a = scipy.sparse.csr_matrix(adjacency, dtype=float)
+        free = np.flatnonzero(np.asarray(pinning, dtype=float) <= 0.0)
+        if free.size == 0:
+            return 0.0
+        m = scipy.sparse.diags(1.0 / a[free].sum(axis=1).A1) @ a[free][:, free]
+        c = abs(_extreme_eigenvalue((1.0 - gain) * scipy.sparse.eye(free.size) + gain * m,
+                                    "LM"))
+        return math.inf if c >= 1.0 else (-period_s / math.log(c) if c > 0.0 else 0.0)
+
+    return graph_number("estimate-tau", adjacency, pinning, compute, float(period_s),
+                        float(gain))
 
 
 def check_graph_supported(adjacency: np.ndarray, pinning: np.ndarray, options,
@@ -495,9 +523,12 @@ def check_graph_supported(adjacency: np.ndarray, pinning: np.ndarray, options,
                 "graph study (docs/graphs.md); expect large formation errors: pin more "
                 "followers or raise leader_estimate_gain"), stacklevel=3)
     elif reference == "consensus" and options.neighbour_acceleration != "solve":
-        a = scipy.sparse.csr_matrix(adjacency, dtype=float)
-        d = a.sum(axis=1).A1 + np.asarray(pinning, dtype=float)
-        mu = 1.0 - _extreme_eigenvalue(scipy.sparse.diags(1.0 / d) @ a, "LR").real
+        def compute() -> float:
+            a = scipy.sparse.csr_matrix(adjacency, dtype=float)
+            d = a.sum(axis=1).A1 + np.asarray(pinning, dtype=float)
+            return 1.0 - _extreme_eigenvalue(scipy.sparse.diags(1.0 / d) @ a, "LR").real
+
+        mu = graph_number("mu-min", adjacency, pinning, compute)
         if mu < CONSENSUS_MU_LIMIT:
             warnings.warn(ScenarioWarning(
                 f"graph: mu_min = {mu:.3g} < {CONSENSUS_MU_LIMIT:g}, below which the consensus "
