@@ -10,10 +10,12 @@ function and in turn (best of ``--rounds``), ``--calls`` calls of each part of
 control period), the mixer, the row-layout RK4 step (called as the loop calls it) and the lane
 one, the divergence check and the leader's path (once per plant step); and, for scale, the
 sig^λ power terms alone (ABRINFTSMC evaluates 24 per agent and control step: four per axis of
-each loop, eqs 26, 38-40). The figures are per agent and call; a plant step costs the sum of
-its parts, a control step adds the controller's. Then the whole loop (``quadswarm.run``, loop
-wall time, best of ``--rounds``) over ``--seconds`` of flight as the scenario is, without its
-disturbances, and with the controller sampled every 10 ms. Prints two Markdown tables.
+each loop, eqs 26, 38-40), one at a time from libm, and the same powers as the step evaluates
+them, gathered in its lane scratch (``smc.evaluate_lanes``, twice: the outer and the inner
+loop). The figures are per agent and call; a plant step costs the sum of its parts, a control
+step adds the controller's. Then the whole loop (``quadswarm.run``, loop wall time, best of
+``--rounds``) over ``--seconds`` of flight as the scenario is, without its disturbances, with
+the controller sampled every 10 ms, and in the lane layout. Prints two Markdown tables.
 """
 
 from __future__ import annotations
@@ -31,14 +33,15 @@ from quadswarm import _jit, disturbances, lanes, simulator
 from quadswarm.config import build_setup, load_scenario
 from quadswarm.controllers import Command, controller_step, lane_scratch
 from quadswarm.graph import broadcast
-from quadswarm.smc import adaptive_gain_rates, power_rate, reaching_law
+from quadswarm.smc import adaptive_gain_rates, evaluate_lanes, power_rate, reaching_law
 from quadswarm.vehicle import apply_mixer
 
 PARTS = ("broadcast (per control step)", "controller step (per control step)",
          "mixer (per control step)", "RK4 step, rows (4 stages, disturbances included)",
          "RK4 step, lanes", "divergence check",
          "time-only signals (gusts, leader path; tabulated, per step)",
-         "24 sig^λ power terms (for scale)")
+         "the gathered powers, both loops (two calls of evaluate_lanes, per control step)",
+         "24 sig^λ power terms from libm, one at a time (for scale)")
 
 
 @numba.njit(error_model="numpy")
@@ -87,6 +90,15 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
                 simulator.tabulate(it, disturbances.BLOCK_STEPS, dt, path, dist, block, lead)
             simulator.leader_at(lead, j, leader)
             acc += block.table[j, 1, 0]
+        elif which == 7:  # bases and exponents as ABRINFTSMC's (smooth sig, |s|^(λ+1))
+            if it == 0:
+                for c in range(lane_columns.shape[1]):
+                    lane_columns[1, c] = 0.01 + (c % 97) * 0.02
+                    lane_columns[2, c] = 1.2 if c % 12 >= 9 else -0.4
+            for _ in range(2):  # evaluate_lanes replaces the factors: back to 1 each time
+                lane_columns[0, :] = 1.0
+                evaluate_lanes(lane_columns)
+            acc += lane_columns[0, 0]
         else:  # the power terms of one agent's two loops: 6 axes x (2 rates, reach, gain)
             for i in range(na):
                 for a in range(6):
@@ -129,15 +141,18 @@ def main() -> None:
     for name, t in zip(PARTS, best, strict=True):
         print(f"| {name} | {t * 1e9:.0f} |")
     variants = {"as it is": sc, "without disturbances": sc.with_changes(disturbances={}),
-                "controller every 10 ms": sc.with_changes(control_period_s=0.01)}
+                "controller every 10 ms": sc.with_changes(control_period_s=0.01),
+                "in the lane layout": sc.with_changes(state_layout="lanes")}
     loop = dict.fromkeys(variants, np.inf)
     for _ in range(a.rounds):
         for name, variant in variants.items():
             r = qs.run(variant, duration_s=a.seconds)
             loop[name] = min(loop[name], r.wall_time_s)
-    print(f"\n| whole loop, {a.seconds:g} s of flight | loop wall time [s] |\n|---|---|")
+    agent_steps = n_agents * round(a.seconds / sc.dt_s)
+    print(f"\n| whole loop, {a.seconds:g} s of flight | loop wall time [s] | ns per agent-step |"
+          "\n|---|---|---|")
     for name, t in loop.items():
-        print(f"| {name} | {t:.3f} |")
+        print(f"| {name} | {t:.3f} | {t / agent_steps * 1e9:.0f} |")
 
 
 if __name__ == "__main__":
