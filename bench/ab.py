@@ -6,21 +6,21 @@ Usage::
                        [--rounds 4] [--repeats 6] [CASE ...]
 
 CASE is a preset (``paper-s1``: its whole flight), ``PRESET:SECONDS`` (``grid-1000:1``), or
-``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all
-cores, metrics only; their loops' wall time), ``mc:RUNS:SECONDS`` (the same with a 10 Hz
-record, as ``bench/run_benchmarks.py``'s Monte Carlo: the wall time of the whole
-``quadswarm.run_batch`` call, setups and metrics included), each optionally with
+``batch:RUNS:SECONDS`` (that many paper-s2 runs with ±30 % mass and inertia draws on all cores,
+metrics only; their loops' wall time), ``mc:RUNS:SECONDS`` (the same with a 10 Hz record, as
+``bench/run_benchmarks.py``'s Monte Carlo: the wall time of the whole ``quadswarm.run_batch``
+call, setups and metrics included), ``outside:RUNS:SECONDS`` (the same call less its loops'
+time: milliseconds per run of setups, datasets and metrics), each optionally with
 ``@CONTROLLER`` (``paper-s1@pcfsmc``; default the preset's) and ``+LAYOUT``
 (``paper-s2+lanes``: the scenario's ``state_layout``; the two in either order), or
-``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all cores, one in every
-EVERY diverging: started 500 m away, so that it flies away at the first
-step, or with AT, a fraction of the flight, given a NaN wind sample there; the loop's wall
-time, metrics only). Default: ``paper-s1 paper-s2``. Each tree runs in its own child
-processes with a compile cache of its own (empty at the start), the trees in turn for
-``--rounds`` rounds; each case keeps the best time over the repeats and rounds. The
-parent prints, per case, both times, their ratio and the largest position difference of the
-last runs (bit-identical trees give 0). On a shared machine only ratios that repeat across
-invocations mean much.
+``diverging:RUNS:SECONDS:EVERY[:AT]`` (that many paper-s2 runs on all cores, one in every EVERY
+diverging: started 500 m away, so that it flies away at the first step, or with AT, a fraction
+of the flight, given a NaN wind sample there; the loop's wall time, metrics only). Default:
+``paper-s1 paper-s2``. Each tree runs in its own child processes with a compile cache of its
+own (empty at the start), the trees in turn for ``--rounds`` rounds; each case keeps the best
+time over the repeats and rounds. The parent prints, per case, both times, their ratio and the
+largest position difference of the last runs (bit-identical trees give 0). On a shared machine
+only ratios that repeat across invocations mean much.
 """
 
 from __future__ import annotations
@@ -81,6 +81,15 @@ for case in sys.argv[2:]:
             qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
                          duration_s=seconds, uncertainty=DRAWS, record_period_s=0.1, **laid)
             best = min(best, time.perf_counter() - t0)
+    elif name == "outside":  # the whole call less its loops: setups, datasets, metrics
+        import time
+        runs, seconds = int(rest[0]), float(rest[1])
+        for _ in range(max(1, repeats // 3)):
+            t0 = time.perf_counter()
+            b = qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
+                             duration_s=seconds, uncertainty=DRAWS, record_period_s=0.1, **laid)
+            total = time.perf_counter() - t0
+            best = min(best, (total - float(b.metrics["wall_time_s"].sum())) / runs * 1e3)
     elif name == "batch":
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):
@@ -141,7 +150,7 @@ def main() -> None:
               "difference |\n|---|---|---|---|---|")
         for case in a.cases:
             diff = "(metrics only)"
-            if not case.startswith(("batch", "diverging", "mc")):
+            if not case.startswith(("batch", "diverging", "mc", "outside")):
                 name = f"position-{case.replace(':', '-').replace('@', '-').replace('+', '-')}.npy"
                 pa, pb = (np.load(w / name) for w in work)
                 diff = f"{float(np.nanmax(np.abs(pa - pb))):.1e} m"

@@ -55,13 +55,13 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
     x, dt, na = s.x, tm.dt_s, s.x.shape[0]
     x0, xt, k = x.copy(), np.empty_like(x), np.empty((4, na, 12))
     leader, scratch = np.zeros((3, 3)), np.zeros((3, 6))
-    shared = np.zeros((3, disturbances.SHARED_WIDTH))
     block, lead = disturbances.shared_block(dist), simulator.path_block(path)
     lane_columns = lane_scratch(tag, na)  # the controller's, as run_loop makes it
     trig = lanes.row_trig(na)  # the row layout's scratch
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     simulator.tabulate(0, 1, dt, path, dist, block, lead)
     simulator.leader_at(lead, 0, leader)
+    shared = block.table[0]  # the first step's time-only disturbances, as the loop reads them
     acc = 0.0
     for it in range(n):
         if which == 0:

@@ -3,7 +3,7 @@
 Usage::
 
     python bench/team_scaling.py [--agents 1000] [--runs 64] [--seconds 10] [--rounds 3]
-                                 [--sizes 64,256,1024,2025]
+                                 [--sizes 64,256,1024,2025] [--only-sizes]
 
 Issue 13's target: the cost per agent-step of a run of ``--agents`` agents (``grid-1000``, a
 4-neighbour lattice, 10 s at 1 ms) within 1.2× of the 3-agent batch case (``--runs``
@@ -12,7 +12,8 @@ default: a single run is one thread's work too). Both are flown in turn, round a
 in rows and in lanes, and each figure is the best of its ``--rounds`` rounds (the loop's
 wall time), so that neither side is favoured by the machine's noise. With ``--sizes``, then
 the same lattice at each of those team sizes in rows for 2 s (best of the rounds, in turn):
-the cost per agent-step against the team's size. Prints Markdown.
+the cost per agent-step against the team's size (``--only-sizes``: that table alone). Prints
+Markdown.
 """
 
 from __future__ import annotations
@@ -42,7 +43,12 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--sizes", default="", help="comma-separated team sizes (default none)")
+    ap.add_argument("--only-sizes", action="store_true",
+                    help="only the team sizes' table, not the team against the batch")
     args = ap.parse_args()
+    if args.only_sizes:
+        simulate(build_setup(lattice_team(64, duration_s=0.01)))  # compile or load the loop
+        return sizes_table([int(v) for v in args.sizes.split(",")], args.rounds)
     grid = lattice_team(args.agents, duration_s=args.seconds)
     mc = load_mc_scenario().with_changes(duration_s=args.seconds)
     team, batch = {}, {}
