@@ -395,7 +395,7 @@ def _second_order_discretization(
     ``dt_s``, the factors of the discrete drive's and of the stationary covariance, and the
     output matrix. Kept for the process (read-only arrays): the runs of a Monte Carlo batch
     share their turbulence parameters, and these matrix exponentials and factorizations were
-    a sixth of a batch's work outside its loop."""
+    among the largest items of a batch's work outside its loop."""
     a, b, c = _state_space("v", sigma, length_m, airspeed_mps)
     phi, qd = _van_loan(a, b @ b.T, dt_s)
     if abs(phi[1, 0]) > 1e-12 * float(np.max(np.abs(phi))):  # pragma: no cover - invariant

@@ -472,8 +472,8 @@ def graph_number(what: str, adjacency: np.ndarray, pinning: np.ndarray,
                  compute: Callable[[], float], *parameters: float) -> float:
     """``compute()``, a number of the graph (A, B) and ``parameters`` named ``what``, kept
     for the process: the runs of a batch (and every build of a scenario) share their graph,
-    and its eigenvalues were a tenth of a batch's work outside its loop. The key holds a
-    digest of the arrays, not the arrays; at most 64 numbers are kept."""
+    and its eigenvalues were among the largest items of a batch's work outside its loop. The
+    key holds a digest of the arrays, not the arrays; at most 64 numbers are kept."""
     a, b = np.asarray(adjacency, dtype=float), np.asarray(pinning, dtype=float)
     digest = hashlib.blake2b(a.tobytes(), digest_size=16)
     digest.update(b.tobytes())
