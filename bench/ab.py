@@ -73,23 +73,17 @@ for case in sys.argv[2:]:
         for _ in range(max(1, repeats // 3)):
             res = simulate_batch(setups)
             best = min(best, res[0].wall_time_s * runs)
-    elif name == "mc":  # what a user waits for: the whole call, setups and metrics included
-        import time
-        runs, seconds = int(rest[0]), float(rest[1])
-        for _ in range(max(1, repeats // 3)):
-            t0 = time.perf_counter()
-            qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
-                         duration_s=seconds, uncertainty=DRAWS, record_period_s=0.1, **laid)
-            best = min(best, time.perf_counter() - t0)
-    elif name == "outside":  # the whole call less its loops: setups, datasets, metrics
+    elif name in ("mc", "outside"):  # the whole call a user waits for, or it less its loops
         import time
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):
             t0 = time.perf_counter()
             b = qs.run_batch("paper-s2", range(runs), controller, keep_datasets=False,
                              duration_s=seconds, uncertainty=DRAWS, record_period_s=0.1, **laid)
-            total = time.perf_counter() - t0
-            best = min(best, (total - float(b.metrics["wall_time_s"].sum())) / runs * 1e3)
+            t = time.perf_counter() - t0
+            if name == "outside":  # setups, datasets, metrics: milliseconds per run
+                t = (t - float(b.metrics["wall_time_s"].sum())) / runs * 1e3
+            best = min(best, t)
     elif name == "batch":
         runs, seconds = int(rest[0]), float(rest[1])
         for _ in range(max(1, repeats // 3)):

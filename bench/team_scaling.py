@@ -46,6 +46,8 @@ def main() -> None:
     ap.add_argument("--only-sizes", action="store_true",
                     help="only the team sizes' table, not the team against the batch")
     args = ap.parse_args()
+    if args.only_sizes and not args.sizes:
+        ap.error("--only-sizes needs --sizes")
     if args.only_sizes:
         simulate(build_setup(lattice_team(64, duration_s=0.01)))  # compile or load the loop
         return sizes_table([int(v) for v in args.sizes.split(",")], args.rounds)
