@@ -26,7 +26,6 @@ only ratios that repeat across invocations mean much.
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import subprocess
 import tempfile
@@ -37,6 +36,7 @@ from revision import (  # bench/ is on sys.path when run as a script
     ROOT,
     describe,
     extract,
+    machine,
     run_child,
 )
 
@@ -139,7 +139,7 @@ def main() -> None:
         print(f"`python bench/ab.py --baseline {a.baseline}"
               + (f" --patch {a.patch}" if a.patch else "")
               + f" --rounds {a.rounds} --repeats {a.repeats} {' '.join(a.cases)}`, "
-              f"load {os.getloadavg()[0]:.1f} at the end\n")
+              f"{machine()} at the end\n")
         print(f"| case | A: {labels[0]} [s] | B: {labels[1]} [s] | B/A | largest position "
               "difference |\n|---|---|---|---|---|")
         for case in a.cases:

@@ -19,6 +19,8 @@ import subprocess
 import sys
 import tempfile
 
+from revision import machine  # bench/ is on sys.path when run as a script
+
 CHILD = r"""
 import sys, time
 from numba.core import event
@@ -48,6 +50,7 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper-s1")
     ap.add_argument("--top", type=int, default=14)
     a = ap.parse_args()
+    print(f"`python bench/compile_events.py --scenario {a.scenario} --top {a.top}`, {machine()}")
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "QUADSWARM_CACHE_DIR": cache}
         subprocess.run([sys.executable, "-c", CHILD, a.scenario, str(a.top)], env=env,

@@ -15,7 +15,6 @@ Markdown table. The machine is shared: only ratios within one invocation mean mu
 from __future__ import annotations
 
 import argparse
-import os
 import tempfile
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from revision import (  # bench/ is on sys.path when run as a script
     ROOT,
     describe,
     extract,
+    machine,
     run_child,
 )
 
@@ -75,7 +75,7 @@ def main() -> None:
     option = f" --baseline {args.baseline}" if args.baseline else ""
     option += f" --rounds {args.rounds}" if args.rounds > 1 else ""
     print(f"`python bench/compile_time.py{option} --controllers {args.controllers}`, "
-          f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}\n")
+          f"{machine()}\n")
     print("| tree | controller | first process: import + first run [s] | then a first batch "
           "[s] | second process: import + run [s] |")
     print("|---|---|---|---|---|")

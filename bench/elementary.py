@@ -21,9 +21,9 @@ import math
 import platform
 import time
 
-import llvmlite.binding as llvm
 import numba
 import numpy as np
+from revision import machine  # bench/ is on sys.path when run as a script
 
 from quadswarm import elementary as el
 from quadswarm import smc
@@ -103,10 +103,8 @@ def main() -> None:
     args = ap.parse_args()
     if el.LIBM:
         raise SystemExit("QUADSWARM_LIBM=1 is set: both columns would be libm")
-    features = llvm.get_host_cpu_features()
-    simd = " ".join(f for f in ("avx2", "avx512f") if features.get(f))
-    print(f"numba {numba.__version__}, {platform.machine()} {llvm.get_host_cpu_name()} "
-          f"({simd or 'no AVX2'}), {args.n} elements, best of {args.repeats}\n")
+    print(f"numba {numba.__version__}, {platform.machine()} {machine()}, {args.n} elements, "
+          f"best of {args.repeats}\n")
     print("| function | libm [ns/element] | quadswarm.elementary [ns/element] | speed-up |")
     print("|---|---|---|---|")
     rng = np.random.default_rng(1)

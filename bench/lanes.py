@@ -31,7 +31,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from revision import ROOT, describe, extract  # bench/ is on sys.path when run as a script
+from revision import ROOT, describe, extract, machine  # bench/ is on sys.path when run as a script
 
 CHILD = r"""
 import json, sys, time
@@ -118,8 +118,7 @@ def report(best: dict, drift: dict, sizes: dict, ref_name: str) -> None:
 
     first = next(iter(best.values()))
     print(f"\nthis tree {describe()}, Python {platform.python_version()}, numpy "
-          f"{np.__version__}, numba {numba.__version__}, {platform.machine()}, "
-          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end\n")
+          f"{np.__version__}, numba {numba.__version__}, {machine()} at the end\n")
     steps_big = sizes["agents"] * sizes["span"] / 1e-3
     print("| variant | paper-s1 [s] | ns per agent-step, 3 agents | "
           f"{sizes['agents']} agents, ns per agent-step | "

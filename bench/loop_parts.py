@@ -21,12 +21,11 @@ the controller sampled every 10 ms, and in the lane layout. Prints two Markdown 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 
 import numba
 import numpy as np
+from revision import machine  # bench/ is on sys.path when run as a script
 
 import quadswarm as qs
 from quadswarm import _jit, disturbances, lanes, simulator
@@ -135,8 +134,7 @@ def main() -> None:
             fn(tag, *args, a.calls, which, lw)
             best[which] = min(best[which], (time.perf_counter() - t0) / a.calls / n_agents)
     print(f"`python bench/loop_parts.py --scenario {a.scenario}`: {setup.controller.name}, "
-          f"{n_agents} agents; numba {numba.__version__}, {platform.machine()}, "
-          f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}; best of {a.rounds}\n")
+          f"{n_agents} agents; numba {numba.__version__}, {machine()}; best of {a.rounds}\n")
     print("| part of the loop | ns per agent and call |\n|---|---|")
     for name, t in zip(PARTS, best, strict=True):
         print(f"| {name} | {t * 1e9:.0f} |")

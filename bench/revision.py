@@ -27,10 +27,25 @@ def describe() -> str:
                           capture_output=True, text=True).stdout.strip()
 
 
+def machine() -> str:
+    """The machine a figure was measured on, as LLVM compiles for it: the host CPU's name
+    (``znver3``, ``znver4``, ...), its widest vectors of doubles (AVX-512: 8, AVX2: 4), the
+    CPU count and the load average, e.g. ``znver3, AVX2 (4 doubles a vector), 2 CPUs, load
+    0.4``. The host can change from one session to the next (the same VM image has run on
+    Zen 3 without AVX-512 and on Zen 4 with it), and with it what a vectorized loop gains."""
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features()
+    simd = ("AVX-512 (8 doubles a vector)" if features.get("avx512f")
+            else "AVX2 (4 doubles a vector)" if features.get("avx2") else "no AVX2")
+    return (f"{llvm.get_host_cpu_name()}, {simd}, {os.cpu_count()} CPUs, "
+            f"load {os.getloadavg()[0]:.1f}")
+
+
 def print_table(command: str, header: Sequence[str], rows: Sequence[str]) -> None:
-    """The command that measured (with the CPU count), then a Markdown table: ``header``, and
-    ``rows`` already formatted as table lines."""
-    print(f"`{command}`, {os.cpu_count()} CPUs\n")
+    """The command that measured (with the machine, :func:`machine`), then a Markdown table:
+    ``header``, and ``rows`` already formatted as table lines."""
+    print(f"`{command}`, {machine()}\n")
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     print("\n".join(rows))

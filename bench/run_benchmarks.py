@@ -23,6 +23,7 @@ import tempfile
 import time
 
 import numpy as np
+from revision import machine  # bench/ is on sys.path when run as a script
 
 import quadswarm as qs
 
@@ -119,7 +120,7 @@ def main() -> None:
     rows.append(("second process, cache filled", f"{warm:.1f} s", "no recompilation"))
 
     print(f"\nquadswarm {qs.__version__}, Python {platform.python_version()}, numpy "
-          f"{np.__version__}, {platform.machine()}, {os.cpu_count()} cores\n")
+          f"{np.__version__}, {platform.machine()} {machine()}\n")
     print("| case | time | notes |\n|---|---|---|")
     for r in rows:
         print("| " + " | ".join(r) + " |")

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import argparse
 
-from run_benchmarks import load_mc_scenario  # bench/ is on sys.path when run as a script
+from revision import machine  # bench/ is on sys.path when run as a script
+from run_benchmarks import load_mc_scenario
 
 import quadswarm as qs
 from quadswarm.config import build_setup
@@ -72,7 +73,7 @@ def main() -> None:
     steps = round(args.seconds / grid.dt_s)
     agents = {"team": args.agents, "batch": 3 * args.runs}
     per = {key: t / (agents[key[1]] * steps) * 1e9 for key, t in best.items()}  # ns
-    print(f"\n| layout | {args.agents} agents [ns per agent-step] | 3-agent batch, "
+    print(f"\n{machine()}\n\n| layout | {args.agents} agents [ns per agent-step] | 3-agent batch, "
           f"{args.runs} runs, one thread [ns] | ratio |\n|---|---|---|---|")
     for layout in LAYOUTS:
         team_ns, batch_ns = per[layout, "team"], per[layout, "batch"]

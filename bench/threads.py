@@ -22,10 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
+
+from revision import machine  # bench/ is on sys.path when run as a script
 
 CHILD = r"""
 import json, sys
@@ -111,7 +112,7 @@ def main() -> None:
         loops = finish([start(0, half, a, 1), start(half, half, a, 1)])
         got["two processes"].append(per_core(max(loops), half, 1))
     print(f"`python bench/threads.py --runs {a.runs} --seconds {a.seconds:g} --layout "
-          f"{a.layout} --rounds {a.rounds}`, load {os.getloadavg()[0]:.1f} at the end\n")
+          f"{a.layout} --rounds {a.rounds}`, {machine()} at the end\n")
     print("| how | ns per agent-step and core, each round | median |\n|---|---|---|")
     for how, values in got.items():
         rounds = ", ".join(f"{v:.0f}" for v in values)
