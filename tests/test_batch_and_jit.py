@@ -158,9 +158,10 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
            if re.search(r"(abrinftsmc4step|shared_disturbances|8rk4_step)", name)]
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
-    assert any(n > 0 for name, n in counted.items() if "9simulator8run_loop" in name)
+    # (simulator.run_loop, inlined by numba into run_range, counts there)
+    assert any(n > 0 for name, n in counted.items() if "9simulator9run_range" in name)
     # and nothing else counts but what selects the run and makes its scratch
-    allowed = r"(9simulator8run_loop|9simulator9run_range|6select|11layout_work|9row_trig|" \
+    allowed = r"(9simulator9run_range|6select|11layout_work|9row_trig|" \
               r"9lane_work|12shared_block|12lane_scratch|^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra

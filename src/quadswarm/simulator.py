@@ -642,7 +642,7 @@ def record_controller(rec, k, state):
             rec.controller[k, i, c] = flat[i * width + rec.controller_offsets[c]]
 
 
-@jit
+@jit_inline
 def run_loop(tag, inputs, live, records, b, stop):
     """Advance run ``b`` of the stacked bundles up to (not including) step ``stop``.
 
@@ -650,9 +650,11 @@ def run_loop(tag, inputs, live, records, b, stop):
     ``control_every`` steps; its output is held), and integrates from t_k to t_k+1 with RK4.
     The run resumes from ``live.progress`` and leaves its progress and exit status there.
     ``tag`` (a literal string) selects the controller compiled into this loop. This function
-    selects the run and makes its scratch; :func:`advance` is the loop.
+    selects the run and makes its scratch; :func:`advance` is the loop. numba inlines it into
+    :func:`run_range`: each function compiled on its own links in and optimizes again the
+    machine code of everything it calls, so one level less in the chain of calls took about a
+    tenth off the first compile (``docs/performance.md``).
     """
-    numba.literally(tag)
     plant = select(inputs.plant, b)
     s = select(live, b)
     if s.progress[STATUS] != OK:
