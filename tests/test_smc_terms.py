@@ -105,8 +105,8 @@ def test_the_powers_of_a_lane_scratch_are_evaluated_in_packed_avx(controller):
     asm = evaluate.inspect_asm(evaluate.signatures[0])
     assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
     assert not libm_calls(asm), "libm in the loop"
-    # the vector body takes LANE_ALIGN columns at a time: a scratch padded to a multiple of it
-    # never reaches the loop's scalar remainder
+    # the vector body takes a divisor of LANE_ALIGN columns at a time (8 with AVX-512, 4 with
+    # AVX2): a scratch padded to a multiple of LANE_ALIGN never reaches the scalar remainder
     bodies = re.findall(r"%min\.iters\.check = icmp ult i64 %[\w.]+, (\d+)",
                         evaluate.inspect_llvm(evaluate.signatures[0]))
-    assert bodies and all(int(k) == LANE_ALIGN for k in bodies), bodies
+    assert bodies and all(LANE_ALIGN % int(k) == 0 for k in bodies), bodies
