@@ -7,7 +7,10 @@ Usage::
 Flies the scenario for 10 ms in a child process with an empty compile cache of its own and
 prints the seconds numba spent compiling each function (numba's ``numba:compile`` events).
 A function's time includes the functions it compiles on the way (``run_range`` holds nearly
-all of it), so read the rows as nested, not as parts that add up. One process, one machine
+all of it), so read the rows as nested, not as parts that add up. Then the time of numba's
+compiler passes (``numba:run_pass`` events), each less the passes nested in it, by pass and by
+pass and function: ``native_lowering`` of a function holds LLVM's optimization of its module,
+the machine code of everything it calls linked in. One process, one machine
 state: compare two trees in turn, several times.
 """
 
@@ -26,8 +29,9 @@ import sys, time
 from numba.core import event
 import quadswarm as qs
 
-recorder = event.RecordingListener()
+recorder, passes = event.RecordingListener(), event.RecordingListener()
 event.register("numba:compile", recorder)
+event.register("numba:run_pass", passes)
 t0 = time.perf_counter()
 qs.run(sys.argv[1], duration_s=0.01)
 total = time.perf_counter() - t0
@@ -41,6 +45,25 @@ for ts, ev in recorder.buffer:
         spent.append((ts - open_at.pop(key, ts), f"{fn.__module__}.{fn.__qualname__}"))
 print(f"first run of {sys.argv[1]} (compile included): {total:.1f} s")
 for seconds, name in sorted(spent, reverse=True)[: int(sys.argv[2])]:
+    print(f"{seconds:8.2f} s  {name}")
+# the compiler's passes, each less the passes nested in it (a callee compiled on the way)
+stack, own = [], {}
+for ts, ev in passes.buffer:
+    if ev.is_start:
+        stack.append([ev.data["name"], ts, 0.0])
+        continue
+    name, began, nested = stack.pop()
+    own[name] = own.get(name, 0.0) + (ts - began) - nested
+    if stack:
+        stack[-1][2] += ts - began
+kinds = {}
+for name, seconds in own.items():
+    kinds[name.split(" [")[0]] = kinds.get(name.split(" [")[0], 0.0) + seconds
+print(f"\nnumba's passes, own time (less nested passes), {sum(own.values()):.1f} s in all:")
+for name, seconds in sorted(kinds.items(), key=lambda kv: -kv[1])[:5]:
+    print(f"{seconds:8.2f} s  {name}")
+print("the largest, pass [function]:")
+for name, seconds in sorted(own.items(), key=lambda kv: -kv[1])[: int(sys.argv[2])]:
     print(f"{seconds:8.2f} s  {name}")
 """
 
