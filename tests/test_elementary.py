@@ -299,6 +299,14 @@ def test_sin_odd_cos_even_and_pythagoras(x):
     assert abs(s * s + c * c - 1.0) <= 4e-16
 
 
+@pytest.mark.parametrize("y, x", [(6.065134212337068e307, 1.191179713628609e308),
+                                  (1e308, 1.7976931348623157e308), (-1.7e308, -1e308),
+                                  (1.7976931348623157e308, 1.7976931348623157e308)])
+def test_atan2_near_the_largest_doubles(y, x):
+    # lo + hi of the octant reduction overflowed there once (every such point came out π/4)
+    assert abs(el.atan2(y, x) - math.atan2(y, x)) <= REACHED * abs(math.atan2(y, x))
+
+
 @settings(max_examples=300, deadline=None)
 @given(finite, finite)
 def test_atan2_symmetries(y, x):

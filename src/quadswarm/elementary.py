@@ -162,6 +162,7 @@ _ATAN = (
 # --- end of generated block -----------------------------------------------------------------
 
 _INF = math.inf
+_HALF_MAX = 2.0**1022  # atan2: above it, lo + hi may overflow (doubles end below 2^1024)
 _NAN = math.nan
 _SHIFT = 6755399441055744.0  # 1.5·2^52: x + _SHIFT rounds x to an integer held in the low bits
 _SHIFT_BITS = 0x4338000000000000  # its bits
@@ -405,7 +406,10 @@ def atan2(y: float, x: float) -> float:
     hi = 1.0 if both_inf | (hi == 0.0) else hi  # (0, 0) → angle 0, (inf, inf) → π/4
     lo = 1.0 if both_inf else lo
     big = lo > _TAN_PI8 * hi
-    diff, total = lo - hi, lo + hi
+    # (lo − hi) / (lo + hi) halved above and below where lo + hi would overflow (exact: both
+    # are then far from the subnormals; a factor 1 leaves every other point's bits as they are)
+    half = 0.5 if hi > _HALF_MAX else 1.0
+    diff, total = (lo - hi) * half, lo * half + hi * half
     u = (diff if big else lo) / (total if big else hi)
     z = u * u
     a = u + u * z * _poly(z, _ATAN)
