@@ -26,8 +26,9 @@ polynomials evaluated by second-order Horner):
 * sin, cos: x = k π/2 + r, |r| ≤ π/4, π/2 in three parts of 33, 33 and 53 bits (exact
   products for |k| < 2^20); r + r³ P(r²) and 1 − r²/2 + r⁴ Q(r²) (with the rounding error
   of 1 − r²/2 recovered), quadrant by selects.
-* atan2: u = min/max of |x|, |y|, or (min − max)/(min + max) above tan(π/8), so
-  |u| ≤ tan(π/8); atan u = u + u³ P(u²); octant by exact subtractions from π/4, π/2, π.
+* atan2: u = min/max of |x|, |y|, or (min − max)/(min + max) above tan(π/8) (both halved,
+  exactly, where max > 2^1022 and min + max could overflow), so |u| ≤ tan(π/8);
+  atan u = u + u³ P(u²); octant by exact subtractions from π/4, π/2, π.
   asin x = atan2(x, √((1−x)(1+x))).
 
 Accuracy: relative error against glibc's ``math`` on millions of random and edge points
