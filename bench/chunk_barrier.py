@@ -9,11 +9,12 @@ Usage::
 each, so that an interrupt is seen and progress reported), each chunk split into a few slices
 of packs per thread, and waits for every slice before the next chunk: a barrier, at which a
 thread that finished early idles. This flies the same packed paper-s2 batch (±30 % mass and
-inertia, 10 Hz record) in turn, round after round, with the compiled loop called
+inertia, 10 Hz record) in turn, round after round:
 
-* as the driver calls it: 4 slices per thread, chunks of 0.1 s;
+* with the driver itself, chunks of 0.1 s (its default);
 * the same with chunks of 1.0 s;
-* with no barrier at all: each of the two threads flies its half of the packs in one call;
+* the compiled loop with no barrier at all: each of two threads flies its half of the packs
+  in one call;
 * and, for the cost of one core alone, one thread flying half of the packs in one call.
 
 Prints the median and every round's wall time [s]. A measurement, not used by the package.
@@ -50,23 +51,9 @@ def main() -> None:
     compiled = sim._compiled(spec, sim._packed_args(setups[:m], m))
     packs = -(-a.runs // m)
 
-    def chunked(per_thread: int, chunk_s: float) -> float:
+    def driven(chunk_s: float) -> float:  # the driver itself: its loop's wall time
         args = sim._packed_args(setups, m)
-        size = max(1, -(-packs // (per_thread * 2)))
-        slices = [(s, min(s + size, packs)) for s in range(0, packs, size)]
-        start, chunk = 0, 64  # the driver's first chunk and its growth
-        with ThreadPoolExecutor(2) as pool:
-            t0 = time.perf_counter()
-            while start < total:
-                stop = min(total, start + chunk)
-                t1 = time.perf_counter()
-                for future in [pool.submit(compiled, spec.tag, *args, x, y, stop)
-                               for x, y in slices]:
-                    future.result()
-                elapsed = time.perf_counter() - t1
-                start = stop
-                chunk = max(16, min(4 * chunk, int(chunk * chunk_s / max(elapsed, 1e-6))))
-            return time.perf_counter() - t0
+        return sim._drive(args, spec, args[1], total, 2, chunk_s, None)[0]
 
     def halves(threads: int) -> float:
         args, h = sim._packed_args(setups, m), packs // 2
@@ -78,8 +65,8 @@ def main() -> None:
                 future.result()
             return time.perf_counter() - t0
 
-    ways = {"as the driver: 4 slices a thread, chunks of 0.1 s": lambda: chunked(4, 0.1),
-            "4 slices a thread, chunks of 1.0 s": lambda: chunked(4, 1.0),
+    ways = {"as the driver: 4 slices a thread, chunks of 0.1 s": lambda: driven(0.1),
+            "the driver with chunks of 1.0 s": lambda: driven(1.0),
             "no barrier: each thread its half in one call": lambda: halves(2),
             "one thread alone, half of the packs in one call": lambda: halves(1)}
     got: dict[str, list[float]] = {k: [] for k in ways}

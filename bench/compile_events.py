@@ -58,7 +58,8 @@ for ts, ev in passes.buffer:
         stack[-1][2] += ts - began
 kinds = {}
 for name, seconds in own.items():
-    kinds[name.split(" [")[0]] = kinds.get(name.split(" [")[0], 0.0) + seconds
+    kind = name.split(" [")[0]
+    kinds[kind] = kinds.get(kind, 0.0) + seconds
 print(f"\nnumba's passes, own time (less nested passes), {sum(own.values()):.1f} s in all:")
 for name, seconds in sorted(kinds.items(), key=lambda kv: -kv[1])[:5]:
     print(f"{seconds:8.2f} s  {name}")
