@@ -30,7 +30,7 @@ from revision import machine  # bench/ is on sys.path when run as a script
 import quadswarm as qs
 from quadswarm import _jit, disturbances, lanes, simulator
 from quadswarm.config import build_setup, load_scenario
-from quadswarm.controllers import Command, controller_step, lane_scratch
+from quadswarm.controllers import Command, controller_step
 from quadswarm.graph import broadcast
 from quadswarm.smc import adaptive_gain_rates, evaluate_lanes, power_rate, reaching_law
 from quadswarm.vehicle import apply_mixer
@@ -44,7 +44,7 @@ PARTS = ("broadcast (per control step)", "controller step (per control step)",
 
 
 @numba.njit(error_model="numpy")
-def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
+def _part(tag, inputs, live, work, n, which, lw):  # noqa: C901 - one branch per part
     numba.literally(tag)
     tm, plant = simulator.select(inputs.timing, 0), simulator.select(inputs.plant, 0)
     ctrl, network = simulator.select(inputs.controller, 0), simulator.select(inputs.network, 0)
@@ -52,11 +52,9 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
     safety, delivery = simulator.select(inputs.safety, 0), simulator.select(inputs.delivery, 0)
     s = simulator.select(live, 0)
     x, dt, na = s.x, tm.dt_s, s.x.shape[0]
-    x0, xt, k = x.copy(), np.empty_like(x), np.empty((4, na, 12))
-    leader, scratch = np.zeros((3, 3)), np.zeros((3, 6))
-    block, lead = disturbances.shared_block(dist), simulator.path_block(path)
-    lane_columns = lane_scratch(tag, na)  # the controller's, as run_loop makes it
-    trig = lanes.row_trig(na)  # the row layout's scratch
+    x0 = x.copy()
+    # the loop's scratch as simulator.loop_work makes it
+    xt, k, leader, scratch, block, lead, _, tilt, lane_columns, layout = simulator.select(work, 0)
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     simulator.tabulate(0, 1, dt, path, dist, block, lead)
     simulator.leader_at(lead, 0, leader)
@@ -76,13 +74,13 @@ def _part(tag, inputs, live, n, which, lw):  # noqa: C901 - one branch per part
         elif which == 3:  # as the loop calls it (the row layout)
             x[:] = x0
             simulator.rk4_advance(plant.layout, 0, dt, x, s.u, s.omega_r, plant.params, dist,
-                                  shared, k, xt, scratch, trig)
+                                  shared, k, xt, scratch, layout)
         elif which == 4:
             x[:] = x0
             simulator.rk4_step_lanes(plant.layout, 0, dt, x, s.u, s.omega_r, plant.params,
                                      dist, shared, k, xt, scratch, lw)
         elif which == 5:
-            acc += simulator.check_state(x, leader[0], safety, s.lost, trig)[0]
+            acc += simulator.check_state(x, leader[0], safety, s.lost, tilt)[0]
         elif which == 6:  # as the loop does: a block every BLOCK_STEPS steps
             j = it % disturbances.BLOCK_STEPS
             if j == 0:
@@ -121,7 +119,8 @@ def main() -> None:
     lw = lanes.lane_work(setup.inputs.plant.params)
 
     def bundles():
-        return simulator.stack([setup.inputs]), simulator.stack([simulator._live_state(setup)])
+        return (simulator.stack([setup.inputs]), simulator.stack([simulator._live_state(setup)]),
+                simulator.stack([simulator.loop_work(setup.controller, setup.inputs)]))
 
     _part(tag, *bundles(), 1, 0, lw)
     fn = _jit.specialization(_part, tag, *bundles(), 1, 0, lw)

@@ -141,28 +141,28 @@ print(json.dumps({"mi_alloc": after.mi_alloc - before.mi_alloc,
 
 
 def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
-    # _jit.jit_borrowing: the loop (simulator.advance and what it calls) is compiled without
-    # reference counting; a function there that returned an array would leave a count behind
-    # (or free an array its caller still holds): every reference the runs took is given back
+    # _jit.jit_borrowing: the loop (simulator.run_range, with simulator.advance inlined, and
+    # what it calls) is compiled without reference counting, its scratch made in Python; a
+    # function there that returned an array would leave a count behind (or free an array its
+    # caller still holds): every reference the runs took is given back
     env = {**os.environ, "NUMBA_DISABLE_JIT": "0", "NUMBA_NRT_STATS": "1",
            "QUADSWARM_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", REFERENCES], env=env, capture_output=True,
                          text=True, check=True, timeout=900)
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["mi_alloc"] > 0 and got["mi_free"] == got["mi_alloc"]
+    # the runs allocate nothing through numba's runtime: the loop's scratch is made in Python
+    # (simulator.loop_work), so no count can be left behind either
+    assert got["mi_alloc"] == got["mi_free"] == 0, got
     counted = got["counted"]
-    loop = [name for name in counted if "9simulator7advance" in name]
+    loop = [name for name in counted if "9simulator9run_range" in name]
     # (the perfect network's delivery, graph.deliver_perfect, is inlined by LLVM into the
     # loop and checked with it; kept apart, it falls under `extra` below)
     hot = [name for name in counted
            if re.search(r"(abrinftsmc4step|shared_disturbances|8rk4_step)", name)]
     assert loop and hot, sorted(counted)[:20]
     assert all(counted[name] == 0 for name in loop + hot), {n: counted[n] for n in loop + hot}
-    # (simulator.run_loop, inlined by numba into run_range, counts there)
-    assert any(n > 0 for name, n in counted.items() if "9simulator9run_range" in name)
-    # and nothing else counts but what selects the run and makes its scratch
-    allowed = r"(9simulator9run_range|6select|11layout_work|9row_trig|" \
-              r"9lane_work|12shared_block|12lane_scratch|^cpython\.|^cfunc\.|NRT_)"
+    # and nothing else counts (numba's wrappers to and from Python and its runtime aside)
+    allowed = r"(^cpython\.|^cfunc\.|NRT_)"
     extra = {n: c for n, c in counted.items() if c and not re.search(allowed, n)}
     assert not extra, extra
     # the powers of ABRINFTSMC and the PCFSMC, eq 33's asin and atan2, the gusts' sines, the
@@ -175,7 +175,7 @@ def test_the_loop_counts_no_references_and_leaves_none_behind(tmp_path):
         for pattern, banned in ((r"abrinftsmc4step|14evaluate_lanes", {"pow", "asin", "atan2"}),
                                 (r"15attitude_angles", {"asin", "atan2", "atan"}),
                                 (r"6pcfsmc", {"pow"}),  # its step and its helpers
-                                (r"9simulator7advance", {"sin", "sincos"}),  # (cos: noise)
+                                (r"9simulator9run_range", {"sin", "sincos"}),  # (cos: noise)
                                 (r"shared_disturbances", {"sin", "sincos"}),
                                 (r"11check_state", {"cos", "sincos"})):
             names = [n for n in libm if re.search(pattern, n)]

@@ -11,7 +11,7 @@ import pytest
 import quadswarm as qs
 from quadswarm import _jit, disturbances, lanes, simulator
 from quadswarm.disturbances import agent_disturbance
-from quadswarm.vehicle import ATT, VEL, QuadParams, plant_derivative
+from quadswarm.vehicle import ATT, VEL, QuadParams, body_constants, plant_derivative
 
 from .helpers import libm_calls
 
@@ -120,17 +120,26 @@ def _transpose(x, xs, back):
 
 
 @numba.njit
-def _work_of(layout, params):
-    return simulator.layout_work(layout, params)
+def _body_of(params, i):
+    return body_constants(params[i])
 
 
-def test_the_loop_is_specialized_for_its_layout_when_it_compiles():
-    # the layout is a type: compiled for rows, the loop has no lane scratch (nor lane step)
-    params = _agents(3, np.random.default_rng(1))[0]
-    assert isinstance(_work_of(lanes.Rows(), params), lanes.RowTrig)
-    assert isinstance(_work_of(lanes.Lanes(), params), lanes.LaneWork)
-    assert simulator.layout_work(lanes.Rows(), params).sin.shape == (9,)
-    assert simulator.layout_work(lanes.Lanes(), params).k.shape == (4, 12, 3)
+def test_the_loop_scratch_is_made_for_its_layout():
+    # simulator.loop_work (in Python): the layout's scratch by its type; the lane layout's
+    # body constants, the one part of it that is not scratch, are what the compiled plant
+    # reads of each agent's record (both friction forms, different masses)
+    sc = qs.load_scenario("paper-s1")
+    for layout, kind in (("rows", lanes.RowTrig), ("lanes", lanes.LaneWork)):
+        setup = qs.build_setup(sc.with_changes(state_layout=layout))
+        work = simulator.loop_work(setup.controller, setup.inputs).layout
+        assert isinstance(work, kind), layout
+        assert (work.sin.shape == (9,)) if layout == "rows" else (work.k.shape == (4, 12, 3))
+    params = _agents(5, np.random.default_rng(1))[0]
+    body = lanes.lane_work(params).body
+    assert body.shape == (len(_body_of(params, 0)), 5)
+    for i in range(5):
+        np.testing.assert_array_equal(body[:, i], _body_of(params, i))
+    assert len(set(body[0])) == 5 and set(body[-2]) == {0.0, 1.0}  # masses, friction forms
 
 
 def test_the_row_layout_takes_sines_and_cosines_in_one_vectorized_loop():

@@ -74,9 +74,13 @@ def test_gusts_eq62_switch_on_and_off():
 
 
 @numba.njit(error_model="numpy", fastmath=_jit.FASTMATH)  # as the loop compiles it
+def _sum_of_sines_into(base, terms, times, derivatives, work, out):
+    sum_of_sines(base, terms, times, derivatives, work, out)
+
+
 def _sum_of_sines(base, terms, times, derivatives):
-    out = np.zeros((3, base.shape[0], times.size))
-    sum_of_sines(base, terms, times, derivatives, sum_of_sines_work(terms, times.size), out)
+    out = np.zeros((3, base.shape[0], times.size))  # the scratch made in Python, as the loop's
+    _sum_of_sines_into(base, terms, times, derivatives, sum_of_sines_work(terms, times.size), out)
     return out
 
 
@@ -102,7 +106,7 @@ def test_the_loops_sum_of_sines_over_many_times_is_the_closed_form(derivatives):
     one = SumOfSines(path.base, path.terms).evaluate(times[7])  # the same code at one time
     np.testing.assert_allclose(got[:rows, :, 7], one[:rows], rtol=0.0, atol=1e-15)
     if _host_has_avx2() and not _jit.LIBM:
-        asm = _sum_of_sines.inspect_asm(_sum_of_sines.signatures[-1])
+        asm = _sum_of_sines_into.inspect_asm(_sum_of_sines_into.signatures[-1])
         assert sum(bool(PACKED.search(line)) for line in asm.splitlines()) >= 20
         assert not libm_calls(asm), "libm in the sum of sines"
 

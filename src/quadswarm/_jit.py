@@ -63,14 +63,15 @@ Reference counting
     allocates nothing and holds every array for the whole call, that counting was about a
     seventh of its time. :func:`jit_borrowing` compiles a function without it, and the
     functions it calls are compiled the same way unless they say otherwise: the loop
-    (``simulator.advance``) and everything it calls borrow their arrays from
-    ``simulator.run_loop``, which selects the run and makes the scratch. Such code cannot
-    allocate (numba refuses to compile an allocation there) and must not return an array
-    (``tests/test_batch_and_jit.py`` checks the loop's LLVM IR for counts and that a run
-    leaves none behind). The functions of the loop are decorated with it themselves, so that
-    they are compiled without counting whoever compiles them first (numba keeps one machine
-    code per signature, and its cache key does not hold the flag). A controller's step from a
-    user's file is compiled with :func:`jit_counting`, so that it may allocate.
+    (``simulator.run_range``) and everything it calls borrow their arrays from Python, which
+    also makes the loop's scratch (``simulator.loop_work``). Such code cannot allocate (numba
+    refuses to compile an allocation there) and must not return an array
+    (``tests/test_batch_and_jit.py`` checks the loop's LLVM IR for counts and that the runs
+    allocate nothing through numba's runtime). The functions of the loop are decorated with
+    it themselves, so that they are compiled without counting whoever compiles them first
+    (numba keeps one machine code per signature, and its cache key does not hold the flag).
+    A controller's step from a user's file is compiled with :func:`jit_counting`, so that it
+    may allocate.
 
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
@@ -103,6 +104,7 @@ __all__ = [
     "jit_borrowing",
     "jit_counting",
     "jit_inline",
+    "python",
 ]
 
 
@@ -339,6 +341,13 @@ def jit_counting(fn, **options: Any):
     return _made(numba.njit(**{**_OPTIONS, **options, "_nrt": True})(fn))
 
 
+def python(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """The Python function of the compiled ``fn`` (``fn`` itself where nothing compiles): for
+    Python code that calls what compiled code calls, without compiling it for Python's types
+    (the scratch the loop is handed, ``simulator.loop_work``)."""
+    return getattr(fn, "py_func", fn)
+
+
 def _made(dispatcher):
     if hasattr(dispatcher, "py_func"):
         _DISPATCHERS.append(dispatcher)
@@ -386,20 +395,22 @@ def compile_notices(watched: dict[Any, Callable[[tuple], str | None]]) -> Iterat
 
 def specialization(dispatcher, *args) -> Callable[..., Any]:
     """The compiled function of ``dispatcher`` for these arguments, whose first one is a
-    literal string (the controller tag), to call without numba's dispatch.
+    literal string (the controller tag), to call without numba's dispatch; compiled, or
+    loaded from the cache, for that signature if it is not yet.
 
     A dispatcher called from Python with a ``str`` types it as a plain string, which the
-    function then asks to see as a literal: numba runs the first compiler passes again on
-    every such call. Calling the specialization directly avoids that. Compile it first (call
-    the dispatcher once). Without compilation (``NUMBA_DISABLE_JIT=1``) it is the function
-    itself.
+    function then asks to see as a literal: numba runs its first compiler passes (numba's
+    inlining among them) once more with the plain string on every such call, which for the
+    simulation loop, one function with everything inlined, took one to two seconds. Compiling
+    for the literal signature and calling the specialization directly avoids that. Without
+    compilation (``NUMBA_DISABLE_JIT=1``) it is the function itself.
     """
     if numba.config.DISABLE_JIT:
         return dispatcher
-    cres = dispatcher.overloads.get(literal_signature(dispatcher, *args))
-    if cres is None:
-        raise LookupError(f"{dispatcher.py_func.__name__} is not compiled for tag {args[0]!r}")
-    return cres.entry_point
+    sig = literal_signature(dispatcher, *args)
+    if sig not in dispatcher.overloads:
+        dispatcher.compile(sig)
+    return dispatcher.overloads[sig].entry_point
 
 
 def literal_signature(dispatcher, *args) -> tuple:

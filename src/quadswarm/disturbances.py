@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit, jit_borrowing, jit_inline
+from ._jit import jit_borrowing, jit_inline, python
 from .trajectory import SumOfSines, sum_of_sines, sum_of_sines_work
 from .vehicle import VEL
 
@@ -190,12 +190,12 @@ class SharedBlock(NamedTuple):
     streams at its three stage times."""
 
 
-@jit
-def shared_block(dist):
-    """A :class:`SharedBlock` for the :class:`Disturbances` ``dist`` of a run."""
+def shared_block(dist: Disturbances) -> SharedBlock:
+    """A :class:`SharedBlock` for the :class:`Disturbances` ``dist`` of a run (made in Python,
+    once per run of a batch: ``simulator.loop_work``)."""
     terms = dist.gusts.terms
     n_times = 2 * BLOCK_STEPS + 1
-    width = TIME_ONLY_WIDTH + 3 * tabulated_streams(dist.wind)
+    width = TIME_ONLY_WIDTH + 3 * python(tabulated_streams)(dist.wind)
     return SharedBlock(np.zeros(n_times), np.zeros(BLOCK_STEPS, np.bool_),
                        np.zeros((1, terms.shape[0], n_times)), sum_of_sines_work(terms, n_times),
                        np.zeros((BLOCK_STEPS, 3, width)))

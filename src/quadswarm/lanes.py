@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import jit, jit_borrowing, jit_inline
+from ._jit import jit_borrowing, jit_inline, python
 from .disturbances import (
     agent_accelerations,
     sampled_wind,
@@ -88,9 +88,8 @@ class RowTrig(NamedTuple):
     cos: np.ndarray
 
 
-@jit
-def row_trig(n):
-    """A :class:`RowTrig` for ``n`` agents."""
+def row_trig(n: int) -> RowTrig:
+    """A :class:`RowTrig` for ``n`` agents (made in Python and passed in)."""
     return RowTrig(np.zeros(3 * n), np.zeros(3 * n), np.zeros(3 * n))
 
 
@@ -108,14 +107,14 @@ def attitude_trig(x, trig):
         sin[j], cos[j] = sincos(angle[j])
 
 
-@jit
-def lane_work(params):
+def lane_work(params: np.ndarray) -> LaneWork:
     """The :class:`LaneWork` of a run whose agents have the :data:`~quadswarm.vehicle.PLANT`
-    records ``params`` (N,)."""
+    records ``params`` (N,) (made in Python and passed in)."""
     n = params.shape[0]
+    records = np.asarray(params).view(np.recarray)  # each a numpy.record, fields by name
     body = np.empty((BODY_FIELDS, n))
     for i in range(n):
-        c = body_constants(params[i])
+        c = python(body_constants)(records[i])
         for f in range(BODY_FIELDS):
             body[f, i] = c[f]
     return LaneWork(np.empty((12, n)), np.empty((12, n)), np.empty((4, 12, n)),

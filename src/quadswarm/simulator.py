@@ -1,8 +1,8 @@
 """The closed-loop simulation: fixed-step RK4 plant, sampled-and-held controller, exit status.
 
-The whole time loop is compiled (:func:`run_loop`, which selects a run and makes its scratch,
-and :func:`advance`, the loop proper, compiled without reference counting:
-``_jit.jit_borrowing``): plant (eq 11), mixer (eq 10), disturbances
+The whole time loop is compiled into one function (:func:`run_range`, without reference
+counting: ``_jit.jit_borrowing``; its scratch is made in Python, :func:`loop_work`): plant
+(eq 11), mixer (eq 10), disturbances
 (:mod:`quadswarm.disturbances`), the network, the controller and the records, with the state
 stacked over agents. Its inputs are a few named, immutable bundles
 (:class:`Inputs`) built once from a scenario (:mod:`quadswarm.config`); every bundle holds
@@ -57,14 +57,13 @@ from numba.extending import overload
 from pydantic import BaseModel
 
 from . import _jit, packing
-from ._jit import jit, jit_borrowing, jit_inline
+from ._jit import jit_borrowing, jit_inline
 from .controllers import (
     Command,
     Controller,
     ControllerError,
     Network,
     controller_step,
-    lane_scratch,
 )
 from .disturbances import (
     BLOCK_STEPS,
@@ -88,6 +87,7 @@ from .graph import RETIRED, RETIRED_LOST, Delivery, Formation, Links, broadcast,
 from .ground import Ground, crashed, ground_contact
 from .lanes import (
     Lanes,
+    LaneWork,
     Rows,
     RowTrig,
     attitude_trig,
@@ -275,7 +275,12 @@ class LiveState(NamedTuple):
 
 
 class LoopWork(NamedTuple):
-    """Scratch of one run's loop, made once per call of :func:`run_loop`."""
+    """Scratch of one run's (or pack's) loop: made in Python once per batch
+    (:func:`loop_work`), stacked with the run axis like the other bundles, and handed to
+    every call of the loop. Every array of it is written before it is read within a call
+    (the loop tabulates a block of signals at its first step), so what a call leaves there
+    does not matter to the next; ``layout``'s body constants, the one part that is not
+    scratch, are the run's plant records' (:func:`~quadswarm.lanes.lane_work`)."""
 
     xt: np.ndarray
     """(N, 12) RK4 stage state."""
@@ -297,6 +302,9 @@ class LoopWork(NamedTuple):
     """The controller's lane scratch for this run's (or pack's) N agents
     (:meth:`~quadswarm.controllers.base.Controller.lane_scratch`; (0, 0) if it declares
     none)."""
+    layout: LaneWork | RowTrig
+    """The state layout's scratch: a :class:`~quadswarm.lanes.LaneWork` in lanes (with the
+    agents' body constants), a :class:`~quadswarm.lanes.RowTrig` in rows."""
 
 
 class PathBlock(NamedTuple):
@@ -310,8 +318,7 @@ class PathBlock(NamedTuple):
     """(3, 3, B + 1) position, velocity, acceleration (rows) per axis at those times."""
 
 
-@jit_inline
-def path_block(path):
+def path_block(path: Leader) -> PathBlock:
     """A :class:`PathBlock` for the leader's path ``path`` (:class:`Leader`)."""
     n = BLOCK_STEPS + 1
     return PathBlock(np.zeros(n), sum_of_sines_work(path.terms, n),
@@ -489,7 +496,7 @@ def rk4_step(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scrat
     RK4 with the inputs ``u`` (N, 4) and ``omega_r`` (N,) held, for agents with the plant
     records ``params`` (N,); ``shared`` (3, width) holds the time-only disturbances at
     the stage times; ``k`` (4, N, 12) and ``xt`` are scratch, and ``layout_scratch`` the
-    layout's (:func:`layout_work`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
+    layout's (:attr:`LoopWork.layout`: here a :class:`~quadswarm.lanes.RowTrig`). ``layout`` is not
     used: the signature is the one :func:`rk4_advance` gives both layouts. It takes the arrays
     it reads, not their bundles: numba passes every array of a bundle as 7 to 11 machine
     arguments, and the loop's state and plant bundles were 300 of the 425 this call took."""
@@ -525,23 +532,10 @@ def rk4_step_lanes(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt,
     from_lanes(w.x, x)
 
 
-def layout_work(layout, params):
-    """The layout's scratch of a run whose agents have the plant records ``params`` (N,): a
-    :class:`~quadswarm.lanes.LaneWork` in lanes, a :class:`~quadswarm.lanes.RowTrig` in
-    rows."""
-    return lane_work(params) if isinstance(layout, Lanes) else row_trig(params.shape[0])
-
-
-@overload(layout_work)
-def _layout_work_compiled(layout, params):
-    if layout.instance_class is Lanes:
-        return lambda layout, params: lane_work(params)
-    return lambda layout, params: row_trig(params.shape[0])
-
-
 def rk4_advance(layout, step, dt, x, u, omega_r, params, dist, shared, k, xt, scratch,
                 layout_scratch):
-    """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature).
+    """:func:`rk4_step` or :func:`rk4_step_lanes`, as ``layout`` says (one signature;
+    ``layout_scratch``: :attr:`LoopWork.layout`).
 
     In compiled code the step is chosen when the loop compiles, by the layout's type: the
     overload's implementation *is* that step's function, so a loop in rows holds no lane code
@@ -643,32 +637,17 @@ def record_controller(rec, k, state):
 
 
 @jit_inline
-def run_loop(tag, inputs, live, records, b, stop):
-    """Advance run ``b`` of the stacked bundles up to (not including) step ``stop``.
-
-    Step k records (every ``record_every`` steps), evaluates the controller (every
-    ``control_every`` steps; its output is held), and integrates from t_k to t_k+1 with RK4.
-    The run resumes from ``live.progress`` and leaves its progress and exit status there.
-    ``tag`` (a literal string) selects the controller compiled into this loop. This function
-    selects the run and makes its scratch; :func:`advance` is the loop. numba inlines it into
-    :func:`run_range`: each function compiled on its own links in and optimizes again the
-    machine code of everything it calls, so one level less in the chain of calls took about a
-    tenth off the first compile (``docs/performance.md``).
-    """
-    plant = select(inputs.plant, b)
+def run_loop(tag, inputs, live, records, work, b, stop):
+    """Advance run ``b`` of the stacked bundles up to (not including) step ``stop``: select
+    its bundles and scratch (``work``, :func:`loop_work`) and run :func:`advance` on them."""
     s = select(live, b)
     if s.progress[STATUS] != OK:
         return
-    n = s.x.shape[0]
-    dist = select(inputs.disturbances, b)
-    path = select(inputs.leader, b)
-    work = LoopWork(np.empty_like(s.x), np.empty((4, n, 12)), np.zeros((3, 3)),
-                    np.zeros((3, 6)), shared_block(dist), path_block(path), np.zeros((n, 3)),
-                    row_trig(n), lane_scratch(tag, n))
-    advance(tag, select(inputs.timing, b), plant, select(inputs.controller, b),
-            select(inputs.network, b), path, dist, select(inputs.safety, b),
-            select(inputs.delivery, b), select(inputs.sensors, b), select(inputs.losses, b),
-            s, select(records, b), work, layout_work(plant.layout, plant.params), stop)
+    advance(tag, select(inputs.timing, b), select(inputs.plant, b),
+            select(inputs.controller, b), select(inputs.network, b), select(inputs.leader, b),
+            select(inputs.disturbances, b), select(inputs.safety, b), select(inputs.delivery, b),
+            select(inputs.sensors, b), select(inputs.losses, b), s, select(records, b),
+            select(work, b), stop)
 
 
 @jit_inline
@@ -706,18 +685,20 @@ def retire(prog, exits, lost, step, status, agent):
     return False
 
 
-@jit_borrowing
+@jit_inline
 def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors, losses, s,
-            rec, work, lw, stop):
-    """The loop of :func:`run_loop` on one run's bundles, its scratch ``work`` and its
-    layout's scratch ``lw`` (:func:`layout_work`). Compiled without reference counting
-    (every array is borrowed from :func:`run_loop`, which outlives the call): see
-    ``_jit.jit_borrowing``."""
-    numba.literally(tag)
+            rec, work, stop):
+    """The loop on one run's bundles and its scratch ``work`` (:class:`LoopWork`).
+
+    Step k records (every ``record_every`` steps), evaluates the controller (every
+    ``control_every`` steps; its output is held), and integrates from t_k to t_k+1 with RK4.
+    The run resumes from ``s.progress`` and leaves its progress and exit status there.
+    ``tag`` (a literal string) selects the controller compiled into this loop.
+    """
     prog = s.progress
     x, dt = s.x, tm.dt_s
     n = x.shape[0]
-    xt, k, leader, scratch, block, lead, before, tilt, lanes = work
+    xt, k, leader, scratch, block, lead, before, tilt, lanes, lw = work
     cmd = Command(s.u_cmd, s.att, s.accel, s.leader_estimate, s.leader_estimate_valid)
     p = ctrl.params[0]
     period = tm.control_every * dt
@@ -797,13 +778,34 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
     prog[STEP] = step
 
 
-@jit
-def run_range(tag, inputs, live, records, first, last, stop):
-    """:func:`run_loop` for runs ``first`` … ``last − 1`` of the stacked bundles, one after
-    the other, up to step ``stop`` (releases the GIL: threads run slices side by side)."""
+@jit_borrowing
+def run_range(tag, inputs, live, records, work, first, last, stop):
+    """:func:`run_loop` for runs ``first`` … ``last − 1`` of the stacked bundles and their
+    scratch ``work`` (:func:`loop_work`), one after the other, up to step ``stop`` (releases
+    the GIL: threads run slices side by side).
+
+    One compiled function: :func:`run_loop` and :func:`advance` are inlined into it by numba,
+    and it runs without reference counting (every array is borrowed from the caller in
+    Python; ``_jit.jit_borrowing``), which is why its scratch is made in Python. Each
+    function numba compiles on its own links in the machine code of everything it calls and
+    optimizes the whole again, so every compiled level above the loop's code cost a part of
+    the first compile (``docs/performance.md``, "One compiled level").
+    """
     numba.literally(tag)
     for b in range(first, last):
-        run_loop(tag, inputs, live, records, b, stop)
+        run_loop(tag, inputs, live, records, work, b, stop)
+
+
+def loop_work(spec: Controller, inputs: Inputs) -> LoopWork:
+    """The :class:`LoopWork` of one run (or pack) with the (unstacked) bundles ``inputs``,
+    for controller ``spec``."""
+    plant = inputs.plant
+    n = plant.params.shape[0]
+    layout = lane_work(plant.params) if isinstance(plant.layout, Lanes) else row_trig(n)
+    return LoopWork(np.zeros((n, 12)), np.zeros((4, n, 12)), np.zeros((3, 3)),
+                    np.zeros((3, 6)), shared_block(inputs.disturbances),
+                    path_block(inputs.leader), np.zeros((n, 3)), row_trig(n),
+                    spec.lane_scratch(n), layout)
 
 
 # --- driving the loop from Python ---------------------------------------------------------------
@@ -916,30 +918,33 @@ def _records(spec: Controller, inputs: Inputs, n_rec: int, batch: int) -> Record
                    contact=rows("contact", n, dtype=np.int64))
 
 
-def _loop_args(setups: Sequence[SimulationSetup]) -> tuple[Inputs, LiveState, Records]:
-    """The loop's stacked bundles (inputs, live state, records) of B setups of one structure."""
+def _loop_args(setups: Sequence[SimulationSetup]) -> tuple[Inputs, LiveState, Records,
+                                                           LoopWork]:
+    """The loop's stacked bundles (inputs, live state, records, scratch) of B setups of one
+    structure."""
+    spec = setups[0].controller
     return (stack([s.inputs for s in setups]), stack([_live_state(s) for s in setups]),
-            _records(setups[0].controller, setups[0].inputs, setups[0].n_records, len(setups)))
+            _records(spec, setups[0].inputs, setups[0].n_records, len(setups)),
+            stack([loop_work(spec, s.inputs) for s in setups]))
 
 
 def _compiled(spec: Controller, args: tuple, notice: bool = True) -> Callable[..., Any]:
     """The loop (:func:`run_range`) for controller ``spec`` and the stacked bundles ``args``,
     compiled or loaded from the cache (with ``notice``, a one-line notice when it compiles),
-    to call with (tag, *args, first, last, stop). Calls it once with ``stop`` = 0: no step."""
+    to call with (tag, *args, first, last, stop)."""
     def describe(types_: tuple) -> str | None:
         return f"the simulation loop for controller {spec.name!r}" if _jit.literal_tag(
             types_) else None
 
-    n_runs = args[1].x.shape[0]
     with _jit.compile_notices({run_range: describe} if notice else {}):
         try:
-            _jit.call_compiled(lambda: run_range(spec.tag, *args, 0, n_runs, 0))
+            return _jit.call_compiled(
+                lambda: _jit.specialization(run_range, spec.tag, *args, 0, 1, 0))
         except Exception as exc:  # noqa: BLE001 - numba raises many kinds for code it cannot type
             if not spec.source or isinstance(exc, OSError):  # not the user's step
                 raise
             raise ControllerError(f"{spec.source}: its step does not compile: "
                                   f"{_compile_reason(exc)}") from None
-    return _jit.specialization(run_range, spec.tag, *args, 0, n_runs, 0)
 
 
 def compile_loop(setup: SimulationSetup, *, notice: bool = True) -> None:
@@ -983,8 +988,8 @@ def loop_is_cached(setup: SimulationSetup) -> bool:
 def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: int,
            chunk_s: float, progress: Callable[[float], None] | None,
            after_chunk: Callable[[int], None] | None = None) -> tuple[float, bool]:
-    """Advance every run of the stacked bundles ``args`` = (inputs, live, records) chunk by
-    chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
+    """Advance every run of the stacked bundles ``args`` = (inputs, live, records, work) chunk
+    by chunk until each has ended (``total`` steps, the last one only recording), on ``threads``
     threads; ``after_chunk(step)`` after each chunk. Returns (wall time of the loop [s],
     interrupted?).
 
@@ -1077,16 +1082,16 @@ def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
             log.debug("batch flown run by run: %s", exc)
         else:
             return _simulate_packed(setups, m, args, chunk_s, progress, threads)
-    inputs, live, records = _loop_args(setups)
+    args = _loop_args(setups)
+    inputs, live, records, _ = args
     total = setups[0].steps()[0] + 1
-    wall, interrupted = _drive((inputs, live, records), spec, live, total, threads, chunk_s,
-                               progress)
+    wall, interrupted = _drive(args, spec, live, total, threads, chunk_s, progress)
     return [_result(s, select(records, b), select(live, b), wall / len(setups), interrupted)
             for b, s in enumerate(setups)]
 
 
 def _packed_args(setups: Sequence[SimulationSetup], m: int) -> tuple[Inputs, LiveState,
-                                                                      Records]:
+                                                                      Records, LoopWork]:
     """The loop's stacked bundles of the setups flown ``m`` at a time side by side (the last
     pack filled up with copies of its last run); raises ``packing.Unpackable``."""
     groups = [list(setups[a : a + m]) for a in range(0, len(setups), m)]
@@ -1095,7 +1100,8 @@ def _packed_args(setups: Sequence[SimulationSetup], m: int) -> tuple[Inputs, Liv
     lives = [packing.pack_live([_live_state(s) for s in g]) for g in groups]
     first = setups[0]
     return (stack(inputs), stack(lives),
-            _records(first.controller, inputs[0], first.n_records, len(groups)))
+            _records(first.controller, inputs[0], first.n_records, len(groups)),
+            stack([loop_work(first.controller, i) for i in inputs]))
 
 
 def _simulate_packed(setups: Sequence[SimulationSetup], m: int, args: tuple, chunk_s: float,

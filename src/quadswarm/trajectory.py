@@ -113,9 +113,9 @@ def sum_of_sines(base, terms, times, derivatives, work, out):
             q += 1
 
 
-@jit_inline
 def sum_of_sines_work(terms: np.ndarray, n_times: int) -> np.ndarray:
-    """Scratch for :func:`sum_of_sines` of ``terms`` (n_axes, K, 3) at ``n_times`` times."""
+    """Scratch for :func:`sum_of_sines` of ``terms`` (n_axes, K, 3) at ``n_times`` times
+    (made in Python and passed in)."""
     return np.zeros(2 * terms.shape[0] * terms.shape[1] * n_times)
 
 

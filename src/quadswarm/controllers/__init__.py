@@ -22,7 +22,6 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 from numba import types
 from numba.extending import overload
 
@@ -36,7 +35,6 @@ from .base import (
     ControllerError,
     ControllerOptions,
     Network,
-    lane_width,
 )
 
 __all__ = [
@@ -50,7 +48,6 @@ __all__ = [
     "ControllerOptions",
     "Network",
     "controller_step",
-    "lane_scratch",
     "get_controller",
     "jit",
     "register",
@@ -186,27 +183,6 @@ def controller_step(tag, t, period, sensed, leader, network, nominal, p, cs, wor
         spec.step(*args, lanes)
     else:
         spec.step(*args)
-
-
-def lane_scratch(tag, n):
-    """The zeroed lane scratch of ``n`` agents for the controller registered under ``tag``
-    (:meth:`Controller.lane_scratch`); made in compiled code too, with the tag a literal."""
-    return _BY_TAG[tag].lane_scratch(n)
-
-
-@overload(lane_scratch)
-def _lane_scratch_compiled(tag, n):
-    if not isinstance(tag, types.StringLiteral):
-        return None  # numba retries with the literal tag
-    spec = _BY_TAG.get(tag.literal_value)
-    if spec is None:
-        raise ControllerError(f"no controller is registered under {tag.literal_value!r}")
-    rows, columns = spec.lanes
-
-    def impl(tag, n):
-        return np.zeros((rows, lane_width(columns, n)))
-
-    return impl
 
 
 @overload(controller_step)
