@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -53,7 +54,7 @@ import numba
 import numpy as np
 import xarray as xr
 from numba.core import types
-from numba.extending import overload
+from numba.extending import lower_builtin, overload, type_callable
 from pydantic import BaseModel
 
 from . import _jit, packing
@@ -367,15 +368,46 @@ def select(bundle, b):
     return type(bundle)(*(select(v, b) if isinstance(v, tuple) else v[b] for v in bundle))
 
 
-@overload(select)
-def _select_compiled(bundle, b):
-    if not isinstance(bundle, types.BaseNamedTuple):
+@type_callable(select)
+def _select_typer(context):
+    def typer(bundle, b):
+        if isinstance(bundle, types.BaseNamedTuple) and isinstance(b, types.Integer):
+            return _selected_type(context, bundle, b)
         return None
-    parts = [f"select(bundle[{k}], b)" if isinstance(ty, types.BaseNamedTuple)
-             else f"bundle[{k}][b]" for k, ty in enumerate(bundle.types)]
-    namespace = {"cls": bundle.instance_class, "select": select}
-    exec(f"def impl(bundle, b):\n    return cls({', '.join(parts)})\n", namespace)  # noqa: S102
-    return namespace["impl"]
+
+    return typer
+
+
+def _selected_type(context, bundle, b):
+    """numba's type of run ``b`` of a stacked bundle of type ``bundle``."""
+    parts = [_selected_type(context, ty, b) if isinstance(ty, types.BaseNamedTuple)
+             else context.resolve_function_type(operator.getitem, (ty, b), {}).return_type
+             for ty in bundle.types]
+    return types.BaseTuple.from_types(parts, bundle.instance_class)
+
+
+@lower_builtin(select, types.BaseNamedTuple, types.Integer)
+def _select_lowered(context, builder, sig, args):
+    """:func:`select` in compiled code, lowered in place: each field indexed as ``v[b]`` is
+    (numba's own ``getitem``), put together into the bundle's class. Lowered rather than an
+    ``@overload``, whose implementation would be a function compiled on its own for every
+    bundle type (23 of them in a loop, about 3 s of every first compile,
+    ``docs/performance.md``)."""
+    return _selected(context, builder, sig.args[0], args[0], sig.args[1], args[1],
+                     sig.return_type)
+
+
+def _selected(context, builder, bundle_ty, bundle, b_ty, b, out_ty):
+    values = []
+    for k, (ty, out) in enumerate(zip(bundle_ty.types, out_ty.types, strict=True)):
+        value = builder.extract_value(bundle, k)
+        if isinstance(ty, types.BaseNamedTuple):
+            values.append(_selected(context, builder, ty, value, b_ty, b, out))
+            continue
+        getitem = context.typing_context.resolve_function_type(operator.getitem, (ty, b_ty), {})
+        index = context.cast(builder, b, b_ty, getitem.args[1])
+        values.append(context.get_function(operator.getitem, getitem)(builder, (value, index)))
+    return context.make_tuple(builder, out_ty, values)
 
 
 def stack(runs: Sequence[Any], path: str = "") -> Any:
