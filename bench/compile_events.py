@@ -10,7 +10,9 @@ A function's time includes the functions it compiles on the way (``run_range`` h
 all of it), so read the rows as nested, not as parts that add up. Then the time of numba's
 compiler passes (``numba:run_pass`` events), each less the passes nested in it, by pass and by
 pass and function: ``native_lowering`` of a function holds LLVM's optimization of its module,
-the machine code of everything it calls linked in. One process, one machine
+the machine code of everything it calls linked in; and that lowering by the compiled function
+it belongs to, with how many times each was compiled (an ``@overload``'s implementation once
+per signature). One process, one machine
 state: compare two trees in turn, several times.
 """
 
@@ -66,6 +68,33 @@ for name, seconds in sorted(kinds.items(), key=lambda kv: -kv[1])[:5]:
 print("the largest, pass [function]:")
 for name, seconds in sorted(own.items(), key=lambda kv: -kv[1])[: int(sys.argv[2])]:
     print(f"{seconds:8.2f} s  {name}")
+# LLVM's lowering (own time) by the compiled function it belongs to: the two kinds of events
+# in time order, the function being compiled at each moment (overload implementations by their
+# qualified names, however many there are of each)
+merged = sorted([(ts, 0, ev) for ts, ev in recorder.buffer]
+                + [(ts, 1, ev) for ts, ev in passes.buffer], key=lambda item: item[:2])
+compiling, lowering, by_function = [], [], {}
+for ts, kind, ev in merged:
+    if kind == 0:
+        fn = ev.data["dispatcher"].py_func
+        if ev.is_start:
+            compiling.append(f"{fn.__module__}.{fn.__qualname__}")
+        else:
+            compiling.pop()
+    elif ev.data["name"].startswith("native_lowering"):
+        if ev.is_start:
+            lowering.append([ts, 0.0])
+            continue
+        began, nested = lowering.pop()
+        if lowering:
+            lowering[-1][1] += ts - began
+        seconds, count = by_function.get(compiling[-1] if compiling else "?", (0.0, 0))
+        by_function[compiling[-1] if compiling else "?"] = (seconds + ts - began - nested,
+                                                            count + 1)
+print("LLVM's lowering by compiled function (own time, times compiled):")
+for name, (seconds, count) in sorted(by_function.items(), key=lambda kv: -kv[1][0])[
+        : int(sys.argv[2])]:
+    print(f"{seconds:8.2f} s {count:3d}  {name}")
 """
 
 
