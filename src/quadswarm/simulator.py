@@ -389,9 +389,9 @@ def _selected_type(context, bundle, b):
 @lower_builtin(select, types.BaseNamedTuple, types.Integer)
 def _select_lowered(context, builder, sig, args):
     """:func:`select` in compiled code, lowered in place: each field indexed as ``v[b]`` is
-    (numba's own ``getitem``), put together into the bundle's class. Lowered rather than an
-    ``@overload``, whose implementation would be a function compiled on its own for every
-    bundle type (23 of them in a loop, about 3 s of every first compile,
+    (with numba's own ``getitem``) and the results put together into the bundle's class.
+    Lowered rather than an ``@overload``, whose implementation would be a function compiled
+    on its own for every bundle type (23 of them in a loop, about 3 s of every first compile,
     ``docs/performance.md``)."""
     return _selected(context, builder, sig.args[0], args[0], sig.args[1], args[1],
                      sig.return_type)

@@ -25,7 +25,7 @@ from pathlib import Path
 from numba import types
 from numba.extending import overload
 
-from .._jit import jit, jit_counting
+from .._jit import jit, jit_counting, python
 from . import abrinftsmc, drfc, openloop, pcfsmc, pid
 from .base import (
     LANE_STEP_PARAMETERS,
@@ -59,7 +59,7 @@ _BY_TAG: dict[str, Controller] = {}
 
 
 def _builtin_tag(spec: Controller) -> str:
-    fn = getattr(spec.step, "py_func", spec.step)
+    fn = python(spec.step)
     return f"builtin:{fn.__module__}.{fn.__qualname__}"
 
 
@@ -71,7 +71,7 @@ def register(spec: Controller, tag: str | None = None) -> Controller:
     same name (the name is what its options go under).
     """
     spec.check()
-    fn = getattr(spec.step, "py_func", spec.step)
+    fn = python(spec.step)
     if not fn.__module__.startswith(f"{__name__}."):  # a step of yours may allocate
         options = {k: v for k, v in getattr(spec.step, "targetoptions", {}).items()
                    if k != "nopython" and v is not None}  # yours, if you compiled it

@@ -34,6 +34,7 @@ import numpy as np
 from numba.extending import register_jitable
 from pydantic import BaseModel, ConfigDict
 
+from .._jit import python
 from ..graph import PACKET, Network
 
 __all__ = [
@@ -317,7 +318,7 @@ class Controller:
         labels = self.recorded_names
         if len(set(labels)) != len(labels):
             raise ControllerError(f"{what}: recorded labels repeat")
-        fn = getattr(self.step, "py_func", self.step)
+        fn = python(self.step)
         if not callable(fn):
             raise ControllerError(f"{what}: step is not a function")
         params = tuple(inspect.signature(fn).parameters)

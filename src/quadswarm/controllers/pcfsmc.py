@@ -42,7 +42,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from .._jit import jit_borrowing, jit_inline
+from .._jit import jit_borrowing, jit_inline, python
 from ..smc import agent_columns, evaluate_lanes, power_term, sig, sig_term
 from ..vehicle import ATT, RATE
 from .base import Controller
@@ -145,8 +145,7 @@ def _patch(p: float, eps: float, name: str) -> tuple[float, float]:
     as the compiled code's); a ``ValueError`` (a scenario error) where ε is so small that they
     overflow."""
     with np.errstate(over="ignore"):
-        l1, l2 = getattr(patch_coefficients, "py_func", patch_coefficients)(
-            np.float64(p), np.float64(eps))
+        l1, l2 = python(patch_coefficients)(np.float64(p), np.float64(eps))
     if not (math.isfinite(l1) and math.isfinite(l2)):
         raise ValueError(f"pcfsmc: {name} = {eps:g} is too small: the patch coefficient "
                          "(p - 1) ε^(p-2) overflows")
