@@ -134,9 +134,12 @@ def profile(case: str, repeats: int, frequency: int, work: Path) -> tuple[dict, 
     """Run ``case`` under perf; (samples by function, samples in loops, all samples, timing)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     data = work / "perf.data"
-    subprocess.run(["perf", "record", "-q", "-F", str(frequency), "-o", str(data), "--",
-                    sys.executable, "-c", CHILD, case, str(repeats), str(work)], env=env,
-                   check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(["perf", "record", "-q", "-F", str(frequency), "-o", str(data), "--",
+                           sys.executable, "-c", CHILD, case, str(repeats), str(work)],
+                          env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode or not (work / "timing.json").exists():
+        sys.exit(f"{case}: perf record or the child failed (perf_event_paranoid may forbid "
+                 f"sampling):\n{done.stderr[-2000:]}")
     ips = subprocess.run(["perf", "script", "-i", str(data), "-F", "ip"], capture_output=True,
                          text=True, check=True).stdout.split()
     ranges = []
@@ -163,8 +166,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=20, help="runs of a case sampled")
     parser.add_argument("--top", type=int, default=14, help="functions listed per case")
     args = parser.parse_args()
-    if shutil.which("perf") is None:
-        sys.exit("bench/loop_profile.py needs Linux perf on PATH")
+    missing = [tool for tool in ("perf", "readelf") if shutil.which(tool) is None]
+    if missing:
+        sys.exit(f"bench/loop_profile.py needs {' and '.join(missing)} on PATH")
     command = "python bench/loop_profile.py " + " ".join(
         [f"--repeats {args.repeats}", *args.cases])
     for case in args.cases:
