@@ -30,20 +30,21 @@ import bisect
 import collections
 import json
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from revision import ROOT, describe, print_table  # bench/ is on sys.path when run as a script
+from perf_functions import dotted  # bench/ is on sys.path when run as a script
+from revision import ROOT, describe, print_table
 
 CHILD = r"""
-import json, sys, time
+import json, sys
 import numba.core.codegen as codegen
 import quadswarm as qs
 from quadswarm import simulator
+from quadswarm.config import build_setup
 
 kept = {}
 original = codegen.CPUCodeLibrary._set_compiled_object
@@ -60,6 +61,8 @@ case, repeats, where = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 spec, _, layout = case.partition("+")
 laid = {"state_layout": layout} if layout else {}
 name, *rest = spec.split(":")
+scenario = qs.load_scenario("paper-s2" if name == "batch" else name)
+agents = build_setup(scenario).x0.shape[0]
 
 
 def fly():
@@ -67,13 +70,11 @@ def fly():
         runs, seconds = int(rest[0]), float(rest[1])
         b = qs.run_batch("paper-s2", range(runs), keep_datasets=False, duration_s=seconds,
                          uncertainty=DRAWS, **laid)
-        steps = sum(int(round(seconds / 0.001)) * 3 for _ in range(runs))
+        steps = runs * int(round(seconds / scenario.dt_s)) * agents
         return float(b.metrics["wall_time_s"].sum()), steps
     changes = {"duration_s": float(rest[0])} if rest else {}
-    r = qs.run(name, **changes, **laid)
-    agents = r.dataset.sizes["agent"]
-    steps = int(round(r.scenario.duration_s / r.scenario.dt_s)) * agents
-    return r.wall_time_s, steps
+    r = qs.run(scenario, **changes, **laid)
+    return r.wall_time_s, int(round(r.scenario.duration_s / r.scenario.dt_s)) * agents
 
 
 fly()
@@ -97,22 +98,12 @@ with open(f"{where}/timing.json", "w") as f:
     json.dump({"loop_wall_s": wall, "agent_steps": steps}, f)
 """
 
-NAME = re.compile(r"(\d+)")
 
-
-def dotted(symbol: str) -> str:
-    """The dotted name of an Itanium-mangled ``_ZN<len><name>...`` symbol (numba's), shortened
-    to its last two parts (``simulator.rk4_step``); other symbols as they are."""
-    if not symbol.startswith("_ZN"):
-        return symbol
-    rest, parts = symbol[3:], []
-    while rest[:1].isdigit():
-        digits = NAME.match(rest).group()
-        size = int(digits)
-        parts.append(rest[len(digits):len(digits) + size])
-        rest = rest[len(digits) + size:]
-    parts = [p for p in parts if not p.startswith("_3clocals_3e")]
-    return ".".join(parts[-2:]) if parts else symbol
+def short(symbol: str) -> str:
+    """The last two parts of a numba symbol's dotted name (``simulator.rk4_step``), the
+    ``<locals>`` of an overload's implementation left out."""
+    parts = [p for p in dotted(symbol).split(".") if not p.startswith("_3clocals_3e")]
+    return ".".join(parts[-2:])
 
 
 def symbols(obj: str, anchor: str) -> tuple[int, list[tuple[int, int, str]]]:
@@ -146,7 +137,7 @@ def profile(case: str, repeats: int, frequency: int, work: Path) -> tuple[dict, 
     for loop in json.loads((work / "loops.json").read_text()):
         start, funcs = symbols(loop["object"], loop["symbol"])
         base = loop["address"] - start
-        ranges.extend((base + o, base + o + s, dotted(n)) for o, s, n in funcs)
+        ranges.extend((base + o, base + o + s, short(n)) for o, s, n in funcs)
     ranges.sort()
     lows = [r[0] for r in ranges]
     counts: collections.Counter[str] = collections.Counter()
@@ -170,7 +161,7 @@ def main() -> None:
     if missing:
         sys.exit(f"bench/loop_profile.py needs {' and '.join(missing)} on PATH")
     command = "python bench/loop_profile.py " + " ".join(
-        [f"--repeats {args.repeats}", *args.cases])
+        [f"--frequency {args.frequency} --repeats {args.repeats}", *args.cases])
     for case in args.cases:
         with tempfile.TemporaryDirectory(prefix="quadswarm-profile-") as tmp:
             counts, in_loops, total, timing = profile(case, args.repeats, args.frequency,
@@ -186,7 +177,7 @@ def main() -> None:
         rows.append(f"| **the loop** | {100 * in_loops / total:.1f} % of the process's "
                     f"samples | {in_loops * ns:.0f} |")
         print(f"{case} on {describe()}, loop wall time {timing['loop_wall_s']:.3f} s over "
-              f"{timing['agent_steps']} agent-steps; ")
+              f"{timing['agent_steps']} agent-steps:")
         print_table(command, ("compiled function", "share of the loop's samples",
                               "CPU ns per agent-step"), rows)
         print()
