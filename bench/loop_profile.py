@@ -18,7 +18,8 @@ times under ``perf record``. The parent maps every sample that fell into a loop'
 symbol of the object around it: the loop's own body (``run_range``), or one of the functions
 LLVM left as calls (the powers in lanes, the RK4 step, the controller's step, ...). It prints
 a Markdown table per case: each function's share of the loop's samples and its CPU time per
-agent-step (samples / frequency / agent-steps), then the loop's share of all samples of the
+agent-step (samples / frequency / agent-steps, the first flight's agent-steps counted too: perf
+samples it as well), then the loop's share of all samples of the
 process. The figures are the machine's own cost model: with both cores busy (a batch) each
 agent-step costs more than on one.
 """
@@ -77,7 +78,7 @@ def fly():
     return r.wall_time_s, int(round(r.scenario.duration_s / r.scenario.dt_s)) * agents
 
 
-fly()
+_, warm_steps = fly()  # compiles or loads the loop; perf samples this flight too
 loops = []
 for k, cres in enumerate(simulator.run_range.overloads.values()):
     lib = cres.library
@@ -95,7 +96,8 @@ for _ in range(repeats):
     w, s = fly()
     wall, steps = wall + w, steps + s
 with open(f"{where}/timing.json", "w") as f:
-    json.dump({"loop_wall_s": wall, "agent_steps": steps}, f)
+    json.dump({"loop_wall_s": wall, "agent_steps": steps, "sampled_agent_steps":
+               steps + warm_steps}, f)
 """
 
 
@@ -168,7 +170,7 @@ def main() -> None:
                                                       Path(tmp))
         if not in_loops:
             sys.exit(f"{case}: no sample fell into the loop's code")
-        ns = 1e9 / args.frequency / timing["agent_steps"]
+        ns = 1e9 / args.frequency / timing["sampled_agent_steps"]
         rows = [f"| `{name}` | {100 * c / in_loops:.1f} % | {c * ns:.0f} |"
                 for name, c in counts.most_common(args.top)]
         rest = in_loops - sum(c for _, c in counts.most_common(args.top))

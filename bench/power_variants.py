@@ -15,6 +15,9 @@ in the package:
   exponent and the 0, ∞ and NaN bases kept; y = 0 and y = 1 not exact.
 * ``bare``: the same without the clamps and without the ∞ and NaN cases (only 0^y > 0 = 0):
   wrong beyond |y log2 x| ≈ 2000 and for non-finite bases.
+* ``interleaved``: the package's power itself, the loop taking a column from each half of the
+  scratch per iteration (two independent vector chains, should the loop be bound by the
+  latency of one power rather than by throughput); the same results, bit for bit.
 
 Each is the best of ``--rounds`` rounds of ``--calls`` calls, the variants in turn; the last
 column is the largest relative difference from ``elementary.power``.
@@ -29,7 +32,7 @@ import numba
 import numpy as np
 from revision import print_table  # bench/ is on sys.path when run as a script
 
-from quadswarm import _jit, smc
+from quadswarm import _jit, elementary, smc
 from quadswarm.elementary import (
     _INF,
     _INV_LN2,
@@ -86,6 +89,17 @@ def with_bare(terms):
         terms[0, k] = terms[0, k] * bare(terms[1, k], terms[2, k])
 
 
+@numba.njit(**OPTIONS, _nrt=False)
+def with_interleaved(terms):
+    half = terms.shape[1] // 2
+    for k in range(half):
+        a = terms[0, k] * elementary.power(terms[1, k], terms[2, k])
+        b = terms[0, half + k] * elementary.power(terms[1, half + k], terms[2, half + k])
+        terms[0, k], terms[0, half + k] = a, b
+    for k in range(2 * half, terms.shape[1]):
+        terms[0, k] = terms[0, k] * elementary.power(terms[1, k], terms[2, k])
+
+
 @numba.njit(**OPTIONS)
 def repeat(evaluate, fresh, terms, calls):
     for _ in range(calls):
@@ -112,7 +126,7 @@ def main() -> None:
     fresh = columns(args.columns)
     terms = fresh.copy()
     variants = {"`elementary.power` (the package)": with_package, "moderate": with_moderate,
-                "bare": with_bare}
+                "bare": with_bare, "interleaved": with_interleaved}
     reference = fresh.copy()
     with_package(reference)
     best, error = {}, {}
