@@ -133,6 +133,9 @@ CASES = [
               "leader: {type: sinusoids, axes: {x: {offset: 1}}}\n"),
     yaml_case("not-multiple", "a record period that is not a multiple of the step",
               "duration_s: 1\nrecord_period_s: 0.0015\n"),
+    yaml_case("record-below-step", "a record period of 1 ns, far below the step (refused for "
+              "the grid, not for the memory it would take)",
+              "duration_s: 1\nrecord_period_s: 1.0e-9\n"),
     yaml_case("solve-diverges", "a graph on which the neighbour solve cannot converge",
               "formation: {shape: polygon, n_agents: 100, radius_m: 20, graph: ring}\n"
               "controller_options: {abrinftsmc: {formation_reference: consensus, "
@@ -156,6 +159,8 @@ CASES = [
               "duration_s: 100\ndt_s: 1.0e-7\nrecord_period_s: 1.0e-7\n"),
     yaml_case("wind-rate", "a wind sample period of 1 ns",
               "disturbances: {wind: {sample_period_s: 1.0e-9}}\n"),
+    yaml_case("wind-rate-absurd", "a wind sample period of 10^-300 s (the sizes in powers of "
+              "ten)", "disturbances: {wind: {sample_period_s: 1.0e-300}}\n"),
     yaml_case("many-agents", "a million followers",
               "formation: {shape: grid, n_agents: 1000000, graph: grid, spacing_m: 3}\n"),
     yaml_case("too-many-steps", "more steps than a run can count",

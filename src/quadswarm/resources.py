@@ -83,7 +83,7 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
                         + spec.lanes[0] * lane_width(spec.lanes[1], n) * _FLOAT),
     }
     detail = {
-        "records": f"{records:,} records of {n:,} agents: raise record_period_s (now "
+        "records": f"{_count(records)} records of {n:,} agents: raise record_period_s (now "
                    f"{scenario.record_period_s:g} s) or shorten duration_s (now "
                    f"{scenario.duration_s:g} s)",
         "graph matrices": f"dense {n:,} x {n:,} graph matrices: fewer agents "
@@ -95,16 +95,16 @@ def estimate(scenario, controller: str | None = None) -> Estimate:
         per_record, fixed = extra
         parts["imperfections"] = (2 * records * per_record + fixed) * _FLOAT
         detail["imperfections"] = (
-            f"records of the imperfections of {records:,} records: raise record_period_s (now "
-            f"{scenario.record_period_s:g} s) or shorten the network delay")
+            f"records of the imperfections of {_count(records)} records: raise record_period_s "
+            f"(now {scenario.record_period_s:g} s) or shorten the network delay")
     wind = scenario.disturbances.wind
     if wind is not None:
         samples = math.ceil(scenario.duration_s / wind.sample_period_s) + 2
         streams = 1 if wind.shared else n
         parts["wind series"] = 4 * samples * streams * 3 * _FLOAT
         detail["wind series"] = (
-            f"{samples:,} wind samples x {streams:,} stream{'s' if streams > 1 else ''}: raise "
-            f"disturbances.wind.sample_period_s (now {wind.sample_period_s:g} s)"
+            f"{_count(samples)} wind samples x {streams:,} stream{'s' if streams > 1 else ''}: "
+            f"raise disturbances.wind.sample_period_s (now {wind.sample_period_s:g} s)"
             + ("" if wind.shared else " or set disturbances.wind.shared: true"))
     return Estimate(parts, detail)
 
@@ -167,6 +167,7 @@ def check_resources(scenario, controller: str | None = None, runs: int = 1,
         raise ResourceError(
             f"{scenario.name}: duration_s / dt_s = {steps:.3g} steps, more than the 2^53 a run "
             "can count: shorten duration_s or raise dt_s")
+    _check_time_grid(scenario)
     est = estimate(scenario, controller)
     limit, source = memory_limit()
     need = est.total * runs
@@ -180,9 +181,30 @@ def check_resources(scenario, controller: str | None = None, runs: int = 1,
     return est
 
 
+def _check_time_grid(scenario) -> None:
+    """Refuse periods off the plant's time grid before estimating: records counted at a
+    ``record_period_s`` the run would refuse (1e-9 s at dt_s = 1 ms) give an estimate, and an
+    advice, that mean nothing."""
+    from .config import ScenarioError  # (lazy: config imports this module)
+    from .simulator import Timing
+
+    sc = scenario
+    try:
+        Timing.of(sc.duration_s, sc.dt_s, sc.control_period_s or sc.dt_s, sc.record_period_s)
+    except ValueError as exc:
+        raise ScenarioError(f"{sc.name}: {exc}") from None
+
+
 def _size(n: float) -> str:
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if n < 1024 or unit == "PiB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+            if unit == "B":
+                return f"{n:.0f} {unit}"
+            return f"{n:.1f} {unit}" if n < 1e6 else f"{n:.3g} {unit}"
         n /= 1024
     raise AssertionError  # pragma: no cover
+
+
+def _count(n: int) -> str:
+    """A count as people read it: 10,000,001, or 1e+18 where the digits stop meaning much."""
+    return f"{n:,}" if n < 10**12 else f"{n:.3g}"
