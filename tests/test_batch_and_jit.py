@@ -53,6 +53,32 @@ def test_batch_rejects_mixed_structures():
         qs.simulate_batch([a, b])
 
 
+@pytest.mark.parametrize(("seeds", "options", "message"), [
+    ([1.5], {}, "each seed must be a whole number >= 0, got 1.5"),  # not truncated to 1
+    ([True], {}, "each seed must be a whole number"),
+    (5, {}, "seeds must be an iterable of whole numbers, got 5"),
+    ("12", {}, "seeds must be an iterable"),  # not the seeds 1 and 2
+    ([1], {"chunk_size": -1}, "chunk_size must be a whole number >= 1, got -1"),  # not 0 runs
+    ([1], {"chunk_size": 0}, "chunk_size must be"),
+    ([1], {"threads": 0}, "threads must be a whole number >= 1, got 0"),
+    ([1], {"threads": 1.5}, "threads must be"),
+])
+def test_a_batch_refuses_counts_and_seeds_that_are_not_whole_numbers(seeds, options, message):
+    with pytest.raises(qs.errors.InputError, match=re.escape(message)):
+        qs.run_batch("paper-s1", seeds, duration_s=0.01, keep_datasets=False, **options)
+    setup = qs.build_setup(load_scenario("paper-s1").with_changes(duration_s=0.01))
+    with pytest.raises(qs.errors.InputError, match="threads must be"):
+        qs.simulate_batch([setup], threads=2.5)
+
+
+def test_a_batch_takes_numpy_integers_and_ranges_as_seeds():
+    out = qs.run_batch("paper-s1", np.array([3, 4], np.uint64), duration_s=0.01,
+                       keep_datasets=False)
+    assert list(out.metrics["seed"]) == [3, 4]
+    assert list(qs.run_batch("paper-s1", range(2), duration_s=0.01,
+                             keep_datasets=False).metrics["seed"]) == [0, 1]
+
+
 def test_an_interrupt_ends_the_batch(monkeypatch):
     from quadswarm import api, simulator
 

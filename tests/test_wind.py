@@ -413,13 +413,13 @@ def test_bad_function_arguments():
     with pytest.raises(ValueError, match="sigma_mps must be >= 0"):
         dryden_psd(np.ones(3), -1.0, 1.0, 5.0, "v")
     rng = np.random.default_rng(0)
-    with pytest.raises(ValueError, match="n_samples must be >= 1"):
+    with pytest.raises(ValueError, match="n_samples must be a whole number >= 1"):
         wind_series(0, 0.1, rng)
-    with pytest.raises(ValueError, match="n_samples must be an integer"):
+    with pytest.raises(ValueError, match="n_samples must be a whole number"):
         wind_series(10.5, 0.1, rng)
     with pytest.raises(ValueError, match="dt_s must be > 0"):
         wind_series(10, 0.0, rng)
-    with pytest.raises(ValueError, match="n_streams must be >= 1"):
+    with pytest.raises(ValueError, match="n_streams must be a whole number >= 1"):
         wind_series(10, 0.1, rng, n_streams=0)
     with pytest.raises(ValueError, match=r"mean_wind_mps must have shape \(3,\)"):
         wind_series(10, 0.1, rng, mean_wind_mps=(1.0, 2.0))

@@ -33,7 +33,7 @@ import xarray as xr
 
 from .config import Scenario, ScenarioError, build_setup, load_scenario
 from .controllers import get_controller
-from .errors import Interrupted
+from .errors import InputError, Interrupted, whole_number
 from .metrics import compute_metrics
 from .resources import check_resources
 from .results import mark_incomplete, staged_directory, write_json, write_netcdf, write_text
@@ -153,6 +153,14 @@ def _controller(sc: Scenario, controller: str | None) -> str:
     return name
 
 
+def _seeds(seeds: Iterable[int]) -> list[int]:
+    """The seeds as ints: an iterable of whole numbers (a float such as 1.5 is refused, not
+    truncated; their range is the scenario's ``seed`` field's)."""
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
+        raise InputError(f"seeds must be an iterable of whole numbers, got {seeds!r}")
+    return [whole_number(s, "each seed", 0) for s in seeds]
+
+
 def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
               controller: str | None = None, *, chunk_size: int = 64,
               keep_datasets: bool = True, threads: int | None = None,
@@ -171,7 +179,10 @@ def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
     _refuse_after_interrupt()
     sc = _scenario(scenario, changes)
     controller = _controller(sc, controller)
-    seeds = [int(s) for s in seeds]
+    seeds = _seeds(seeds)
+    chunk_size = whole_number(chunk_size, "chunk_size")
+    if threads is not None:
+        threads = whole_number(threads, "threads")
     check_resources(sc, controller, runs=min(chunk_size, len(seeds)) or 1)
     rows: list[dict[str, Any]] = []
     datasets: list[xr.Dataset] = []

@@ -26,6 +26,7 @@ type                    status  when
 :func:`install_signal_handlers` turns SIGINT and SIGTERM into :class:`Interrupted`;
 :func:`deferred_signals` holds them back while a temporary file is moved or removed.
 :class:`ScenarioWarning` is a valid scenario that is probably not what was meant.
+:func:`whole_number` checks a count or a seed given to a function.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ __all__ = [
     "install_signal_handlers",
     "last_signal",
     "storage_error",
+    "whole_number",
 ]
 
 DIVERGED_STATUS = 1
@@ -94,6 +96,17 @@ class StorageError(QuadswarmError, OSError):
 
     def __str__(self) -> str:
         return self.strerror if self.strerror is not None else super().__str__()
+
+
+def whole_number(value: Any, name: str, minimum: int = 1) -> int:
+    """``value`` as an ``int`` if it is a whole number (a Python or numpy integer, not a bool)
+    of at least ``minimum``; otherwise an :class:`InputError` naming ``name``. A float such as
+    2.5 is refused rather than truncated."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise InputError(f"{name} must be a whole number >= {minimum}, got {value!r}")
+    return int(value)
 
 
 class Interrupted(KeyboardInterrupt):

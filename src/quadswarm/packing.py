@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import whole_number
 from .lanes import Lanes
 
 __all__ = [
@@ -106,8 +107,8 @@ def runs_per_pack(setups: Sequence[Any], threads: int, pack: int | None = None) 
     than keep every thread busy, and spread
     evenly over the packs that takes (9 runs in packs of at most 8: two packs of 5, one filled
     up with a copy); 1 where the runs' controller is not distributed with its options."""
-    if pack is not None and (isinstance(pack, bool) or not isinstance(pack, int) or pack < 1):
-        raise ValueError(f"pack must be a whole number of runs >= 1, got {pack!r}")
+    if pack is not None:
+        pack = whole_number(pack, "pack")
     b = len(setups)
     if pack is None:
         n = max(1, setups[0].x0.shape[0])

@@ -76,6 +76,7 @@ from .disturbances import (
     shared_block,
     shared_disturbances,
 )
+from .errors import whole_number
 from .faults import (
     AgentLosses,
     RotorFaults,
@@ -1105,7 +1106,7 @@ def simulate_batch(setups: Sequence[SimulationSetup], *, chunk_s: float = 0.1,
     if any(s.controller.tag != spec.tag for s in setups):
         raise ValueError("batch runs use different controller implementations: a batch needs "
                          "one scenario structure (formation, controller, timing)")
-    threads = available_cores() if threads is None else threads
+    threads = available_cores() if threads is None else whole_number(threads, "threads")
     m = packing.runs_per_pack(setups, threads, pack)
     if m > 1:
         try:

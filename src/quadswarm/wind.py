@@ -41,6 +41,8 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 from scipy.signal import lfilter
 
+from .errors import whole_number
+
 __all__ = [
     "DrydenTurbulence",
     "dryden_psd",
@@ -525,14 +527,8 @@ def wind_series(
     (the v/w state model is a cascade of two first-order filters), so the cost is dominated by
     drawing five normal numbers per sample and stream.
     """
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer):
-        raise ValueError(f"n_samples must be an integer (got {n_samples!r})")
-    if n_samples < 1:
-        raise ValueError(f"n_samples must be >= 1 (got {n_samples})")
-    if isinstance(n_streams, bool) or not isinstance(n_streams, int | np.integer):
-        raise ValueError(f"n_streams must be an integer (got {n_streams!r})")
-    if n_streams < 1:
-        raise ValueError(f"n_streams must be >= 1 (got {n_streams})")
+    n_samples = whole_number(n_samples, "n_samples")
+    n_streams = whole_number(n_streams, "n_streams")
     dt = _finite("dt_s", dt_s)
     if dt <= 0.0:
         raise ValueError(f"dt_s must be > 0 s (got {dt!r}): it is the sample period")
