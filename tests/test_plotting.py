@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import errno
+import warnings
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -201,9 +204,34 @@ def test_time_subsampling():
 
 def test_failed_write_leaves_no_file(ds3, tmp_path, monkeypatch):
     def boom(*args, **kwargs):
-        raise RuntimeError("disk full")
+        raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(Figure, "savefig", boom)
-    with pytest.raises(RuntimeError, match="disk full"):
+    with pytest.raises(OSError, match="No space left"):
         plotting.plot_run(ds3, tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_figure_that_cannot_be_drawn_is_a_warning_and_the_others_are_written(
+        ds3, tmp_path, monkeypatch):
+    def broken(ds):
+        raise IndexError("index 0 is out of bounds")
+
+    monkeypatch.setattr(plotting, "fig_controls", broken)
+    with pytest.warns(RuntimeWarning, match=r"figure not drawn: controls \(IndexError"):
+        paths = plotting.plot_run(ds3, tmp_path, dpi=50)
+    _check_pngs(paths, tmp_path, BASE_FILES - {"controls.png"})
+
+
+def test_absurd_magnitudes_and_empty_lines_still_draw(tmp_path):
+    # a run started 1e308 m away diverges at t = 0: values beyond any axis, and lines with no
+    # finite point, on which matplotlib's spaced markers and ticks used to fail
+    ds = synthetic(paper_triangle(), n_time=1)
+    ds["position"][:] = 1e308
+    ds["formation_error"][:] = 1e308
+    ds["thrust"][:, 0] = np.nan
+    ds["torque"][:, 1, :] = -1e300
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no figure left out
+        paths = plotting.plot_run(ds, tmp_path, dpi=50)
+    assert {p.name for p in paths} == BASE_FILES

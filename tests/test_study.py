@@ -1,9 +1,11 @@
 """compare(): the fair protocol, the files it writes, and the CLI's bad-input cases."""
 
+import importlib
 import json
 import os
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -108,6 +110,37 @@ def test_figures_in_worker_processes_equal_those_drawn_here(comparison, tmp_path
                                                          "overlay"}
     for key, path in here.figures.items():
         assert path.read_bytes() == there.figures[key].read_bytes(), key
+
+
+def test_runs_that_diverge_at_the_start_still_get_every_figure(tmp_path):
+    # a leader circling at 1e308 m: non-finite at t = 0, one record, values no axis can show
+    from quadswarm.study.compare import draw_figures, fly
+
+    sc = load_scenario("paper-s1").with_changes(duration_s=0.01, **{"leader.radius_m": 1e308})
+    c = fly(sc, ["abrinftsmc"], tmp_path / "far")
+    assert c.runs["abrinftsmc"].status == "diverged"
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", "figure")  # none left out
+        draw_figures([c], animation=False, jobs=1)
+    assert set(c.figures) == {"formation", "errors", "distances", "overlay"}
+    assert {p.name for p in c.run_figures["abrinftsmc"]} >= {"positions.png", "controls.png"}
+
+
+def test_a_figure_that_fails_is_a_warning_and_the_others_are_drawn(comparison, tmp_path,
+                                                                    monkeypatch):
+    module = importlib.import_module("quadswarm.study.compare")  # not the function compare
+
+    def broken(*args, **kwargs):
+        raise ValueError("Data cannot be log-scaled")
+
+    here = module.fly(comparison[0].scenario, ["abrinftsmc"], tmp_path / "here")
+    monkeypatch.setattr(module, "fig_compare_errors", broken)
+    with pytest.warns(RuntimeWarning, match=r"figure not drawn: compare_errors \(ValueError"):
+        module.draw_figures([here], animation=False, jobs=1)
+    assert set(here.figures) == {"formation", "distances", "overlay"}
+    # a worker process's warnings come back with its output, to be given again here
+    out, caught = module._call((warnings.warn, ("from a worker", UserWarning)))
+    assert out is None and caught == [("from a worker", UserWarning)]
 
 
 def test_compare_rejects_a_bad_zoom(tmp_path):

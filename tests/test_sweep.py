@@ -261,6 +261,21 @@ def test_summary_and_keep_rules(tmp_path):
     assert kept_runs(study, table) == [0, 4, 11]
 
 
+@pytest.mark.parametrize("values", [[np.nan] * 3, [0.2, np.nan, 0.5]])
+def test_the_rmse_ecdf_draws_with_no_value_to_put_on_a_log_axis(tmp_path, values):
+    # a sweep shorter than the metrics' transient has no RMSE after it: the figure is still
+    # drawn (on a linear axis), where a log axis made matplotlib refuse the whole output
+    from quadswarm.plotting import save_png
+    from quadswarm.sweep.figures import fig_ecdf
+
+    study = load_spec(write_spec(tmp_path, runs=3, controllers=["abrinftsmc"]))
+    table = pd.DataFrame({"run": range(3), "controller": ["abrinftsmc"] * 3, "cell": [0] * 3,
+                          "status": ["ok"] * 3, "rmse_after_transient_m": values})
+    fig = fig_ecdf(study, table, "rmse_after_transient_m")
+    assert fig.axes[0].get_xscale() == ("linear" if np.isnan(values).all() else "log")
+    assert save_png(fig, tmp_path / "ecdf.png").stat().st_size > 0
+
+
 def test_runs_in_different_state_layouts_are_not_batched_together():
     # the layout holds no array, only a type the loop compiles for: it must split the chunk
     from quadswarm.config import build_setup, load_scenario

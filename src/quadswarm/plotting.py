@@ -21,8 +21,10 @@ from __future__ import annotations
 import io
 import math
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -93,10 +95,17 @@ POLYGON_COLOR = "0.35"
 # --- helpers (the public ones are shared with quadswarm.study) ---------------------------------
 
 
+PLOTTABLE = 1e100
+"""Largest magnitude a figure draws: matplotlib's axis ticks overflow near 1e308, and a run
+that diverged (or started 1e308 m away) may have recorded such values."""
+
+
 def finite(a: np.ndarray) -> np.ndarray:
-    """Float copy of ``a`` with non-finite entries replaced by NaN (drawn as gaps)."""
+    """Float copy of ``a`` with non-finite entries, and those beyond ±:data:`PLOTTABLE`,
+    replaced by NaN (drawn as gaps)."""
     a = np.asarray(a, dtype=float)
-    return np.where(np.isfinite(a), a, np.nan)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.abs(a) <= PLOTTABLE, a, np.nan)
 
 
 def time_index(n_time: int, max_points: int) -> np.ndarray:
@@ -208,7 +217,10 @@ class Agents:
             ax.autoscale_view()
             return
         for i in range(self.n):
-            ax.plot(t, y[:, i], **(self.style(i, linestyle, markers) | kw))
+            style = self.style(i, linestyle, markers)
+            if np.count_nonzero(np.isfinite(y[:, i])) < 2:  # markers spaced along a line
+                style["markevery"] = None  # need two points of it (matplotlib fails on none)
+            ax.plot(t, y[:, i], **(style | kw))
         if note and coincide(y):
             ax.text(0.01, 0.96, "curves of all followers coincide", transform=ax.transAxes,
                     ha="left", va="top", fontsize="x-small", color="0.25",
@@ -845,7 +857,10 @@ def plot_run(
     Files: ``positions.png``, ``velocities.png``, ``attitudes.png``, ``controls.png``,
     ``formation_3d.png``, ``formation_top.png``, ``formation_errors.png``, ``distances.png``,
     and ``wind.png`` only when ``ds.wind`` is not all zero. Each file is written by
-    :func:`save_png` (palette PNG, atomic), so no half-written PNG is ever left.
+    :func:`save_png` (palette PNG, atomic), so no half-written PNG is ever left. A figure
+    that cannot be drawn (a bug, or data no axis can show) is a warning naming it, and the
+    others are written: the run's data beside them are not lost for a figure. A file system
+    that refuses is still an error (``OSError``).
 
     Parameters
     ----------
@@ -863,7 +878,7 @@ def plot_run(
     Returns
     -------
     list of pathlib.Path
-        The files written, in the order above.
+        The files written, in the order above (those drawn).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -883,4 +898,21 @@ def plot_run(
     if unknown:
         raise ValueError(f"unknown figures {sorted(unknown)}; known: {sorted(makers)}")
     names = [n for n in makers if figures is None or n in figures]
-    return [save_png(makers[n](), out / f"{n}.png", dpi) for n in names]
+    drawn = [drawn_or_warn(n, lambda n=n: save_png(makers[n](), out / f"{n}.png", dpi))
+             for n in names]
+    return [p for p in drawn if p is not None]
+
+
+def drawn_or_warn(what: str, draw: Callable[[], Any]) -> Any:
+    """``draw()``, or None with a warning ("figure not drawn: WHAT (the error)") where it
+    fails, but for a file system that refuses (an ``OSError``, raised): a figure that cannot
+    be drawn (a bug, or data no axis can show) costs that figure, not the data and the other
+    figures written beside it."""
+    try:
+        return draw()
+    except OSError:
+        raise
+    except Exception as exc:  # one figure: the rest goes on
+        warnings.warn(f"figure not drawn: {what} ({type(exc).__name__}: {exc})",
+                      RuntimeWarning, stacklevel=3)
+        return None

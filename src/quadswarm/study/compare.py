@@ -28,6 +28,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -40,7 +41,7 @@ import xarray as xr
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
 from ..errors import Interrupted, last_signal
-from ..plotting import plot_run, save_png
+from ..plotting import drawn_or_warn, plot_run, save_png
 from ..results import package_version, write_json
 from ..warmup import compile_loops
 from .claims import STUDY_CONTROLLERS
@@ -210,13 +211,14 @@ def _draw_comparison(key: str, ncs: Mapping[str, Path], target: Path, zoom,
         "distances": lambda: fig_compare_distances(datasets, title_prefix=title),
         "overlay": lambda: fig_compare_overlay(datasets, zoom, title_prefix=title),
     }[key]
-    return save_png(make(), target, FIGURE_DPI)
+    return drawn_or_warn(f"compare_{key}", lambda: save_png(make(), target, FIGURE_DPI))
 
 
 def _draw_animation(ncs: Mapping[str, Path], out: Path) -> list[Path]:
     from .animation import write_animation
 
-    return write_animation({name: _load(nc) for name, nc in ncs.items()}, out)
+    return drawn_or_warn("the animation", lambda: write_animation(
+        {name: _load(nc) for name, nc in ncs.items()}, out)) or []
 
 
 def figure_jobs(c: ComparisonResult, animation: bool) -> list[tuple[str, Callable, tuple]]:
@@ -244,22 +246,27 @@ def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
     tasks = [(c, *job) for c in comparisons for job in figure_jobs(c, animation)]
     n = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
+    calls = [(fn, args) for _, _, fn, args in tasks]
     if n == 1:
-        outputs = [fn(*args) for _, _, fn, args in tasks]
+        done = [_call(call) for call in calls]
     else:
         ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
         with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=ctx) as pool:
-            outputs = list(pool.map(_call, [(fn, args) for _, _, fn, args in tasks]))
+            done = list(pool.map(_call, calls))
     elapsed = time.perf_counter() - t0
+    for message, category in dict.fromkeys(w for _, caught in done for w in caught):
+        warnings.warn(message, category, stacklevel=2)  # the workers' own, here, once each
+    outputs = [out for out, _ in done]
     for (c, key, _, _), out in zip(tasks, outputs, strict=True):
         kind, _, name = key.partition(":")
         if kind == "run":
             c.run_figures[name] = list(out)
             c.files += out
         elif kind == "figure":
-            c.figures[name] = out
-            c.files.append(out)
-        else:
+            if out is not None:
+                c.figures[name] = out
+                c.files.append(out)
+        elif out:
             c.animation = out[0]
             c.files += out
     for c in comparisons:
@@ -270,9 +277,14 @@ def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
                 report(f"{c.scenario.name}: animation written")
 
 
-def _call(job: tuple[Callable, tuple]):
+def _call(job: tuple[Callable, tuple]) -> tuple[Any, list[tuple[str, type[Warning]]]]:
+    """Run a drawing job; (its output, the warnings it gave as (message, category)), so that
+    a worker process's warnings reach the parent, and the command line's one-line report."""
     fn, args = job
-    return fn(*args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = fn(*args)
+    return out, [(str(w.message), w.category) for w in caught]
 
 
 # --- compare --------------------------------------------------------------------------------

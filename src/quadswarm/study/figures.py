@@ -235,6 +235,7 @@ def fig_compare_overlay(datasets: Mapping[str, xr.Dataset],
         title = f"{title_prefix}: {title}"
     fig = new_figure((12.0, 1.2 + 2.3 * len(rows)), title)
     axes = fig.subplots(len(rows), 2, squeeze=False, sharex="col")
+    drawn = [False] * len(rows)
     for k, (name, ds) in enumerate(datasets.items()):
         color = f"C{k % 10}"
         d = subsample(ds, max_points)
@@ -257,10 +258,12 @@ def fig_compare_overlay(datasets: Mapping[str, xr.Dataset],
         for r in range(len(rows)):
             axes[r, 0].plot(t, np.maximum(norm[:, r], 1e-6), color=color, lw=1.0,
                             label=_label(name, ds))
+            drawn[r] = drawn[r] or bool(np.isfinite(norm[:, r]).any())
             if tz.size:
                 axes[r, 1].plot(tz, ez[:, r], color=color, lw=1.0)
     for r, row_name in enumerate(rows):
-        axes[r, 0].set_yscale("log")
+        if drawn[r]:  # a log axis with nothing on it fails to draw (a run diverged at t = 0)
+            axes[r, 0].set_yscale("log")
         axes[r, 0].set_ylabel(f"{row_name}\n|e| [m]")
         axes[r, 1].set_ylabel("$e_z$ [m]")
         for ax in axes[r]:

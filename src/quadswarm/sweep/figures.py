@@ -8,6 +8,7 @@ that reached a value. Success means: completed without diverging.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ import pandas as pd
 import xarray as xr
 from matplotlib.figure import Figure
 
-from ..plotting import fig_formation_errors, new_figure, save_png
+from ..plotting import drawn_or_warn, fig_formation_errors, new_figure, save_png
 from .spec import Study
 
 __all__ = ["fig_ecdf", "fig_heatmap", "heatmap_axes", "worst_runs", "write_figures"]
@@ -37,6 +38,7 @@ def fig_ecdf(study: Study, table: pd.DataFrame, metric: str) -> Figure:
     title = f"{study.spec.name}: ECDF of the {_LABELS.get(metric, metric).split(' [')[0]}"
     fig = new_figure((7.0, 4.2), title)
     ax = fig.subplots()
+    positive = False  # a log axis needs a value > 0 (a sweep shorter than the transient has none)
     for controller, rows in _valid_runs(study, table):
         v = rows[metric].to_numpy(dtype=float).copy()
         v[(rows["status"] == "diverged").to_numpy() | np.isnan(v)] = np.inf
@@ -46,12 +48,13 @@ def fig_ecdf(study: Study, table: pd.DataFrame, metric: str) -> Figure:
         label = f"{controller} ({v.size} runs; {lost:.1f} % diverged or not reached)"
         if finite.size:
             ax.step(np.r_[finite[:1], finite], y, where="post", label=label)
+            positive = positive or bool(finite[-1] > 0.0)
         else:
             ax.plot([], [], label=label)
     ax.set_xlabel(_LABELS.get(metric, metric))
     ax.set_ylabel("fraction of runs")
     ax.set_ylim(0, 1.02)
-    if metric.startswith("rmse"):
+    if metric.startswith("rmse") and positive:
         ax.set_xscale("log")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.legend(fontsize="small", loc="lower right")
@@ -134,23 +137,30 @@ def worst_runs(study: Study, table: pd.DataFrame) -> dict[str, int]:
 
 def write_figures(study: Study, table: pd.DataFrame, out: Path,
                   worst: dict[str, tuple[int, xr.Dataset]]) -> dict[str, Path]:
-    """Write every figure into ``out`` (PNG); returns caption → path."""
+    """Write every figure into ``out`` (PNG); returns caption → path, of those drawn (one
+    that cannot be drawn is a warning: :func:`~quadswarm.plotting.drawn_or_warn`)."""
     out.mkdir(parents=True, exist_ok=True)
     figs: dict[str, Path] = {}
+
+    def add(caption: str, name: str, make: Callable[[], Figure]) -> None:
+        path = drawn_or_warn(name, lambda: save_png(make(), out / f"{name}.png", dpi=DPI))
+        if path is not None:
+            figs[caption] = path
+
     for metric, name in (("settling_time_s", "ecdf_settling"),
                          ("rmse_after_transient_m", "ecdf_rmse")):
-        figs[f"ECDF of the {_LABELS[metric]}"] = save_png(
-            fig_ecdf(study, table, metric), out / f"{name}.png", dpi=DPI)
+        add(f"ECDF of the {_LABELS[metric]}", name,
+            lambda metric=metric: fig_ecdf(study, table, metric))
     if heatmap_axes(study) is not None:
         for kind in ("success", "rmse"):
             what = "Success rate" if kind == "success" else "Median RMSE after the transient"
-            figs[f"{what} over {' × '.join(heatmap_axes(study))}"] = save_png(
-                fig_heatmap(study, table, kind), out / f"heatmap_{kind}.png", dpi=DPI)
+            add(f"{what} over {' × '.join(heatmap_axes(study))}", f"heatmap_{kind}",
+                lambda kind=kind: fig_heatmap(study, table, kind))
     for controller, (run, ds) in worst.items():
         status = table.loc[table["run"] == run, "status"].iloc[0]
         title = f"Worst run of {controller}: run {run} ({status})"
         end, transient = float(ds["time"][-1]), study.base.metrics.transient_s
         zoom = (transient, end) if end > transient else None  # the inset: after the transient
-        figs[title] = save_png(fig_formation_errors(ds, zoom, title=title),
-                               out / f"worst_{controller}_formation_errors.png", dpi=DPI)
+        add(title, f"worst_{controller}_formation_errors",
+            lambda ds=ds, zoom=zoom, title=title: fig_formation_errors(ds, zoom, title=title))
     return figs
