@@ -359,7 +359,8 @@ documented **exit status**; the Python API raises the same message as an excepti
 `quadswarm.errors` (`InputError` is a `ValueError`, `StorageError` an `OSError`, `Interrupted`
 a `KeyboardInterrupt`). Nothing is left half written: a result directory is filled as a
 hidden temporary sibling and moved into place at the end, so a failed command leaves `--out`
-as it was.
+as it was. A figure that cannot be drawn is a warning (`figure not drawn: NAME (the error)`):
+the data and the other figures are written.
 
 | exit status | meaning | exception |
 |---|---|---|

@@ -149,6 +149,7 @@ def total_variation_rate(time_s: np.ndarray, u: np.ndarray) -> float | np.ndarra
 # --- run metrics ----------------------------------------------------------------------------
 
 
+@np.errstate(over="ignore")  # a square that overflows is the infinite error of a diverged run
 def compute_metrics(
     ds: xr.Dataset,
     *,
