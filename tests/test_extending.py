@@ -145,6 +145,40 @@ def test_a_step_of_yours_may_allocate_arrays(tmp_path, cache):
         np.testing.assert_array_equal(a.position.values, b.position.values)
 
 
+def test_an_index_out_of_bounds_is_found_with_the_checks_on(tmp_path):
+    # compiled code reads past an array's end without a word; QUADSWARM_BOUNDSCHECK=1 checks
+    # every index, in a compile cache of its own (a filled cache would hand back unchecked code)
+    (tmp_path / "reads.py").write_text(
+        "import numpy as np\nfrom quadswarm import _jit\n\n\n@_jit.jit\ndef read(a, i):\n"
+        "    return a[i]\n\n\ntry:\n    read(np.zeros(3), 7)\n    print('unchecked')\n"
+        "except IndexError as e:\n    print('IndexError:', e)\n"
+        "print(_jit.configured_cache_dir().name)\n")
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": str(tmp_path / "cache")}
+    runs = {}
+    for switch in ("0", "1"):
+        out = subprocess.run([sys.executable, str(tmp_path / "reads.py")], capture_output=True,
+                             text=True, env={**env, "QUADSWARM_BOUNDSCHECK": switch},
+                             timeout=300)
+        assert out.returncode == 0, out.stderr
+        runs[switch] = out.stdout.split("\n")
+    assert runs["1"][0] == "IndexError: index is out of bounds" and runs["0"][0] == "unchecked"
+    assert runs["1"][1] != runs["0"][1]  # its own cache
+
+
+def test_an_index_out_of_bounds_names_your_controller(monkeypatch):
+    # how the loop reports the IndexError of the checks: one line naming the file
+    from quadswarm import simulator
+
+    def checked_loop(*args):
+        raise IndexError("index is out of bounds")
+
+    monkeypatch.setattr(simulator, "_compiled", lambda spec, args, notice=True: checked_loop)
+    with pytest.raises(ControllerError, match=r"pd_position.py:PD: an index out of bounds"):
+        qs.run("paper-s1", controller=f"{EXAMPLE}:PD", duration_s=0.01)
+    with pytest.raises(IndexError):  # in the package's own code it is a bug, reported as one
+        qs.run("paper-s1", duration_s=0.01)
+
+
 def test_the_api_takes_a_file_reference_and_checks_it():
     spec = get_controller(f"{EXAMPLE}:PD")
     assert spec.tag.startswith(f"file:{EXAMPLE}:PD:") and spec.source == f"{EXAMPLE}:PD"

@@ -73,6 +73,15 @@ Reference counting
     A controller's step from a user's file is compiled with :func:`jit_counting`, so that it
     may allocate.
 
+Bounds checks
+    Compiled code does not check its indices: a step that reads ``cs[i + 1]`` of the last
+    agent reads whatever memory lies there, and the run goes on, silently wrong.
+    ``QUADSWARM_BOUNDSCHECK=1`` compiles everything with numba's bounds checks (slower; its
+    own cache, so that the checked code is really what runs, which ``NUMBA_BOUNDSCHECK=1``
+    alone would not get from a filled cache): an index out of bounds then stops the run with
+    an ``IndexError``, which the loop reports naming the controller's file
+    (``simulator._drive``).
+
 Notices go to the ``quadswarm`` logger (the CLI prints them on stderr).
 """
 
@@ -125,6 +134,11 @@ FMA = _switch("QUADSWARM_FMA", True, "multiplies and adds are fused where LLVM f
 """``QUADSWARM_FMA=0`` forbids fused multiply-adds (see *Fused multiply-add* above); part of
 the cache key."""
 
+BOUNDSCHECK = _switch("QUADSWARM_BOUNDSCHECK", False,
+                      "indices are not checked") or bool(numba.config.BOUNDSCHECK)
+"""``QUADSWARM_BOUNDSCHECK=1`` (or numba's own ``NUMBA_BOUNDSCHECK=1``) checks every index of
+compiled code (see *Bounds checks* above); part of the cache key."""
+
 FASTMATH = {"contract"} if FMA else False
 """numba's ``fastmath`` option for every compiled function of the core (tests that compile
 loops over its functions use it too, to test the code the simulation runs)."""
@@ -139,6 +153,7 @@ for _option in VECTORIZER_OPTIONS:
 def _core_hash() -> str:
     digest = hashlib.sha256(numba.__version__.encode() + (b" libm" if LIBM else b"")
                             + (b"" if FMA else b" no-fma")
+                            + (b" boundscheck" if BOUNDSCHECK else b"")
                             + " ".join(VECTORIZER_OPTIONS).encode())
     for path in sorted(_PACKAGE.rglob("*.py")):
         text = path.read_bytes()
@@ -301,7 +316,8 @@ caching.IndexDataCacheFile._load_index = _load_index_checked
 
 # --- decorators -----------------------------------------------------------------------------
 
-_OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True, "fastmath": FASTMATH}
+_OPTIONS = {"cache": True, "error_model": "numpy", "nogil": True, "fastmath": FASTMATH,
+            **({"boundscheck": True} if BOUNDSCHECK else {})}
 _DISPATCHERS: list[Any] = []
 """Every dispatcher made by the decorators below (their caches can be switched off)."""
 

@@ -1059,6 +1059,13 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
             future.cancel()
         wait(pending)
         return wall, True
+    except IndexError:  # only where indices are checked (QUADSWARM_BOUNDSCHECK=1)
+        if not spec.source:  # the package's own code: a bug
+            raise
+        raise ControllerError(
+            f"{spec.source}: an index out of bounds in the compiled loop, most likely in this "
+            "controller's step (QUADSWARM_BOUNDSCHECK=1 checks them): look at the indices it "
+            "reads and writes (agents 0 to N - 1, edges ptr[i] to ptr[i + 1] - 1)") from None
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
