@@ -165,6 +165,20 @@ def test_an_index_out_of_bounds_is_found_with_the_checks_on(tmp_path):
     assert runs["1"][1] != runs["0"][1]  # its own cache
 
 
+def test_a_controller_that_commands_nan_is_named_as_the_cause(tmp_path):
+    # the state is still finite when the command is not: the message says which one failed
+    text = EXAMPLE.read_text()
+    old = "        cmd.u[i, 0] = thrust\n"
+    assert text.count(old) == 1
+    mine = tmp_path / "nan_command.py"
+    mine.write_text(text.replace(old, "        cmd.u[i, 0] = thrust if t < 0.05 else math.nan\n"))
+    r = qs.run("paper-s1", controller=f"{mine}:PD", duration_s=0.2)
+    assert r.status == "diverged"
+    assert r.message.startswith("diverged at t = 0.0500 s: agent 1: non-finite command "
+                                "(NaN/Inf) from the controller"), r.message
+    assert np.isfinite(r.dataset.position.values).all()  # the plant never saw it
+
+
 def test_an_index_out_of_bounds_names_your_controller(monkeypatch):
     # how the loop reports the IndexError of the checks: one line naming the file
     from quadswarm import simulator

@@ -29,10 +29,11 @@ a ground plane takes the agents that reach it (:mod:`quadswarm.ground`, after ev
 Everything they carry between steps is in :class:`LiveState`, so that chunks do not matter.
 
 Exit status: the run stops at the first step after which some agent (not lost) has a
-non-finite state (``nan``), a tilt beyond ``tilt_limit`` (``tilt``), an altitude below
-``ground_z_m`` (``crash``), a touchdown on the ground plane faster than its crash speed
-(``impact``) or a distance from the leader beyond ``flyaway_m`` (``flyaway``); the history up
-to that instant is kept and the message says when and which agent. A packed run
+non-finite state (``nan``) or command (``command``: its controller's thrust or a torque), a
+tilt beyond ``tilt_limit`` (``tilt``), an altitude below ``ground_z_m`` (``crash``), a
+touchdown on the ground plane faster than its crash speed (``impact``) or a distance from the
+leader beyond ``flyaway_m`` (``flyaway``); the history up to that instant is kept and the
+message says when and which agent. A packed run
 (:mod:`quadswarm.packing`) holds several runs side by side: one that diverges leaves the
 pack there (its exit is in :attr:`LiveState.exits`, its agents are no longer checked) and the
 others fly on; the pack stops when none is left.
@@ -126,7 +127,8 @@ __all__ = [
 
 log = logging.getLogger("quadswarm")
 
-OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY, DIVERGED_IMPACT = range(6)
+(OK, DIVERGED_NAN, DIVERGED_TILT, DIVERGED_CRASH, DIVERGED_FLYAWAY, DIVERGED_IMPACT,
+ DIVERGED_COMMAND) = range(7)
 STATUS_NAMES = {
     OK: "ok",
     DIVERGED_NAN: "non-finite state (NaN/Inf)",
@@ -134,6 +136,7 @@ STATUS_NAMES = {
     DIVERGED_CRASH: "crash below the ground",
     DIVERGED_FLYAWAY: "fly-away from the leader",
     DIVERGED_IMPACT: "crash: ground impact faster than the crash speed",
+    DIVERGED_COMMAND: "non-finite command (NaN/Inf) from the controller",
 }
 STEP, WRITTEN, STATUS, AGENT = 0, 1, 2, 3
 """Entries of :attr:`LiveState.progress`: next step, records written, exit status, agent."""
@@ -785,7 +788,7 @@ def advance(tag, tm, plant, ctrl, network, path, dist, safety, delivery, sensors
                 continue
             for c in range(4):
                 if not math.isfinite(s.u[i, c]):
-                    if retire(prog, s.exits, s.lost, step, DIVERGED_NAN, i):
+                    if retire(prog, s.exits, s.lost, step, DIVERGED_COMMAND, i):
                         return
                     break
         # classical RK4 with the inputs held over the step (the time-only disturbances at its
