@@ -34,6 +34,7 @@ from __future__ import annotations
 import _thread
 import contextlib
 import errno
+import numbers
 import os
 import signal
 import sys
@@ -102,8 +103,6 @@ def whole_number(value: Any, name: str, minimum: int = 1) -> int:
     """``value`` as an ``int`` if it is a whole number (a Python or numpy integer, not a bool)
     of at least ``minimum``; otherwise an :class:`InputError` naming ``name``. A float such as
     2.5 is refused rather than truncated."""
-    import numbers
-
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
         raise InputError(f"{name} must be a whole number >= {minimum}, got {value!r}")
     return int(value)
