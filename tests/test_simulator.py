@@ -236,3 +236,15 @@ def test_sigint_stops_a_long_run_promptly():
     assert 1.0 < float(last) < 2000.0
     waited = float(returned) - sent
     assert waited < 2.0, f"the run took {waited:.2f} s to stop"
+
+
+def test_the_real_time_factor_counts_the_time_flown_not_the_last_record():
+    # an agent of a hundred-thousandth of its mass flies away at once: diverged after 6 ms, its
+    # history kept only at t = 0 (records every 10 ms); the loop flew 6 ms, not none
+    r = qs.run("paper-s1", duration_s=0.05, **{"uncertainty.mass": -0.99999})
+    assert r.status == "diverged" and r.message.startswith("diverged at t = 0.0060 s")
+    assert float(r.dataset.time[-1]) == 0.0
+    assert r.simulated_s == pytest.approx(0.006)
+    assert r.real_time_factor == pytest.approx(0.006 / r.wall_time_s)
+    done = qs.run("paper-s1", duration_s=0.05)
+    assert done.simulated_s == pytest.approx(0.05)

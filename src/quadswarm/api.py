@@ -23,6 +23,7 @@ stops too.
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,6 +56,9 @@ class RunResult:
     status: str
     message: str
     wall_time_s: float
+    simulated_s: float = math.nan
+    """Simulated time the loop advanced [s]: the whole duration, or up to the divergence or
+    the interrupt (NaN: not known; :attr:`real_time_factor` then takes the last record's)."""
 
     @property
     def ok(self) -> bool:
@@ -63,8 +67,11 @@ class RunResult:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second of the simulation loop."""
-        simulated = float(self.dataset.time[-1]) if self.dataset.sizes["time"] else 0.0
+        """Simulated seconds per wall-clock second of the simulation loop (a run that diverged
+        after 6 ms with its history kept up to t = 0 flew 6 ms, not none)."""
+        simulated = self.simulated_s
+        if math.isnan(simulated):
+            simulated = float(self.dataset.time[-1]) if self.dataset.sizes["time"] else 0.0
         return simulated / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
 
@@ -242,7 +249,7 @@ def _finish(sc: Scenario, controller: str, sim: SimulationResult) -> RunResult:
     if sim.status == "interrupted" and _interrupted:
         _interrupted[-1].append(f"{sc.name} / {controller}: {sim.message}")
     return RunResult(sc, controller, sim.dataset, metrics, sim.status, sim.message,
-                     sim.wall_time_s)
+                     sim.wall_time_s, min(sim.steps * sc.dt_s, sc.duration_s))
 
 
 def write_run(result: RunResult, out_dir: str | Path, plots: bool = True, *,
