@@ -104,8 +104,7 @@ def finite(a: np.ndarray) -> np.ndarray:
     """Float copy of ``a`` with non-finite entries, and those beyond ±:data:`PLOTTABLE`,
     replaced by NaN (drawn as gaps)."""
     a = np.asarray(a, dtype=float)
-    with np.errstate(invalid="ignore"):
-        return np.where(np.abs(a) <= PLOTTABLE, a, np.nan)
+    return np.where(np.abs(a) <= PLOTTABLE, a, np.nan)
 
 
 def time_index(n_time: int, max_points: int) -> np.ndarray:

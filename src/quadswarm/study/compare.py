@@ -256,8 +256,7 @@ def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
     elapsed = time.perf_counter() - t0
     for message, category in dict.fromkeys(w for _, caught in done for w in caught):
         warnings.warn(message, category, stacklevel=2)  # the workers' own, here, once each
-    outputs = [out for out, _ in done]
-    for (c, key, _, _), out in zip(tasks, outputs, strict=True):
+    for (c, key, _, _), (out, _) in zip(tasks, done, strict=True):
         kind, _, name = key.partition(":")
         if kind == "run":
             c.run_figures[name] = list(out)
