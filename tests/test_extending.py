@@ -124,6 +124,27 @@ def test_the_scenario_file_names_its_controller_relative_to_itself(tmp_path):
         build_setup(sc.with_changes(controller_options={"pd-position": {"kp": -1.0}}))
 
 
+def test_a_saved_scenario_flies_its_controller_file_again_from_anywhere(tmp_path, monkeypatch):
+    import hashlib
+
+    (tmp_path / "ctrl").mkdir()
+    shutil.copy(EXAMPLE, tmp_path / "ctrl" / "pd.py")
+    monkeypatch.chdir(tmp_path)  # chosen relative to the working directory, as on a command line
+    sc = qs.load_scenario("paper-s1").with_changes(
+        duration_s=0.2, controller_options={"ctrl/pd.py:PD": {"kp": 1.1}})
+    first = qs.run(sc, controller="ctrl/pd.py:PD")
+    attrs = first.dataset.attrs
+    assert attrs["controller_source"] == f"{tmp_path / 'ctrl' / 'pd.py'}:PD"
+    digest = hashlib.sha256((tmp_path / "ctrl" / "pd.py").read_bytes()).hexdigest()
+    assert digest.startswith(attrs["controller_source_sha256"])
+    qs.write_run(first, "out", plots=False)
+    monkeypatch.chdir(tmp_path / "out")  # elsewhere: a relative reference would name out/ctrl
+    again = qs.run("scenario.yaml")
+    assert again.controller == "pd-position"
+    assert again.dataset.attrs["scenario_yaml"] == attrs["scenario_yaml"]
+    xr.testing.assert_identical(again.dataset.position, first.dataset.position)
+
+
 def test_a_step_of_yours_may_allocate_arrays(tmp_path, cache):
     # the loop itself is compiled without reference counting (_jit.jit_borrowing); a step
     # from a user's file keeps it, so that it may make arrays of its own

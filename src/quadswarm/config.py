@@ -760,8 +760,23 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
     return SimulationSetup(
         name=sc.name, controller=spec, controller_options=options, formation=formation,
         inputs=inputs, x0=x0, leader=leader, seed=sc.seed,
-        attrs={"scenario_yaml": sc.model_copy(update={"controller": controller}).to_yaml()},
+        attrs=_provenance(sc, spec, controller),
     )
+
+
+def _provenance(sc: Scenario, spec: Controller, chosen: str) -> dict[str, str]:
+    """The dataset attributes of what was flown: the resolved scenario with the controller
+    ``chosen`` (a file's as an absolute ``path.py:NAME``, its options under that key, so that
+    the saved scenario flies again from any folder) and, for a file, its path and the digest
+    of its source."""
+    recorded = spec.source or spec.name
+    options = {recorded if k == chosen else k: v for k, v in sc.controller_options.items()}
+    attrs = {"scenario_yaml": sc.model_copy(
+        update={"controller": recorded, "controller_options": options}).to_yaml()}
+    if spec.source:
+        attrs.update(controller_source=spec.source,
+                     controller_source_sha256=spec.tag.rsplit(":", 1)[-1])
+    return attrs
 
 
 def build_formation(fc: FormationConfig) -> graph_mod.Formation:
