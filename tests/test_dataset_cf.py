@@ -45,6 +45,16 @@ def test_global_attributes_name_conventions_frames_and_provenance(written):
     assert ds.attrs["scenario_yaml"] == result.dataset.attrs["scenario_yaml"]
 
 
+def test_the_time_coordinate_is_cf_time_without_missing_values(written):
+    netCDF4 = pytest.importorskip("netCDF4")
+    _, ds, path = written
+    assert ds.time.attrs["standard_name"] == "time" and ds.time.attrs["axis"] == "T"
+    with netCDF4.Dataset(path) as raw:  # CF 2.5.1: a coordinate variable has no _FillValue
+        floats = [v for v in raw.variables.values()
+                  if v.name in raw.dimensions and np.dtype(v.dtype).kind == "f"]
+        assert floats and not [v.name for v in floats if "_FillValue" in v.ncattrs()]
+
+
 def test_integer_agents_and_separate_thrust_and_torque(written):
     result, ds, _ = written
     assert ds.agent.dtype.kind == "i" and list(ds.agent.values) == [1, 2, 3]

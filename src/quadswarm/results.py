@@ -321,7 +321,8 @@ def build_dataset(
 
 def _coord_attrs(name: str) -> dict[str, str]:
     unit, long_name = _COORDS[name]
-    return {"long_name": long_name} | ({"units": unit} if unit is not None else {})
+    attrs = {"long_name": long_name} | ({"units": unit} if unit is not None else {})
+    return attrs | ({"standard_name": "time", "axis": "T"} if name == "time" else {})
 
 
 # --- atomic files and staged directories -------------------------------------------------------
@@ -498,6 +499,8 @@ def _umask() -> int:
 def write_netcdf(ds: xr.Dataset, target: str | os.PathLike[str]) -> Path:
     """Write ``ds`` to NetCDF-4 atomically, every data variable compressed (:data:`COMPRESSION`)."""
     encoding = {name: dict(COMPRESSION) for name in ds.data_vars}
+    encoding |= {name: {"_FillValue": None} for name in ds.coords  # CF: coordinates have no
+                 if ds[name].dtype.kind == "f"}                   # missing values
     with atomic_path(target) as tmp:
         try:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
