@@ -8,6 +8,8 @@ import sys
 import pytest
 import xarray as xr
 
+from quadswarm.results import MARKER
+
 
 def cli(*args, cwd=None):
     env = {**os.environ, "MPLBACKEND": "Agg"}
@@ -42,7 +44,7 @@ def test_run_writes_dataset_metrics_and_figures(tmp_path):
                 "formation_top", "formation_errors", "distances"):
         assert (out / f"{png}.png").stat().st_size > 1000
     assert not (out / "wind.png").exists()  # no wind in scenario 1
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temp files left
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]  # no temp files
 
 
 def test_diverged_run_exits_1_and_keeps_results(tmp_path):

@@ -50,6 +50,7 @@ class Case:
     fault: str | None = None  # "readonly", "full" (tmpfs "disk/"), "permission"
     cwd: str = "."
     output: str | None = None  # a folder the command rightly writes (valid input)
+    links: dict[str, str] = field(default_factory=dict)  # symbolic link → its destination
 
 
 def run(*args: str) -> tuple[str, ...]:
@@ -191,6 +192,12 @@ CASES = [
     Case("out-cwd", "--force on the folder the command runs in",
          run("paper-s1", "--out", ".", "--force", "--duration", "1"), 2,
          {"work/keep.txt": "precious"}, shown="run inside `work/`", cwd="work"),
+    Case("out-foreign", "--force on a folder that quadswarm did not write",
+         run("paper-s1", "--out", "project", "--force", "--duration", "1"), 2,
+         {"project/notes.txt": "precious"}, shown="`project/notes.txt` exists"),
+    Case("out-dangling", "--out is a symbolic link to nothing",
+         run("paper-s1", "--out", "latest", "--duration", "1"), 2, links={"latest": "gone"},
+         shown="`latest` → `gone`, which does not exist"),
     # --- file system ---
     Case("parent-file", "a folder on the --out path is a file",
          run("paper-s1", "--out", "notes.txt/run"), 74, {"notes.txt": "notes"},
@@ -306,6 +313,8 @@ def test_case_gives_one_line(case: Case, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("QUADSWARM_MEMORY_LIMIT", "8G")  # the same message on every machine
     monkeypatch.setenv("MPLBACKEND", "Agg")
     _files(tmp_path, case.files)
+    for name, destination in case.links.items():
+        (tmp_path / name).symlink_to(destination)
     before = _tree(tmp_path)
     cwd = tmp_path / case.cwd
     if case.fault in ("readonly", "full"):

@@ -24,6 +24,7 @@ from quadswarm.errors import (
 )
 from quadswarm.results import (
     INCOMPLETE,
+    MARKER,
     atomic_path,
     is_incomplete,
     staged_directory,
@@ -44,11 +45,14 @@ def handlers():
 
 
 def _hidden(folder):
-    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+    """Hidden entries other than the result marker: temporaries left behind."""
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith(".") and p.name != MARKER)
 
 
 def _old_run(folder):
+    """A directory as an earlier command left it (with the marker of a quadswarm result)."""
     folder.mkdir()
+    (folder / MARKER).write_text("written by quadswarm\n")
     (folder / "wind.png").write_text("figure of another scenario")
     (folder / "pcfsmc").mkdir()
     (folder / "pcfsmc" / "metrics.json").write_text("{}")
@@ -64,7 +68,7 @@ def test_success_replaces_the_directory_as_a_whole(tmp_path):
         assert stage.parent == out.parent and stage.name.startswith(".run.")
         write_text("new", stage / "metrics.json")
         assert (out / "wind.png").exists()  # the old directory stays until the end
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "metrics.json"]
     assert _hidden(tmp_path) == []
 
 
@@ -75,7 +79,7 @@ def test_an_error_leaves_the_old_directory_untouched(tmp_path):
         with staged_directory(out, force=True) as stage:
             write_text("half", stage / "metrics.json")
             raise RuntimeError("figure failed")
-    assert sorted(p.name for p in out.iterdir()) == ["pcfsmc", "wind.png"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "pcfsmc", "wind.png"]
     assert _hidden(tmp_path) == []
 
 
@@ -91,8 +95,43 @@ def test_an_interrupt_keeps_what_was_written_marked_incomplete(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         with staged_directory(out, force=True):
             raise KeyboardInterrupt
-    assert sorted(p.name for p in out.iterdir()) == [INCOMPLETE, "timeseries.nc"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, INCOMPLETE, "timeseries.nc"]
     assert _hidden(tmp_path) == []
+
+
+def test_force_never_removes_a_directory_quadswarm_did_not_write(tmp_path):
+    project = tmp_path / "project"
+    project.mkdir()
+    (project / "notes.txt").write_text("precious")
+    with pytest.raises(InputError, match=f"not written by quadswarm .*{MARKER}"):
+        with staged_directory(project, force=True) as stage:
+            write_text("new", stage / "metrics.json")
+    assert sorted(p.name for p in project.iterdir()) == ["notes.txt"]
+    assert _hidden(tmp_path) == []
+
+
+def test_a_directory_filled_meanwhile_is_kept_and_the_results_go_beside_it(tmp_path):
+    (tmp_path / "b-2").mkdir()  # taken: the next free name is used
+    for name, force in (("a", False), ("b", True)):  # something writes into --out meanwhile
+        out = tmp_path / name
+        with pytest.raises(InputError, match=r"filled while this command ran.* results are in "
+                           rf".*{name}-{2 + force}$"):
+            with staged_directory(out, force=force) as stage:
+                write_text("new", stage / "metrics.json")
+                out.mkdir()
+                (out / "keep.txt").write_text("precious")
+        assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+        kept = tmp_path / f"{name}-{2 + force}"
+        assert sorted(p.name for p in kept.iterdir()) == [MARKER, "metrics.json"]
+    assert _hidden(tmp_path) == []
+
+
+def test_an_output_path_that_is_not_utf8_is_refused_before_any_work(tmp_path):
+    out = tmp_path / "bad\udcff"  # the byte 0xff in a file name, as Python decodes it
+    with pytest.raises(InputError, match="not valid UTF-8"):
+        with staged_directory(out):
+            raise AssertionError("the block must not run")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_atomic_path_leaves_no_temporary(tmp_path):
@@ -199,7 +238,7 @@ def test_sigterm_while_writing_leaves_no_temporary(tmp_path):
     p.send_signal(signal.SIGTERM)
     p.wait(timeout=30)
     out = tmp_path / "run"
-    assert sorted(x.name for x in out.iterdir()) == [INCOMPLETE, "metrics.json"]
+    assert sorted(x.name for x in out.iterdir()) == [MARKER, INCOMPLETE, "metrics.json"]
     assert _hidden(tmp_path) == [] and _hidden(out) == []
 
 
@@ -210,9 +249,9 @@ def test_write_run_refuses_an_occupied_directory_and_replaces_it_with_force(tmp_
     with pytest.raises(InputError, match="already exists and is not empty"):
         api.write_run(result, out, plots=False)
     files = api.write_run(result, out, plots=False, force=True)
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "scenario.yaml",
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "metrics.json", "scenario.yaml",
                                                      "timeseries.nc"]
-    assert sorted(files) == sorted(out.iterdir())
+    assert sorted(files) == sorted(p for p in out.iterdir() if p.name != MARKER)
 
 
 # --- the command line and the interrupted-run contract ---------------------------------------
@@ -235,7 +274,7 @@ def test_cli_force_leaves_no_stale_files(tmp_path, monkeypatch, capsys):
                     "--force"], monkeypatch, tmp_path)
     assert status == 0, capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
-        "metrics.json", "scenario.yaml", "timeseries.nc"]
+        MARKER, "metrics.json", "scenario.yaml", "timeseries.nc"]
     assert _hidden(tmp_path) == []
 
 
@@ -284,7 +323,7 @@ def test_cli_interrupt_before_anything_was_computed(tmp_path, monkeypatch, capsy
     status = _main(["run", "paper-s1", "--out", "out", "--force"], monkeypatch, tmp_path)
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 130 and err == ["quadswarm: interrupted: interrupted; out: left as it was"]
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["pcfsmc", "wind.png"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [MARKER, "pcfsmc", "wind.png"]
     assert _hidden(tmp_path) == []
 
 

@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from quadswarm.config import load_scenario
+from quadswarm.results import MARKER
 from quadswarm.study import compare, default_controllers, resolve_controllers
 
 CONTROLLERS = ["abrinftsmc", "abrinftsmc-literal"]  # the second diverges at t ≈ 1.6 s
@@ -49,7 +50,7 @@ def test_compare_writes_runs_tables_and_figures(comparison):
         assert c.figures[key].stat().st_size > 10_000
     summary = json.loads((out / "comparison.json").read_text())
     assert summary["runs"]["abrinftsmc-literal"]["status"] == "diverged"
-    assert not [p for p in out.rglob(".*")]  # no temporary files left
+    assert not [p for p in out.rglob(".*") if p.name != MARKER]  # no temporary files left
     assert len(steps) == 2 * len(CONTROLLERS) + 2  # runs, writes, tables, figures
 
 

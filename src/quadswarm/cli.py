@@ -12,9 +12,10 @@ stderr and the exit status stays 0.
 
 Output directories are written whole or clearly not (:func:`quadswarm.results.staged_directory`):
 into a temporary sibling that replaces ``--out`` at the end; ``--force`` replaces an existing
-directory as a whole. An interrupted command leaves ``--out`` as it was, or (when something was
-computed) a directory marked incomplete by an ``INCOMPLETE`` file; an interrupted ``run``
-writes the history computed so far with status ``interrupted``.
+directory that quadswarm wrote (it holds a ``.quadswarm`` file) as a whole, never another. An
+interrupted command leaves ``--out`` as it was, or (when something was computed) a directory
+marked incomplete by an ``INCOMPLETE`` file; an interrupted ``run`` writes the history computed
+so far with status ``interrupted``.
 """
 
 from __future__ import annotations
@@ -196,7 +197,8 @@ ScenarioArg = Annotated[str, typer.Argument(
     help="Preset name (quadswarm scenarios) or path to a scenario YAML file.",
     metavar="SCENARIO", show_default=False)]
 ForceOpt = Annotated[bool, typer.Option(
-    "--force", help="Replace an existing, non-empty --out as a whole.")]
+    "--force", help="Replace an existing, non-empty --out as a whole (only one that quadswarm "
+                    "wrote: it holds a .quadswarm file).")]
 PlotsOpt = Annotated[bool, typer.Option(help="Write the PNG figures.")]
 DurationOpt = Annotated[float | None, typer.Option(
     help="Simulated time [s]; default the scenario's duration_s.", metavar="SECONDS",

@@ -329,6 +329,9 @@ def _coord_attrs(name: str) -> dict[str, str]:
 
 INCOMPLETE = "INCOMPLETE"
 """Name of the file that marks a result directory as incomplete (an interrupted run)."""
+MARKER = ".quadswarm"
+"""Name of the file that marks a directory as written by :func:`staged_directory`: only such a
+directory (or an empty one) is replaced with ``force``."""
 
 _LIVE: set[Path] = set()  # temporaries of this process, removed at exit if still there
 
@@ -387,10 +390,14 @@ def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> 
     """Yield an empty temporary sibling of the directory ``target``; on success it replaces
     ``target`` as a whole.
 
-    ``target`` must be absent or an empty directory, or ``force`` must be given (then the old
-    directory is replaced as a whole: none of its files stays beside the new ones). These checks
-    and the creation of the temporary sibling happen on entry, before any work, so a read-only
-    or full disk or a parent that is a file is reported at once.
+    ``target`` must be absent or an empty directory, or ``force`` must be given and ``target``
+    be a directory written here before (it holds a :data:`MARKER` file, which every directory
+    written here gets): then the old directory is replaced as a whole, none of its files stays
+    beside the new ones. Any other directory (a project folder, the home directory) is never
+    removed. These checks and the creation of the temporary sibling happen on entry, before any
+    work, so a read-only or full disk or a parent that is a file is reported at once. They are
+    made again at the end: if something else filled ``target`` meanwhile, it is left as it is
+    and the results go to a new sibling ``NAME-2`` (``-3``, ...), named in the error.
 
     Outcomes: the block ends normally: the staged directory becomes ``target`` (a symbolic
     link to a directory stays: its destination is replaced). It raises
@@ -403,8 +410,9 @@ def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> 
     Raises
     ------
     InputError
-        ``target`` exists and is not a directory, is not empty (without ``force``), or holds the
-        current directory.
+        ``target`` exists and is not a directory, is a dangling symbolic link or not valid
+        UTF-8, is not empty (without ``force``, or not written here), holds the current
+        directory, or was filled by something else while the block ran.
     StorageError
         The temporary sibling cannot be created or moved into place.
     """
@@ -423,19 +431,27 @@ def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> 
         except KeyboardInterrupt:
             if any(stage.iterdir()):
                 mark_incomplete(stage, "interrupted before the end; what was computed is here")
-                _commit(stage, target)
+                _commit(stage, target, force)
             raise
         except StorageError as exc:  # name the file as the user knows it, not the temporary
             raise StorageError(exc.errno, str(exc).replace(str(stage), str(target)),
                                str(exc.filename).replace(str(stage), str(target))) from None
-        _commit(stage, target)
+        _commit(stage, target, force)
     finally:
         _remove(stage)
 
 
 def _check_target(target: Path, force: bool) -> Path:
+    try:
+        str(target).encode("utf-8")
+    except UnicodeError:
+        raise InputError(f"output path {str(target)!r} is not valid UTF-8 (the NetCDF library "
+                         "cannot write it); choose another name") from None
     if target.is_symlink() and target.is_dir():
         target = target.resolve()
+    elif target.is_symlink() and not target.exists():
+        raise InputError(f"output path {target} is a symbolic link to {os.readlink(target)}, "
+                         "which does not exist; create it or choose another output directory")
     if target.exists() and not target.is_dir():
         raise InputError(f"output path {target} exists and is not a directory")
     try:
@@ -448,6 +464,10 @@ def _check_target(target: Path, force: bool) -> Path:
     if occupied and Path.cwd().resolve().is_relative_to(target.resolve()):
         raise InputError(f"output directory {target} holds the current directory: it cannot "
                          "be replaced; choose another output directory")
+    if occupied and not (target / MARKER).is_file():
+        raise InputError(f"output directory {target} was not written by quadswarm (it has no "
+                         f"{MARKER} file): --force replaces only quadswarm's own results; "
+                         "choose another output directory or empty it yourself")
     return target
 
 
@@ -461,8 +481,18 @@ def _make_parents(target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
 
 
-def _commit(stage: Path, target: Path) -> None:
-    """Move ``stage`` onto ``target``; an old ``target`` is moved aside first, then removed."""
+def _commit(stage: Path, target: Path, force: bool) -> None:
+    """Move ``stage`` onto ``target``; an old ``target`` is moved aside first, then removed.
+
+    ``target`` is checked again (:func:`_check_target`): if it no longer may be replaced, the
+    results go to a new sibling instead and the error names it."""
+    try:
+        write_text(f"written by quadswarm {package_version()}\n", stage / MARKER)
+        _check_target(target, force)
+    except InputError as exc:
+        kept = _new_sibling(stage, target)
+        raise InputError(f"{exc}; it was filled while this command ran, so it was left as it "
+                         f"is: the results are in {kept}") from None
     try:
         with deferred_signals():
             os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes 0700
@@ -478,6 +508,24 @@ def _commit(stage: Path, target: Path) -> None:
         raise storage_error(exc, target, "move into place") from None
     if old is not None:
         _remove(old)
+
+
+def _new_sibling(stage: Path, target: Path) -> Path:
+    """Move ``stage`` to the first free ``NAME-2``, ``NAME-3``, ... beside ``target``."""
+    k = 2
+    while True:
+        kept = target.with_name(f"{target.name}-{k}")
+        try:
+            kept.mkdir()  # claimed atomically; the move replaces the empty directory
+            with deferred_signals():
+                os.chmod(stage, 0o777 & ~_umask())
+                os.replace(stage, kept)
+                _LIVE.discard(stage)
+            return kept
+        except FileExistsError:
+            k += 1
+        except OSError as exc:
+            raise storage_error(exc, kept, "move into place") from None
 
 
 def mark_incomplete(directory: str | os.PathLike[str], reason: str) -> Path:
