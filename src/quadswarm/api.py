@@ -270,7 +270,8 @@ def write_run(result: RunResult, out_dir: str | Path, plots: bool = True, *,
     plots : bool
         Also draw the PNG figures.
     force : bool
-        Replace an existing ``out_dir`` as a whole (none of its old files stays).
+        Replace an existing ``out_dir`` as a whole (none of its old files stays); only a
+        directory that quadswarm wrote (:data:`quadswarm.results.MARKER`) is replaced.
 
     Returns
     -------
@@ -280,7 +281,8 @@ def write_run(result: RunResult, out_dir: str | Path, plots: bool = True, *,
     Raises
     ------
     InputError
-        ``out_dir`` is a file, or a non-empty directory without ``force``.
+        ``out_dir`` is a file, or a non-empty directory without ``force`` or not written by
+        quadswarm.
     StorageError
         The file system refuses (read-only, full, not a directory, permission).
     """
