@@ -117,6 +117,9 @@ def test_per_agent_and_random_uncertainty_reproducible():
     ({"vehicle": {"overrides": {"assumed": []}}}, "unknown vehicle parameter"),
     ({"formation": {"n_agents": 5}}, "n_agents is 5"),
     ({"record_period_s": 0.0015}, "whole multiple"),
+    ({"formation": {"graph": "complete", "pinned_agents": []}}, "no directed path"),  # none
+    ({"formation": {"shape": "custom", "offsets_m": [], "graph": "custom", "adjacency": []}},
+     "at least one follower"),
 ])
 def test_bad_values_caught_when_building(change, msg):
     sc = load_scenario("paper-s1").with_changes(**change)
@@ -149,3 +152,9 @@ def test_unconverging_neighbour_solve_is_refused():
                            "neighbour_acceleration": "delayed"}}
     with pytest.warns(ScenarioWarning, match="mu_min"):  # the one-pass source builds
         build_setup(sc.with_changes(controller_options=opts))
+
+
+def test_a_record_period_beyond_the_run_is_a_warning():
+    sc = load_scenario("paper-s1")
+    with pytest.warns(ScenarioWarning, match="only t = 0 is recorded"):
+        sc.with_changes(duration_s=2.0, record_period_s=5.0)

@@ -62,6 +62,8 @@ def test_rejects_follower_without_path_from_leader():
     (np.array([[0, -1], [1, 0]]), [1, 1], np.zeros((2, 3)), "non-negative"),
     (np.eye(2), [1, 1], np.zeros((2, 3)), "zero diagonal"),
     (np.zeros((2, 2)), [1, np.nan], np.zeros((2, 3)), "non-finite"),
+    (np.array([[0, 0], [1e308, 0]]), [1, 1e308], np.zeros((2, 3)), "into follower 2 sum to inf"),
+    (np.array([[0, 0], [1e-320, 0]]), [1, 0], np.zeros((2, 3)), "into follower 2 sum to 1e-320"),
 ])
 def test_rejects_malformed_graphs(a, b, d, msg):
     with pytest.raises(GraphError, match=msg):

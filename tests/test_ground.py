@@ -69,6 +69,12 @@ def test_an_impact_above_the_crash_speed_is_a_crash():
                                                                                  abs=2e-3)
 
 
+def test_starting_on_the_ground_moving_down_is_an_impact():
+    result = _on_ground(0.1, 0.0, velocity=(0.0, 0.0, -10.0))
+    assert result.status == "diverged" and "crash: ground impact" in result.message
+    assert "at t = 0.0010 s" in result.message  # its first step is the touchdown
+
+
 def test_a_gentle_touchdown_is_a_landing():
     result = _on_ground(2.0, 0.0, z0=0.7)  # falls 0.2 m: 1.98 m/s
     ds = result.dataset

@@ -58,6 +58,14 @@ def test_a_stuck_rotor_turns_at_its_speed(limits):
     np.testing.assert_array_equal(ds.rotor_effectiveness.values[:, 0, 1], 1.0)
 
 
+@pytest.mark.parametrize("limits, speed", [(True, 1000.001), (False, 1e101)])
+def test_a_stuck_rotor_faster_than_the_rotors_can_turn_is_refused(limits, speed):
+    fault = {"agent": 1, "rotor": 2, "from_s": 0.5, "kind": "stuck", "stuck_speed_radps": speed}
+    with pytest.raises(qs.ScenarioError, match=r"faults.rotors\[0\].stuck_speed_radps = .* is "
+                       "above"):
+        _run(fault, limits)
+
+
 def test_a_fault_on_another_agent_or_later_changes_nothing():
     healthy = qs.run(open_loop(1.0, 0.001, inputs=INPUTS)).dataset
     later = _run({"agent": 1, "rotor": 3, "from_s": 5.0, "effectiveness": 0.2}).dataset

@@ -451,6 +451,15 @@ class Scenario(_Model):
         return v
 
     @model_validator(mode="after")
+    def _records_after_the_start(self) -> Scenario:
+        if self.record_period_s > self.duration_s:
+            warnings.warn(ScenarioWarning(
+                f"record_period_s = {self.record_period_s:g} s is longer than duration_s = "
+                f"{self.duration_s:g} s: only t = 0 is recorded, and the metrics see that one "
+                "sample"), stacklevel=2)
+        return self
+
+    @model_validator(mode="after")
     def _check_controllers(self) -> Scenario:
         problems = []
         names = [("controller", self.controller)]
@@ -744,7 +753,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
             raise ValueError(f"network.schedule[{k}]: {exc}") from None
     _check_losses(sc, formation, phases)
     network, delivery = _delivery(sc, formation, phases, period, key)
-    plant = plant._replace(rotor_faults=_rotor_faults(sc.faults, n),
+    plant = plant._replace(rotor_faults=_rotor_faults(sc.faults, n, plant),
                            ground=_ground(sc, x0))
     params, state = spec.instantiate(options, x0, period)
     nominal = nominal_records(nominal_params.mass_kg, nominal_params.inertia_kgm2,
@@ -789,6 +798,8 @@ def build_formation(fc: FormationConfig) -> graph_mod.Formation:
         return graph_mod.Formation(base.adjacency, _pinning(fc, 3), base.offsets_m)
     offsets = _offsets(fc)
     n = offsets.shape[0]
+    if n == 0:
+        raise ValueError("a formation needs at least one follower")
     if fc.n_agents is not None and fc.n_agents != n:
         raise ValueError(f"formation.n_agents is {fc.n_agents} but the {fc.shape} formation "
                          f"has {n} followers")
@@ -820,7 +831,7 @@ def _pinning(fc: FormationConfig | GraphPhaseConfig, n: int,
     if fc.pinned_agents == "all":
         return np.ones(n)
     b = np.zeros(n)
-    for k in fc.pinned_agents or [1]:
+    for k in [1] if fc.pinned_agents is None else fc.pinned_agents:  # [] pins none
         if not 1 <= k <= n:
             raise ValueError(f"{where}.pinned_agents: {k} is not a follower (1..{n})")
         b[k - 1] = 1.0
@@ -1027,13 +1038,24 @@ def _sensors(sc: SensorsConfig | None, key: int, n: int) -> Sensors:
     return noisy_sensors(True, key, sigma, bias, n)
 
 
-def _rotor_faults(fc: FaultsConfig, n: int) -> RotorFaults:
+STUCK_SPEED_MAX_RADPS = 1e100
+"""Bound on a stuck rotor's speed with ideal actuators (its thrust κ Ω² stays finite)."""
+
+
+def _rotor_faults(fc: FaultsConfig, n: int, plant: Plant) -> RotorFaults:
+    """The rotor faults; a stuck rotor turns at most Ω_max with the actuator limits on."""
     faults = no_rotor_faults(n)
     if not fc.rotors:
         return faults
-    for f in fc.rotors:
+    top = plant.rotor_speed_max_radps if plant.limited else STUCK_SPEED_MAX_RADPS
+    for k, f in enumerate(fc.rotors):
         i, r = f.agent - 1, f.rotor - 1
         faults.start_s[i, r] = f.from_s
+        if f.kind == "stuck" and f.stuck_speed_radps > top:
+            bound = ("the rotors' maximum speed (vehicle.rotor_speed_max_radps) with "
+                     "actuator_limits on" if plant.limited else "the bound for ideal actuators")
+            raise ValueError(f"faults.rotors[{k}].stuck_speed_radps = {f.stuck_speed_radps:g} "
+                             f"rad/s is above {top:g} rad/s, {bound}")
         if f.kind == "stuck":
             faults.stuck_radps[i, r] = f.stuck_speed_radps
         else:

@@ -515,6 +515,11 @@ class Formation:
         return self.offsets_m[:, None, :] - self.offsets_m[None, :, :]
 
 
+WEIGHT_SUM_MAX = 1e100
+"""Bound on a follower's sum of weights Σ_j a_ij + b_i (and on its inverse): far beyond any
+graph in use, and far from where the neighbour sums or 1/d_i would overflow."""
+
+
 def _validate(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> None:
     n = a.shape[0]
     if n < 1:
@@ -532,6 +537,15 @@ def _validate(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> None:
         raise GraphError("graph weights must be non-negative")
     if np.any(np.diag(a) != 0):
         raise GraphError("adjacency must have a zero diagonal (no self-loops)")
+    with np.errstate(over="ignore"):
+        degree = a.sum(axis=1) + b  # d_i + b_i: the consensus laws divide by it
+    bad = np.flatnonzero((degree > WEIGHT_SUM_MAX) | ((degree > 0) & (degree < 1 / WEIGHT_SUM_MAX)))
+    if bad.size:
+        i = int(bad[0])
+        raise GraphError(f"the weights into follower {i + 1} sum to {degree[i]:.3g} (Σ_j a_ij + "
+                         f"b_i): keep every such sum within [{1 / WEIGHT_SUM_MAX:g}, "
+                         f"{WEIGHT_SUM_MAX:g}], so that the consensus sums and their inverse stay "
+                         "finite")
     unreachable = _unreachable_from_leader(a, b)
     if unreachable:
         names = ", ".join(str(i + 1) for i in unreachable)

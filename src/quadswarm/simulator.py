@@ -104,7 +104,7 @@ from .lanes import (
 from .results import build_dataset, package_version
 from .sensors import Sensors, measure
 from .trajectory import SumOfSines, sum_of_sines, sum_of_sines_work
-from .vehicle import ATT, POS, apply_mixer, plant_derivative_trig
+from .vehicle import ATT, POS, VEL, apply_mixer, plant_derivative_trig
 
 __all__ = [
     "STATUS_NAMES",
@@ -919,7 +919,9 @@ def _live_state(setup: SimulationSetup) -> LiveState:
     x0, inputs = setup.x0, setup.inputs
     n = x0.shape[0]
     ground = inputs.plant.ground
-    contact = (ground.on & (x0[:, POS + 2] <= ground.height_m)).astype(np.int64)
+    # at rest on the plane; one that starts on it moving down touches down in its first step
+    contact = (ground.on & (x0[:, POS + 2] <= ground.height_m)
+               & (x0[:, VEL + 2] >= 0.0)).astype(np.int64)
     return LiveState(
         x=np.array(x0, dtype=float), u=np.zeros((n, 4)), u_cmd=np.zeros((n, 4)),
         att=np.zeros((n, 3)), accel=np.zeros((n, 3)), leader_estimate=np.zeros((n, 3, 3)),
