@@ -97,11 +97,27 @@ def test_grid_ranges_include_both_ends(tmp_path):
     ({"controllers": ["abrinftsmc", "nope"]}, "unknown controller 'nope'"),
     ({"keep": [{"worst": 3, "by": "beauty"}]}, "unknown metric 'beauty'"),
     ({"duration_s": 3}, "Extra inputs are not permitted"),
+    ({"vary": {"uncertainty.mass": {"uniform": ["0", "0.2"]}}}, "must be numbers"),
+    ({"vary": {"uncertainty.mass": {"uniform": [False, True]}}}, "must be numbers"),
+    ({"vary": {"uncertainty.mass": {"uniform": [-1e308, 1e308]}}}, "width high - low overflows"),
 ])
 def test_bad_specs_are_refused_in_one_line(tmp_path, fields, msg):
     with pytest.raises(SweepError, match=msg) as info:
         load_spec(write_spec(tmp_path, **fields))
     assert "\n" not in str(info.value)
+
+
+def test_the_order_of_grid_axes_and_draws_is_part_of_the_spec_hash(tmp_path):
+    grid = {"uncertainty.mass": [0.0, 0.3], "disturbances.wind.dryden.w20_mps": [0.0, 8.0]}
+    vary = {"uncertainty.inertia": {"uniform": [0, 0.2]},
+            "disturbances.wind.mean_mps": {"uniform": [-180, 180], "apply": "rotate_z_deg"}}
+    hashes = set()
+    for g in (grid, dict(reversed(grid.items()))):
+        for v in (vary, dict(reversed(vary.items()))):
+            path = tmp_path / "spec.yaml"
+            path.write_text(yaml.safe_dump({**BASE, "grid": g, "vary": v}, sort_keys=False))
+            hashes.add(load_spec(path).spec_hash())
+    assert len(hashes) == 4  # the first axis varies slowest, the draws come in this order
 
 
 def test_a_value_the_scenario_refuses_is_found_before_any_run(tmp_path):

@@ -236,3 +236,54 @@ def test_resume_refuses_a_changed_spec_and_a_plain_rerun_refuses_to_overwrite(
         qs.sweep(changed, out, resume=True)
     with pytest.raises(SweepError, match="the spec changed"):
         qs.sweep(spec_file, out, resume=True, runs=11)
+
+
+def _copy(reference, tmp_path) -> Path:
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(reference[1], out)
+    return out
+
+
+def test_a_chunk_with_a_damaged_page_is_computed_again(reference, spec_file, tmp_path):
+    import pyarrow.parquet as pq
+
+    out = _copy(reference, tmp_path)
+    path = Store(out).chunk_path(3)
+    column = pq.read_metadata(path).row_group(0).column(
+        pq.read_schema(path).names.index("rmse_after_transient_m"))
+    data = bytearray(path.read_bytes())
+    start = column.dictionary_page_offset or column.data_page_offset
+    data[start + column.total_compressed_size - 1] ^= 0x01  # the last page's last byte
+    path.write_bytes(bytes(data))  # the footer is intact: only the page's checksum tells
+    assert 3 not in Store(out).done()
+    pd.testing.assert_frame_equal(qs.sweep(spec_file, out, resume=True, workers=1),
+                                  reference[0])
+
+
+def test_resume_refuses_another_version_and_a_damaged_manifest(reference, spec_file, tmp_path):
+    out = _copy(reference, tmp_path)
+    manifest = json.loads((out / "manifest.json").read_text())
+    for changed, msg in (({**manifest, "quadswarm_version": "0.0.1"}, "started with quadswarm "
+                          "0.0.1"), ([manifest], "not a quadswarm-sweep/1 manifest"),
+                         ({k: v for k, v in manifest.items() if k != "chunk_size"},
+                          r"damaged manifest \(chunk_size"),
+                         ({**manifest, "n_runs": 6}, "the spec changed")):
+        (out / "manifest.json").write_text(json.dumps(changed))
+        with pytest.raises(SweepError, match=msg):
+            qs.sweep(spec_file, out, resume=True)
+
+
+def test_a_chunk_with_the_rows_of_other_runs_is_not_saved(reference, tmp_path):
+    out = _copy(reference, tmp_path)
+    rows = read_table(out).iloc[0:8].to_dict("records")  # chunk 0's rows
+    with pytest.raises(SweepError, match="rows of other runs"):
+        Store(out).write_chunk(1, rows, {})
+
+
+def test_a_sweep_that_cannot_start_leaves_no_output(spec_file, tmp_path):
+    out = tmp_path / "never"
+    with pytest.raises(SweepError, match="scheduler"):
+        qs.sweep(spec_file, out, scheduler="garbage")
+    assert not out.exists()

@@ -76,13 +76,19 @@ def _sweep(study: Study, out: Path, workers: int | None, scheduler: str | None, 
     from .store import Store
 
     store = Store(out)
+    new = not store.manifest_path.is_file()
     study, done = store.open(study, resume)
     todo = [k for k in range(study.n_chunks) if k not in done]
-    if todo and scheduler is None:  # a LocalCluster here shares this process's compile cache
-        compile_loops(first_flights(study), jobs=workers)
-    with progress_bar(progress, study, store, done) as advance:
-        session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
-                             progress=advance)
+    try:
+        if todo and scheduler is None:  # a LocalCluster here shares this process's cache
+            compile_loops(first_flights(study), jobs=workers)
+        with progress_bar(progress, study, store, done) as advance:
+            session = run_chunks(study, store, todo, workers=workers, scheduler=scheduler,
+                                 progress=advance)
+    except BaseException:
+        if new:  # no cluster, or stopped before a chunk: leave out as it was
+            store.discard()
+        raise
     store.add_session(session)
     table = store.read()
     if outputs:

@@ -134,7 +134,7 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
         threads = _host_threads(client)
         session |= {"workers": len(client.scheduler_info(n_workers=-1)["workers"]),
                     "worker_threads": sum(threads.values())}
-        tag = study.spec_hash()[:10]
+        tag = f"{study.spec_hash()[:10]}-{study.spec.chunk_size}"  # what chunk k's runs are
         futures = {client.submit(chunk_task, study, k, threads, key=f"sweep-{tag}-chunk-{k}",
                                  pure=False, retries=1): k for k in todo}
         try:
@@ -145,7 +145,11 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
                 except Exception as exc:  # noqa: BLE001 - a chunk's failure is reported
                     failed[k] = f"{type(exc).__name__}: {str(exc).splitlines()[0]}"
                     continue
-                store.write_chunk(k, rows, info)
+                try:
+                    store.write_chunk(k, rows, info)
+                except SweepError as exc:  # the rows of another chunking of this spec
+                    failed[k] = str(exc)
+                    continue
                 if progress is not None:
                     progress(len(rows), sum(r["status"] == "diverged" for r in rows))
         finally:

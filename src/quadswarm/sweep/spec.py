@@ -14,6 +14,7 @@ import hashlib
 import itertools
 import json
 import math
+import numbers
 import types
 import typing
 from dataclasses import dataclass
@@ -79,6 +80,10 @@ class Distribution(_Model):
                 raise ValueError("apply rotate_z_deg draws one angle [deg]: give scalars")
             if self.uniform is not None and np.any(b < a):
                 raise ValueError(f"uniform {list(self.uniform)}: high < low (negative width)")
+            with np.errstate(over="ignore"):
+                if self.uniform is not None and not np.all(np.isfinite(b - a)):
+                    raise ValueError(f"uniform {list(self.uniform)}: the width high - low "
+                                     "overflows a double")
             if self.normal is not None and np.any(b < 0):
                 raise ValueError(f"normal {list(self.normal)}: std < 0 (negative width)")
             if self.log_uniform is not None and not (np.all(a > 0) and np.all(b >= a)):
@@ -97,6 +102,8 @@ class Distribution(_Model):
     def _parameters(self) -> tuple[np.ndarray, np.ndarray]:
         pair = getattr(self, self.kind)
         try:
+            if not all(map(_numbers, pair)):  # "5" or true would convert to a float
+                raise TypeError
             a, b = np.broadcast_arrays(np.asarray(pair[0], float), np.asarray(pair[1], float))
         except (TypeError, ValueError):
             raise ValueError(f"{self.kind}: the two parameters must be numbers or lists of "
@@ -120,6 +127,13 @@ class Distribution(_Model):
         else:
             x = np.exp(rng.uniform(np.log(a), np.log(b), size))
         return np.asarray(x).tolist()
+
+
+def _numbers(value: Any) -> bool:
+    """Whether ``value`` is a number or a (nested) list of numbers, booleans excluded."""
+    if isinstance(value, list | tuple):
+        return all(map(_numbers, value))
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
 class GridRange(_Model):
@@ -365,7 +379,8 @@ class Study:
 
     def spec_hash(self) -> str:
         """SHA-256 of what defines the runs: the spec's identity and the resolved base."""
-        text = json.dumps({"spec": self.spec.identity(),
+        order = {"grid": list(self.spec.grid), "vary": list(self.spec.vary)}  # run r's cell
+        text = json.dumps({"spec": self.spec.identity(), "order": order,  # and draws follow it
                            "base": self.base.model_dump(mode="json")}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 

@@ -9,6 +9,7 @@ differs from the manifest's.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import re
@@ -31,6 +32,8 @@ FORMAT = "quadswarm-sweep/1"
 _CHUNK = re.compile(r"chunk-(\d{6})\.parquet")
 _LEADING = ["run", "sample", "seed", "controller", "cell"]
 _STATUS = ["status", "message", "diverged_at_s", "diverged_agent"]
+_MANIFEST_FIELDS = {"spec_hash": str, "spec": dict, "n_runs": int, "chunk_size": int,
+                    "n_chunks": int, "quadswarm_version": str, "sessions": list}
 
 
 class Store:
@@ -54,11 +57,16 @@ class Store:
                 raise SweepError(f"{self.out} holds a sweep already: --resume continues it, or "
                                  "choose another --out")
             manifest = self.manifest()
-            if manifest.get("spec_hash") != study.spec_hash():
+            if manifest["spec_hash"] != study.spec_hash() or manifest["n_runs"] != study.n_runs:
                 raise SweepError(
                     f"{self.out}: the spec changed since this sweep was started (hash "
-                    f"{manifest.get('spec_hash', '?')[:12]} in the manifest, "
+                    f"{manifest['spec_hash'][:12]} in the manifest, "
                     f"{study.spec_hash()[:12]} now); --resume refuses: choose another --out")
+            if manifest["quadswarm_version"] != package_version():
+                raise SweepError(
+                    f"{self.out}: this sweep was started with quadswarm "
+                    f"{manifest['quadswarm_version']}, this is {package_version()}: --resume "
+                    "refuses to mix their results; choose another --out")
             spec = study.spec.model_copy(update={"chunk_size": manifest["chunk_size"]})
             study = dataclasses.replace(study, spec=spec)
         elif self.out.exists() and (not self.out.is_dir() or any(self.out.iterdir())):
@@ -88,9 +96,24 @@ class Store:
             data = json.loads(self.manifest_path.read_text())
         except (OSError, ValueError) as exc:
             raise SweepError(f"{self.manifest_path}: cannot read the manifest ({exc})") from None
-        if data.get("format") != FORMAT:
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
             raise SweepError(f"{self.manifest_path}: not a {FORMAT} manifest")
+        wrong = [k for k, kind in _MANIFEST_FIELDS.items() if not isinstance(data.get(k), kind)
+                 or (kind is int and (isinstance(data[k], bool) or data[k] < 1))]
+        if wrong:
+            raise SweepError(f"{self.manifest_path}: a damaged manifest ({', '.join(wrong)} "
+                             "missing or of the wrong type); choose another --out")
         return data
+
+    def discard(self) -> None:
+        """Remove the manifest and the empty ``runs/`` of a sweep that computed nothing (and
+        ``out`` itself when that leaves it empty)."""
+        if self.done():
+            return
+        self.manifest_path.unlink(missing_ok=True)
+        for folder in (self.runs_dir, self.out):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty
 
     def add_session(self, session: dict[str, Any]) -> None:
         """Append one session's record (computed chunks, wall time, cluster) to the manifest."""
@@ -112,9 +135,10 @@ class Store:
             k = int(m.group(1)) if m else -1
             if not 0 <= k * size < n_runs:
                 continue
-            try:
-                complete = pq.read_metadata(path).num_rows == min(size, n_runs - k * size)
-            except (OSError, pa.ArrowException):
+            try:  # read in full: a damaged page is found here (checksums), not when needed
+                runs = _read_chunk(path).column("run").to_pylist()
+                complete = runs == list(range(k * size, min(n_runs, (k + 1) * size)))
+            except (OSError, KeyError, pa.ArrowException):
                 complete = False
             if complete:
                 out.add(k)
@@ -123,13 +147,17 @@ class Store:
     def write_chunk(self, k: int, rows: list[dict[str, Any]], info: dict[str, Any]) -> Path:
         """Write chunk ``k`` atomically; ``info`` (wall time, worker) goes into the file's
         metadata, not into the table (the table holds only what the runs define)."""
+        size, n_runs = self.manifest()["chunk_size"], self.manifest()["n_runs"]
+        if [r["run"] for r in rows] != list(range(k * size, min(n_runs, (k + 1) * size))):
+            raise SweepError(f"chunk {k} came back with the rows of other runs (another sweep of "
+                             "this spec on the scheduler?); it was not saved")
         frame = pd.DataFrame(rows)
         frame["diverged_agent"] = frame["diverged_agent"].astype("Int64")
         table = pa.Table.from_pandas(frame, preserve_index=False)
         meta = {**(table.schema.metadata or {}), b"quadswarm": json.dumps(info).encode()}
         target = self.chunk_path(k)
         with atomic_path(target) as tmp:
-            pq.write_table(table.replace_schema_metadata(meta), tmp)
+            pq.write_table(table.replace_schema_metadata(meta), tmp, write_page_checksum=True)
         return target
 
     def chunk_info(self, k: int) -> dict[str, Any]:
@@ -140,7 +168,7 @@ class Store:
     def read(self) -> pd.DataFrame:
         """The table of every finished chunk, one row per run, sorted by run index (columns
         of different chunks are united: a column one chunk lacks is missing there)."""
-        frames = [pd.read_parquet(self.chunk_path(k)) for k in sorted(self.done())]
+        frames = [_read_chunk(self.chunk_path(k)).to_pandas() for k in sorted(self.done())]
         if not frames:
             return pd.DataFrame(columns=_LEADING + _STATUS)
         table = pd.concat(frames, ignore_index=True).sort_values("run", ignore_index=True)
@@ -153,6 +181,11 @@ class Store:
         rest = sorted((c for c in table.columns if c not in first and c not in summaries),
                       key=_natural)
         return table[first + summaries + rest]
+
+
+def _read_chunk(path: Path) -> pa.Table:
+    """A chunk file, its pages checked against their CRC-32 checksums (written with each)."""
+    return pq.read_table(path, page_checksum_verification=True)
 
 
 def read_table(out: str | Path) -> pd.DataFrame:
