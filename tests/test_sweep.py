@@ -100,6 +100,9 @@ def test_grid_ranges_include_both_ends(tmp_path):
     ({"vary": {"uncertainty.mass": {"uniform": ["0", "0.2"]}}}, "must be numbers"),
     ({"vary": {"uncertainty.mass": {"uniform": [False, True]}}}, "must be numbers"),
     ({"vary": {"uncertainty.mass": {"uniform": [-1e308, 1e308]}}}, "width high - low overflows"),
+    ({"grid": {"uncertainty.mass": {"start": 0, "stop": 1, "step": 1e-300}}},
+     "1e\\+300 values on one grid axis"),
+    ({"runs": 10**8}, "at most 100,000 cells and 10,000,000 runs"),
 ])
 def test_bad_specs_are_refused_in_one_line(tmp_path, fields, msg):
     with pytest.raises(SweepError, match=msg) as info:

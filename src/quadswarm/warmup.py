@@ -106,10 +106,12 @@ def _missing(flights: Iterable[tuple[Scenario, str]]) -> list[tuple[Scenario, st
     return missing
 
 
-_BOOT = ("import pickle, sys; sys.path[:] = pickle.load(sys.stdin.buffer); "
+_BOOT = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+         "import pickle, sys; sys.path[:] = pickle.load(sys.stdin.buffer); "
          "from quadswarm.warmup import _worker; _worker()")
-"""A worker's command: the parent's import path first (so that it imports this very package:
-the cache is keyed by the sources), then the share."""
+"""A worker's command: Ctrl-C ignored from the start (the parent handles it and ends the
+worker; a worker still importing printed a traceback), the parent's import path (so that it
+imports this very package: the cache is keyed by the sources), then the share."""
 
 
 def _compile_at_once(shares: list[list[tuple[Scenario, str]]]) -> None:

@@ -16,6 +16,7 @@ outstanding chunks; every chunk already written stays, and ``resume`` computes t
 from __future__ import annotations
 
 import contextlib
+import itertools
 import logging
 import signal
 import threading
@@ -115,6 +116,11 @@ def _interruptible() -> Iterator[None]:
             signal.signal(s, handler)
 
 
+IN_FLIGHT = 4
+"""Chunks submitted ahead per worker thread: the cluster stays busy, and a study of millions
+of runs does not hold a future for each of its chunks."""
+
+
 def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | None = None,
                scheduler: str | None = None, progress: Any = None) -> dict[str, Any]:
     """Compute chunks ``todo`` on Dask and write each into ``store`` as it finishes.
@@ -135,11 +141,21 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
         session |= {"workers": len(client.scheduler_info(n_workers=-1)["workers"]),
                     "worker_threads": sum(threads.values())}
         tag = f"{study.spec_hash()[:10]}-{study.spec.chunk_size}"  # what chunk k's runs are
-        futures = {client.submit(chunk_task, study, k, threads, key=f"sweep-{tag}-chunk-{k}",
-                                 pure=False, retries=1): k for k in todo}
+
+        def submit(k: int) -> Any:
+            return client.submit(chunk_task, study, k, threads, key=f"sweep-{tag}-chunk-{k}",
+                                 pure=False, retries=1)
+
+        waiting = iter(todo)  # at most IN_FLIGHT chunks per worker thread are submitted
+        window = IN_FLIGHT * max(1, session["worker_threads"])
+        futures = {submit(k): k for k in itertools.islice(waiting, window)}
         try:
-            for future in as_completed(futures):
-                k = futures[future]
+            finished = as_completed(list(futures))
+            for future in finished:
+                k = futures.pop(future)
+                if (following := next(waiting, None)) is not None:
+                    futures[nxt := submit(following)] = following
+                    finished.add(nxt)
                 try:
                     rows, info = future.result()
                 except Exception as exc:  # noqa: BLE001 - a chunk's failure is reported

@@ -136,6 +136,14 @@ def _numbers(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
+MAX_AXIS_VALUES = 10_000
+"""Values on one grid axis, at most."""
+MAX_CELLS = 100_000
+"""Grid cells of a study, at most (each is checked before any run)."""
+MAX_RUNS = 10_000_000
+"""Runs of a study, at most (months of computing on a cluster of a hundred cores)."""
+
+
 class GridRange(_Model):
     """Evenly spaced grid values from ``start`` to ``stop`` (both included): ``num`` values or
     a ``step``."""
@@ -151,6 +159,9 @@ class GridRange(_Model):
             raise ValueError("give exactly one of num and step")
         if self.stop < self.start:
             raise ValueError(f"stop {self.stop} < start {self.start} (an empty grid axis)")
+        count = self.num or (self.stop - self.start) / self.step + 1
+        if count > MAX_AXIS_VALUES:
+            raise ValueError(f"{count:.3g} values on one grid axis: at most {MAX_AXIS_VALUES:,}")
         return self
 
     def values(self) -> list[float]:
@@ -419,7 +430,12 @@ def load_spec(name_or_path: str | Path, runs: int | None = None,
     axes = tuple((path, tuple(axis.values() if isinstance(axis, GridRange) else axis))
                  for path, axis in spec.grid.items())
     controllers = tuple(spec.controllers or [base.controller])
-    return Study(spec, base, controllers, axes, source)
+    study = Study(spec, base, controllers, axes, source)
+    if study.n_cells > MAX_CELLS or study.n_runs > MAX_RUNS:
+        raise SweepError(f"{source}: {study.n_cells:,} grid cells and {study.n_runs:,} runs "
+                         f"(controllers × cells × runs): at most {MAX_CELLS:,} cells and "
+                         f"{MAX_RUNS:,} runs in one sweep; split it into several")
+    return study
 
 
 def _studies():
