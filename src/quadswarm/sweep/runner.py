@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from typing import Any
 from urllib.parse import urlsplit
 
-from ..errors import QuadswarmError, on_signal
+from ..errors import QuadswarmError, deferred_signals, on_signal
 from ..simulator import available_cores
 from .runs import compute_runs
 from .spec import Study, SweepError
@@ -75,21 +75,25 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         with client:
             yield client
         return
+    cluster = None
     try:
-        # CRITICAL: a worker whose heartbeat meets the scheduler closing (Ctrl-C, SIGTERM) logs
-        # an ERROR with a traceback; a task's own error comes back through its future
-        cluster = LocalCluster(
-            n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
-            dashboard_address=None, silence_logs=logging.CRITICAL)
-    except RuntimeError as exc:  # typically a script without a __main__ guard
-        raise SweepError(f"cannot start a Dask LocalCluster ({exc}); in a script, call "
-                         "qs.sweep under 'if __name__ == \"__main__\":' (its worker "
-                         "processes import the main module)") from None
-    try:
+        with deferred_signals():  # an interrupt waits: a half-started cluster cannot close
+            # CRITICAL: a worker whose heartbeat meets the scheduler closing (Ctrl-C, SIGTERM)
+            # logs an ERROR with a traceback; a task's own error comes back through its future
+            cluster = LocalCluster(
+                n_workers=workers or available_cores(), threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.CRITICAL)
         with Client(cluster) as client:
             yield client
+    except RuntimeError as exc:
+        if cluster is not None:
+            raise
+        raise SweepError(f"cannot start a Dask LocalCluster ({exc}); in a script, call "
+                         "qs.sweep under 'if __name__ == \"__main__\":' (its worker "
+                         "processes import the main module)") from None  # typically
     finally:
-        cluster.close(timeout=30)
+        if cluster is not None:
+            cluster.close(timeout=30)
 
 
 def _host_threads(client: Any) -> dict[str, int]:
