@@ -136,6 +136,20 @@ def test_a_scheduled_graph_must_reach_every_follower():
         qs.build_setup(drifting(1.0, network={"schedule": bad}))
 
 
+@pytest.mark.parametrize("network,msg", [
+    ({"schedule": [{"from_s": 0.001, "graph": "complete"}, {"from_s": 0.002, "graph": "chain"}]},
+     r"schedule\[0\] and \[1\] start at the same control instant"),  # both at 0.01 s
+    ({"schedule": [{"from_s": 0.0, "graph": "complete"}, {"from_s": 0.02, "graph": "chain"}],
+      "cycle_s": 0.035}, "cycle_s = 0.035 s must be a whole multiple"),
+    ({"schedule": [{"from_s": 0.0, "graph": "complete"}, {"from_s": 0.015, "graph": "chain"}],
+      "cycle_s": 0.02}, r"schedule\[1\] starts at the control instant 2, not before"),
+])
+def test_a_schedule_rounded_to_control_instants_keeps_every_graph(network, msg):
+    sc = drifting(1.0, network=network).with_changes(control_period_s=0.01)
+    with pytest.raises(ScenarioError, match=msg):
+        qs.build_setup(sc)
+
+
 def test_edge_dropouts_match_their_rate_and_mean_outage():
     rate, outage = 0.5, 0.4  # per second, seconds
     dropouts = {"dropouts": {"rate_per_s": rate, "mean_outage_s": outage}}

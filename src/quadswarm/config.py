@@ -1022,10 +1022,33 @@ def _delivery(sc: Scenario, formation: graph_mod.Formation,
         loss_rate=0.0 if loss is None else loss.rate,
         mean_burst_length=1.0 if loss is None else loss.mean_burst_length,
         delay=delay.periods, jitter=delay.jitter_periods, phases=phases,
-        phase_start=[_control_instant(p.from_s, period) for p in nc.schedule],
-        cycle=0 if nc.cycle_s is None else _control_instant(nc.cycle_s, period),
+        **_schedule_instants(nc, period),
         drop_p=drop_p, restore_p=restore_p, agents_lost=bool(sc.faults.agents_lost),
         on=nc.imperfect)
+
+
+def _schedule_instants(nc: NetworkConfig, period: float) -> dict[str, Any]:
+    """The schedule's start of each graph and its cycle in control instants: ``from_s`` rounded
+    up to one, ``cycle_s`` a whole number of control periods; every graph of a cycle gets at
+    least one instant (rounding made two graphs start together, or stretched the cycle)."""
+    starts = [_control_instant(p.from_s, period) for p in nc.schedule]
+    for k in range(1, len(starts)):
+        if starts[k] == starts[k - 1]:
+            raise ValueError(
+                f"network.schedule[{k - 1}] and [{k}] start at the same control instant "
+                f"(from_s {nc.schedule[k - 1].from_s:g} and {nc.schedule[k].from_s:g} s, "
+                f"control period {period:g} s): graph {k - 1} would never be in effect")
+    if nc.cycle_s is None:
+        return {"phase_start": starts, "cycle": 0}
+    cycle = round(nc.cycle_s / period)
+    if cycle < 1 or abs(cycle * period - nc.cycle_s) > 1e-9 * max(nc.cycle_s, period):
+        raise ValueError(f"network.cycle_s = {nc.cycle_s:g} s must be a whole multiple of the "
+                         f"control period {period:g} s")
+    if starts and starts[-1] >= cycle:
+        raise ValueError(f"network.schedule[{len(starts) - 1}] starts at the control instant "
+                         f"{starts[-1]}, not before the end of the cycle ({cycle} instants): it "
+                         "would never be in effect")
+    return {"phase_start": starts, "cycle": cycle}
 
 
 def _sensors(sc: SensorsConfig | None, key: int, n: int) -> Sensors:
