@@ -60,3 +60,19 @@ def test_noise_is_independent_between_agents_and_channels(noisy):
     n = e.shape[0]
     for a, b in [(e[:, 0, 0], e[:, 1, 0]), (e[:, 0, 0], e[:, 0, 1]), (e[:, 0, 0], v[:, 0, 0])]:
         assert abs(np.corrcoef(a, b)[0, 1]) < 5 / math.sqrt(n)
+
+
+@pytest.mark.parametrize("allocation", ["torque-priority", "thrust-priority"])
+def test_noise_with_actuator_limits_climbs_only_where_the_torques_come_first(allocation):
+    """docs/scenarios.md, vehicle.allocation: chattering torques that do not fit raise the thrust
+    under torque priority (the formation climbs away); thrust priority keeps it at altitude."""
+    sc = qs.Scenario.model_validate({
+        "duration_s": 6.0, "controller": "pid", "disturbances": {"gusts": None},
+        "vehicle": {"actuator_limits": True, "allocation": allocation},
+        "sensors": {"velocity": {"sigma": 0.02}}})  # the defaults otherwise
+    ds = qs.run(sc).dataset
+    above = (ds.position.sel(axis="z") - ds.leader_position.sel(axis="z")).isel(time=-1)
+    if allocation == "torque-priority":
+        assert float(above.min()) > 20.0  # metres above the leader after 6 s
+    else:
+        assert float(abs(above).max()) < 0.1

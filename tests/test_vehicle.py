@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from quadswarm.vehicle import (
+    THRUST_PRIORITY,
+    TORQUE_PRIORITY,
     QuadParams,
     apply_mixer,
     mixer_matrix,
@@ -164,3 +166,23 @@ def test_mixer_limits_keep_torque_priority():
                 u_out, omega)
     assert 0 < u_out[1] < 50.0 and abs(u_out[2]) < 1e-9
     assert omega.max() == pytest.approx(F450.rotor_speed_max_radps) and omega.min() == 0
+
+
+@pytest.mark.parametrize("u", [(10.0, 2.0, 0.0, 0.0), (10.0, -2.8, 1.0, 0.05),
+                               (30.0, 0.0, 3.0, 0.0), (50.0, 0.5, 0.0, 0.0)])
+def test_mixer_limits_with_thrust_priority_keep_the_thrust(u):
+    m = mixer_matrix(F450)
+    inv = np.linalg.inv(m)
+    top = 4 * F450.thrust_coeff * F450.rotor_speed_max_radps**2  # 36 N
+    airmode, kept = (np.zeros(4), np.zeros(4)), (np.zeros(4), np.zeros(4))
+    apply_mixer(np.array(u), m, inv, F450.rotor_speed_max_radps, TORQUE_PRIORITY, *airmode)
+    apply_mixer(np.array(u), m, inv, F450.rotor_speed_max_radps, THRUST_PRIORITY, *kept)
+    u_out, omega = kept
+    assert np.all(omega <= F450.rotor_speed_max_radps * (1 + 1e-12)) and np.all(omega >= 0)
+    assert u_out[0] == pytest.approx(min(u[0], top), rel=1e-12)  # the thrust as commanded
+    # the torques scaled down together, in their direction
+    given = np.array(u[1:])
+    k = u_out[1:][given != 0] / given[given != 0]
+    assert np.all(k >= -1e-12) and np.all(k <= 1 + 1e-12) and np.ptp(k) < 1e-9
+    if u[0] == 10.0:  # where the torques do not fit, torque priority raises the thrust
+        assert airmode[0][0] > u[0] + 2.0

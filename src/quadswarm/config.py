@@ -50,7 +50,7 @@ from .lanes import LAYOUTS
 from .resources import check_resources
 from .sensors import Sensors, noisy_sensors, perfect_sensors
 from .simulator import ControllerData, Inputs, Leader, Plant, Safety, SimulationSetup, Timing
-from .vehicle import QuadParams, mixer_matrix
+from .vehicle import IDEAL, THRUST_PRIORITY, TORQUE_PRIORITY, QuadParams, mixer_matrix
 from .wind import DrydenTurbulence, wind_series
 
 __all__ = ["MAX_ALIAS_EXPANSION", "MAX_SEED", "MAX_YAML_DEPTH", "Scenario", "ScenarioError",
@@ -108,6 +108,7 @@ class VehicleConfig(_Model):
     friction: bool = True
     friction_form: Literal["literal", "odd"] = "literal"
     actuator_limits: bool = False
+    allocation: Literal["torque-priority", "thrust-priority"] = "torque-priority"
 
 
 class UncertaintyConfig(_Model):
@@ -732,7 +733,7 @@ def _build(sc: Scenario, controller: str) -> SimulationSetup:
         np.stack([p.plant_record(v.drag, v.gyroscopic, v.friction, v.friction_form == "odd")
                   for p in true_params]),
         mixer, np.linalg.inv(mixer), float(nominal_params.rotor_speed_max_radps),
-        bool(v.actuator_limits), no_rotor_faults(n), no_ground(),
+        _allocation(v), no_rotor_faults(n), no_ground(),
         LAYOUTS[sc.state_layout]())
     leader = build_leader(sc.leader)
     x0 = _initial_state(sc.initial, formation, leader, rng)
@@ -1059,6 +1060,13 @@ def _sensors(sc: SensorsConfig | None, key: int, n: int) -> Sensors:
         sigma[3 * k : 3 * k + 3] = channel.sigma
         bias[3 * k : 3 * k + 3] = channel.bias
     return noisy_sensors(True, key, sigma, bias, n)
+
+
+def _allocation(v: VehicleConfig) -> int:
+    """``Plant.limited``: ideal actuators, or the limits with the allocation chosen."""
+    if not v.actuator_limits:
+        return IDEAL
+    return TORQUE_PRIORITY if v.allocation == "torque-priority" else THRUST_PRIORITY
 
 
 STUCK_SPEED_MAX_RADPS = 1e100

@@ -181,8 +181,9 @@ class Plant(NamedTuple):
     """(4, 4) its inverse."""
     rotor_speed_max_radps: float
     """Ω_max [rad/s], applied when ``limited``."""
-    limited: bool
-    """Rotor-speed limits on (``apply_mixer``)."""
+    limited: int
+    """Rotor-speed limits and their allocation (``apply_mixer``: ``vehicle.IDEAL``,
+    ``TORQUE_PRIORITY`` or ``THRUST_PRIORITY``)."""
     rotor_faults: RotorFaults
     """Loss of effectiveness and stuck rotors (:mod:`quadswarm.faults`)."""
     ground: Ground

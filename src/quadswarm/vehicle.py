@@ -334,16 +334,24 @@ def plant_derivative_trig(trig, x, u, omega_r, accel_dist, p, out):
         out[RATE + k] = a[3 + k]
 
 
+IDEAL, TORQUE_PRIORITY, THRUST_PRIORITY = 0, 1, 2
+"""``limited`` of :func:`apply_mixer`: ideal actuators, or rotor-speed limits with the torques
+or the thrust given priority (``vehicle.allocation``)."""
+
+
 @jit_inline
 def apply_mixer(u_cmd, mixer, mixer_inv, omega_max, limited, u_out, omega_out):
     """Rotor speeds from commanded inputs (eq 10 inverted), optionally with speed limits.
 
-    ``Ω² = M⁻¹ u``. Without ``limited`` the actuator is ideal (``u`` applied as commanded, the
-    paper's setting) and Ω = sqrt(max(Ω², 0)) is only reported. With ``limited`` the squared
-    speeds must lie in ``[0, Ω_max²]``; as in common flight stacks the torques have priority:
-    the collective part (the same for all four rotors in an X configuration) is moved into the
-    feasible range first, and only if no collective fits are the torques scaled down. The
-    applied inputs are then ``M Ω²``. Returns the residual speed ω_r = Ω1 − Ω2 + Ω3 − Ω4.
+    ``Ω² = M⁻¹ u``. With ``limited`` = :data:`IDEAL` the actuator is ideal (``u`` applied as
+    commanded, the paper's setting) and Ω = sqrt(max(Ω², 0)) is only reported. Otherwise the
+    squared speeds must lie in ``[0, Ω_max²]``. :data:`TORQUE_PRIORITY`, as in common flight
+    stacks' "air mode": the collective part (the same for all four rotors in an X
+    configuration) is moved into the feasible range first, and only if no collective fits are
+    the torques scaled down; the thrust can then exceed the command. :data:`THRUST_PRIORITY`:
+    the collective is the commanded one (within the range) and the torques are scaled down
+    until they fit around it. The applied inputs are then ``M Ω²``. Returns the residual speed
+    ω_r = Ω1 − Ω2 + Ω3 − Ω4.
     """
     w2max = omega_max * omega_max
     collective = mixer_inv[0, 0] * u_cmd[0]
@@ -356,7 +364,15 @@ def apply_mixer(u_cmd, mixer, mixer_inv, omega_max, limited, u_out, omega_out):
         lo, hi = max(lo, -tp), min(hi, w2max - tp)
         tmin, tmax = min(tmin, tp), max(tmax, tp)
     scale = 1.0
-    if limited:
+    if limited == THRUST_PRIORITY:
+        collective = min(max(collective, 0.0), w2max)
+        for r in range(4):
+            tp = omega_out[r]
+            if tp > 0.0:
+                scale = min(scale, (w2max - collective) / tp)
+            elif tp < 0.0:
+                scale = min(scale, collective / -tp)
+    elif limited:
         if lo <= hi:
             collective = min(max(collective, lo), hi)
         else:  # torques alone exceed the speed range: scale them to fit exactly
