@@ -158,3 +158,10 @@ def test_a_record_period_beyond_the_run_is_a_warning():
     sc = load_scenario("paper-s1")
     with pytest.warns(ScenarioWarning, match="only t = 0 is recorded"):
         sc.with_changes(duration_s=2.0, record_period_s=5.0)
+
+
+def test_a_dryden_airspeed_near_zero_is_refused_with_its_path():
+    with pytest.raises(ScenarioError, match="disturbances.wind.dryden.airspeed_mps: Input should "
+                       "be greater than or equal to 0.001"):
+        load_scenario("paper-s2").with_changes(
+            {"disturbances.wind.dryden.airspeed_mps": 1e-300})

@@ -257,11 +257,16 @@ class DiscreteGustConfig(_Model):
     accel_mps2: Vec3 = (0.0, 0.0, 0.0)
 
 
+AIRSPEED_MIN_MPS = 1e-3
+"""Smallest Dryden airspeed: below it the forming filters' time constants L/V run beyond 10⁶ s
+and the discretized covariance loses its definiteness in rounding (1e-300 m/s failed so)."""
+
+
 class DrydenConfig(_Model):
     w20_mps: float = Field(ge=0)
     altitude_m: Positive = 3.0
-    airspeed_mps: Positive | None = None
-    airspeed_floor_mps: Positive = 1.0
+    airspeed_mps: float | None = Field(None, ge=AIRSPEED_MIN_MPS)
+    airspeed_floor_mps: float = Field(1.0, ge=AIRSPEED_MIN_MPS)
 
 
 class WindConfig(_Model):
