@@ -103,6 +103,7 @@ def test_grid_ranges_include_both_ends(tmp_path):
     ({"grid": {"uncertainty.mass": {"start": 0, "stop": 1, "step": 1e-300}}},
      "1e\\+300 values on one grid axis"),
     ({"runs": 10**8}, "at most 100,000 cells and 10,000,000 runs"),
+    ({"keep": [{"runs": [3, 99999]}]}, "keep: run 99999 is not in this study"),
 ])
 def test_bad_specs_are_refused_in_one_line(tmp_path, fields, msg):
     with pytest.raises(SweepError, match=msg) as info:
@@ -121,6 +122,19 @@ def test_the_order_of_grid_axes_and_draws_is_part_of_the_spec_hash(tmp_path):
             path.write_text(yaml.safe_dump({**BASE, "grid": g, "vary": v}, sort_keys=False))
             hashes.add(load_spec(path).spec_hash())
     assert len(hashes) == 4  # the first axis varies slowest, the draws come in this order
+
+
+@pytest.mark.parametrize("kwargs,msg", [
+    ({"workers": True}, "workers must be a whole number"),
+    ({"workers": 2.5}, "workers must be a whole number"),
+    ({"scheduler": 5}, "scheduler must be an address"),
+    ({"scheduler": " "}, "scheduler must be an address"),
+    ({"resume": True}, "resume needs the output directory"),
+])
+def test_bad_sweep_arguments_are_refused_before_any_run(tmp_path, kwargs, msg):
+    with pytest.raises(SweepError, match=msg):
+        sweep(write_spec(tmp_path), **kwargs)
+    assert list(tmp_path.iterdir()) == [tmp_path / "spec.yaml"]
 
 
 def test_a_value_the_scenario_refuses_is_found_before_any_run(tmp_path):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..errors import InputError, whole_number
 from ..warmup import compile_loops
 from .runs import check_study, first_flights
 from .spec import Study, SweepError, load_spec
@@ -59,8 +60,16 @@ def sweep(spec: str | Path | Study, out: str | Path | None = None, *, runs: int 
         study = spec
     else:
         study = load_spec(spec, runs, chunk_size)
-    if workers is not None and workers < 1:
-        raise SweepError(f"workers must be at least 1, got {workers}")
+    if workers is not None:
+        try:
+            whole_number(workers, "workers")
+        except InputError as exc:
+            raise SweepError(str(exc)) from None
+    if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
+        raise SweepError(f"scheduler must be an address such as tcp://host:8786, got "
+                         f"{scheduler!r}")
+    if resume and out is None:
+        raise SweepError("resume needs the output directory (out) of the sweep to continue")
     check_study(study)
     if out is None:
         with tempfile.TemporaryDirectory(prefix="quadswarm-sweep-") as tmp:

@@ -42,9 +42,10 @@ def main(spec: str, out: Path | None, *, runs: int | None, workers: int | None,
         if not store.manifest_path.is_file():
             raise Interrupted(f"before the sweep started; {out}: left as it was",
                               signum) from None
-        raise Interrupted(f"{len(store.done())} of {store.manifest()['n_chunks']} chunks are "
-                          f"saved in {out}; rerun with --resume to compute the rest",
-                          signum) from None
+        done, total = len(store.done()), store.manifest()["n_chunks"]
+        rest = "write the outputs" if done == total else "compute the rest"
+        raise Interrupted(f"{done} of {total} chunks are saved in {out}; rerun with --resume "
+                          f"to {rest}", signum) from None
     counts = table["status"].value_counts()
     wall = sum(s.get("wall_s", 0.0) for s in store.manifest()["sessions"])
     return (f"{study.spec.name}: {len(table)} runs ({counts.get('diverged', 0)} diverged, "

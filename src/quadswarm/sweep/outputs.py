@@ -9,6 +9,7 @@ recomputed one, and a mismatch is reported); so a sweep stores no time series wh
 from __future__ import annotations
 
 import html
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +82,9 @@ def write_outputs(study: Study, store: Store, table: pd.DataFrame,
         target = out / "kept" / f"run-{r:06d}" / "timeseries.nc"
         target.parent.mkdir(parents=True, exist_ok=True)
         kept_files.append(write_netcdf(datasets[r], target))
+    for stale in sorted((out / "kept").glob("run-*")):  # kept by an earlier session's rules
+        if stale / "timeseries.nc" not in kept_files and stale.is_dir():
+            shutil.rmtree(stale)
     figures = write_figures(study, table, out / "figures",
                             {c: (r, datasets[r]) for c, r in worst.items() if r in datasets})
     page = render_html(study, summary, figures, kept_files, sessions, store, mismatched)

@@ -431,6 +431,10 @@ def load_spec(name_or_path: str | Path, runs: int | None = None,
                  for path, axis in spec.grid.items())
     controllers = tuple(spec.controllers or [base.controller])
     study = Study(spec, base, controllers, axes, source)
+    beyond = sorted({r for rule in spec.keep for r in rule.runs or () if r >= study.n_runs})
+    if beyond:
+        raise SweepError(f"{source}: keep: run {beyond[0]} is not in this study (runs 0.."
+                         f"{study.n_runs - 1})")
     if study.n_cells > MAX_CELLS or study.n_runs > MAX_RUNS:
         raise SweepError(f"{source}: {study.n_cells:,} grid cells and {study.n_runs:,} runs "
                          f"(controllers × cells × runs): at most {MAX_CELLS:,} cells and "
