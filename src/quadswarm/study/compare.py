@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -40,7 +42,7 @@ import xarray as xr
 
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
-from ..errors import Interrupted, last_signal
+from ..errors import Interrupted, deferred_signals, last_signal
 from ..plotting import drawn_or_warn, plot_run, save_png
 from ..results import package_version, write_json
 from ..warmup import compile_loops
@@ -247,12 +249,8 @@ def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
     n = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
     calls = [(fn, args) for _, _, fn, args in tasks]
-    if n == 1:
-        done = [_call(call) for call in calls]
-    else:
-        ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-        with ProcessPoolExecutor(max_workers=min(n, len(tasks)), mp_context=ctx) as pool:
-            done = list(pool.map(_call, calls))
+    done = [_call(call) for call in calls] if n == 1 else _map_in_processes(
+        _call, calls, min(n, len(tasks)))
     elapsed = time.perf_counter() - t0
     for message, category in dict.fromkeys(w for _, caught in done for w in caught):
         warnings.warn(message, category, stacklevel=2)  # the workers' own, here, once each
@@ -274,6 +272,36 @@ def draw_figures(comparisons: Sequence[ComparisonResult], *, animation: bool,
             report(f"{c.scenario.name}: figures written")
             if animation:
                 report(f"{c.scenario.name}: animation written")
+
+
+def _map_in_processes(fn: Callable, items: Sequence[Any], processes: int) -> list[Any]:
+    """``[fn(x) for x in items]`` in ``processes`` worker processes (spawned: no fork of a
+    threaded parent).
+
+    The workers ignore SIGINT and SIGTERM from their start (they inherit SIG_IGN): the
+    terminal's Ctrl-C reaches the whole process group, and workers that died of it mid-import
+    printed tracebacks, broke the pool (another traceback, from its management thread) or left
+    it waiting for ever. This process takes the signal and, on any exception, kills them.
+    """
+    pool = ProcessPoolExecutor(max_workers=processes,
+                               mp_context=multiprocessing.get_context("spawn"))
+    try:
+        with deferred_signals():  # not lost meanwhile: taken when the block ends
+            main = threading.current_thread() is threading.main_thread()
+            ignored = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT,
+                                                                       signal.SIGTERM) if main}
+            try:
+                futures = [pool.submit(fn, x) for x in items]  # the workers start here
+            finally:
+                for s, handler in ignored.items():
+                    signal.signal(s, handler)
+        return [f.result() for f in futures]
+    except BaseException:
+        for process in list(getattr(pool, "_processes", {}).values()):  # no public way
+            process.kill()
+        raise
+    finally:
+        pool.shutdown(wait=True)  # prompt once they are gone: the pool is then broken
 
 
 def _call(job: tuple[Callable, tuple]) -> tuple[Any, list[tuple[str, type[Warning]]]]:
