@@ -417,7 +417,12 @@ before anything was computed leaves `--out` as it was
 folders are removed on the way out, SIGTERM included. `tests/test_interrupts.py` checks this.
 A signal that comes while Python runs a garbage-collection callback or a finalizer (where
 Python drops the exception a handler raises, as it happened under Dask) is delivered again
-50 ms later instead of being lost (`tests/test_result_dirs.py`).
+50 ms later instead of being lost (`tests/test_result_dirs.py`). While the command starts (it
+imports its libraries for a few seconds) a signal ends it with `quadswarm: interrupted: SIGINT
+while starting` (or `SIGTERM`), and once the command is done (its last line printed) a signal
+no longer changes its exit status. The worker processes of `compare`, `reproduce` and the loop
+compilation ignore Ctrl-C and SIGTERM (the terminal's Ctrl-C reaches them too); the command
+ends them.
 
 `quadswarm sweep` writes its `--out` chunk by chunk instead, each file atomically, so that an
 interrupted sweep can be resumed: it exits with 130 or 143 after one line such as

@@ -58,3 +58,32 @@ def test_signal_two_seconds_into_a_long_run(tmp_path, signum, status):
         assert ds.attrs["status"] == "interrupted"
         assert 1.0 <= float(ds.time[-1]) < 20000.0
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
+
+
+@pytest.mark.parametrize("signum,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_package_imports_is_one_line(tmp_path, signum, status):
+    """The console script's first lines (quadswarm_entry) handle the signals before the seconds
+    of importing numpy, scipy, xarray and numba: no traceback of the import."""
+    p = subprocess.Popen([sys.executable, "-c", "import quadswarm_entry; quadswarm_entry.main()",
+                          "run", "paper-s1", "--out", "out"], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(0.3)  # importing takes seconds
+    p.send_signal(signum)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == status
+    assert err.strip().splitlines() == [
+        f"quadswarm: interrupted: {signal.Signals(signum).name} while starting"]
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_signal_after_the_command_is_done_leaves_its_status(tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "quadswarm", "scenarios"], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p.stdout.readline()  # the command is done once it prints (its list at once)
+    time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=60)
+    assert p.returncode == 0

@@ -1,7 +1,6 @@
-"""``python -m quadswarm``: the command line (:mod:`quadswarm.cli`)."""
+"""``python -m quadswarm``: the command line (:mod:`quadswarm.cli`), as the ``quadswarm``
+command runs it (:mod:`quadswarm_entry`)."""
 
-import sys
+from quadswarm_entry import main
 
-from .cli import main
-
-sys.exit(main())
+main()
