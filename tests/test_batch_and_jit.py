@@ -62,6 +62,7 @@ def test_batch_rejects_mixed_structures():
     ([1], {"chunk_size": 0}, "chunk_size must be"),
     ([1], {"threads": 0}, "threads must be a whole number >= 1, got 0"),
     ([1], {"threads": 1.5}, "threads must be"),
+    ([], {}, "seeds is empty: give at least one seed"),  # a table without its columns
 ])
 def test_a_batch_refuses_counts_and_seeds_that_are_not_whole_numbers(seeds, options, message):
     with pytest.raises(qs.errors.InputError, match=re.escape(message)):

@@ -134,6 +134,27 @@ def test_an_output_path_that_is_not_utf8_is_refused_before_any_work(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("change,msg", [
+    (lambda r: (None, "out"), "result must be a RunResult"),
+    (lambda r: ("paper-s1", "out"), "result must be a RunResult"),
+    (lambda r: (r, None), "out_dir must be a path"),
+    (lambda r: (r.dataset.attrs.pop("scenario_yaml") and r, "out"), "lacks what a run writes"),
+])
+def test_write_run_checks_its_arguments_before_writing(tmp_path, monkeypatch, change, msg):
+    monkeypatch.chdir(tmp_path)
+    result = api.run("paper-s1", duration_s=0.05)
+    with pytest.raises(InputError, match=msg):
+        api.write_run(*change(result), plots=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("scenario", [None, {"name": "x"}, 3, ""])
+def test_run_says_what_a_scenario_may_be(scenario):
+    with pytest.raises(InputError, match="scenario must be a Scenario, a preset name or a YAML "
+                       "path, got"):
+        api.run(scenario)
+
+
 def test_atomic_path_leaves_no_temporary(tmp_path):
     target = tmp_path / "a.txt"
     target.write_text("old")

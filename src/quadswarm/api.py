@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -165,7 +166,10 @@ def _seeds(seeds: Iterable[int]) -> list[int]:
     truncated; their range is the scenario's ``seed`` field's)."""
     if isinstance(seeds, str | bytes) or not isinstance(seeds, Iterable):
         raise InputError(f"seeds must be an iterable of whole numbers, got {seeds!r}")
-    return [whole_number(s, "each seed", 0) for s in seeds]
+    out = [whole_number(s, "each seed", 0) for s in seeds]
+    if not out:
+        raise InputError("seeds is empty: give at least one seed")
+    return out
 
 
 def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
@@ -226,6 +230,9 @@ def _stack(datasets: list[xr.Dataset], table: pd.DataFrame) -> xr.Dataset:
 
 
 def _scenario(scenario: Scenario | str | Path, changes: dict[str, Any]) -> Scenario:
+    if not isinstance(scenario, Scenario | str | Path) or not str(scenario).strip():
+        raise ScenarioError(f"scenario must be a Scenario, a preset name or a YAML path, got "
+                            f"{scenario!r}")
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     return sc.with_changes(**changes) if changes else sc
 
@@ -286,6 +293,14 @@ def write_run(result: RunResult, out_dir: str | Path, plots: bool = True, *,
     StorageError
         The file system refuses (read-only, full, not a directory, permission).
     """
+    if not isinstance(result, RunResult):
+        raise InputError(f"result must be a RunResult (of quadswarm.run), got "
+                         f"{type(result).__name__}")
+    if not isinstance(out_dir, str | os.PathLike) or not str(out_dir).strip():
+        raise InputError(f"out_dir must be a path, got {out_dir!r}")
+    if "scenario_yaml" not in result.dataset.attrs or result.dataset.sizes.get("time", 0) < 1:
+        raise InputError("result.dataset lacks what a run writes (its scenario_yaml attribute "
+                         "or any time sample); write the result quadswarm.run returned")
     out = Path(out_dir)
     with staged_directory(out, force=force) as stage:
         written = [

@@ -460,7 +460,7 @@ def _check_target(target: Path, force: bool) -> Path:
         raise storage_error(exc, target, "read") from None
     if occupied and not force:
         raise InputError(f"output directory {target} already exists and is not empty (use "
-                         "--force to replace it as a whole)")
+                         "--force, or force=True in Python, to replace it as a whole)")
     if occupied and Path.cwd().resolve().is_relative_to(target.resolve()):
         raise InputError(f"output directory {target} holds the current directory: it cannot "
                          "be replaced; choose another output directory")
