@@ -356,3 +356,20 @@ def test_the_largest_seed_is_stored_exactly(tmp_path):
     with xr.open_dataset(tmp_path / "run" / "timeseries.nc") as ds:
         assert int(ds.attrs["seed"]) == MAX_SEED and ds.attrs["seed"].dtype == "int64"
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["seed"] == MAX_SEED
+
+
+def test_a_file_size_limit_is_named_as_such(tmp_path):
+    import resource
+
+    def limit() -> None:  # ulimit -f 200 (Python ignores SIGXFSZ: the write fails instead)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200 * 1024, 200 * 1024))
+
+    r = subprocess.run([sys.executable, "-m", "quadswarm", "run", "paper-s1", "--duration", "20",
+                        "--no-plots", "--out", "out"], cwd=tmp_path, capture_output=True,
+                       text=True, preexec_fn=limit, timeout=600,
+                       env={**os.environ, "MPLBACKEND": "Agg"})
+    assert r.returncode == 74, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == (
+        "quadswarm: error: cannot write out/timeseries.nc: larger than this process may write "
+        "(its file-size limit, ulimit -f)")
+    assert list(tmp_path.iterdir()) == []

@@ -136,6 +136,7 @@ _REMEDIES = {
     errno.ENAMETOOLONG: "the name is too long",
     errno.ELOOP: "too many symbolic links",
     errno.EMFILE: "too many open files",
+    errno.EFBIG: "larger than this process may write (its file-size limit, ulimit -f)",
 }
 
 

@@ -554,9 +554,20 @@ def write_netcdf(ds: xr.Dataset, target: str | os.PathLike[str]) -> Path:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
         except RuntimeError as exc:  # the netCDF library says "HDF error" for a full disk
             free = shutil.disk_usage(tmp.parent).free
-            code = errno.ENOSPC if free < ds.nbytes + 2**20 else errno.EIO
+            code = (errno.ENOSPC if free < ds.nbytes + 2**20 else errno.EFBIG
+                    if _file_size_limit() < ds.nbytes + 2**20 else errno.EIO)
             raise storage_error(OSError(code, str(exc)), target) from None
     return Path(target)
+
+
+def _file_size_limit() -> float:
+    """The largest file this process may write [bytes] (``ulimit -f``; inf without one)."""
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return math.inf
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    return math.inf if limit == resource.RLIM_INFINITY else limit
 
 
 def write_json(data: Any, target: str | os.PathLike[str]) -> Path:
