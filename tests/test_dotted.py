@@ -58,8 +58,17 @@ def test_with_changes_switches_a_section_on():
     ({"disturbances.wind.dryden.w20_mps": -1.0}, "greater than or equal to 0"),
     ({"initial.positions_m.7.0": 1.0}, "index 7 out of range"),
     ({"duration_s.x": 1.0}, "duration_s is a value"),
+    ({"initial.positions_m.١": [5, 5, 0]}, r"a list; index it with a number from 0 to 2"),
+    ({"initial.positions_m.-1": [5, 5, 0]}, r"a list; index it with a number from 0 to 2"),
+    ({"formation.offsets_m.1": [0, 0, 0]}, r"offsets_m is not set \(null\): it has no item"),
+    ([("seed", 1)], "changes must be a mapping of dotted paths to values, got list"),
 ])
 def test_with_changes_refuses_bad_paths_in_one_line(changes, msg):
     with pytest.raises(ScenarioError, match=msg) as info:
         load_scenario("paper-s2").with_changes(changes)
     assert "\n" not in str(info.value)
+
+
+def test_a_field_given_twice_is_refused():
+    with pytest.raises(ScenarioError, match="seed: given twice"):
+        load_scenario("paper-s2").with_changes({"seed": 1}, seed=2)

@@ -497,7 +497,12 @@ class Scenario(_Model):
         """Validated copy with fields replaced, named by top-level name (``seed=3``) or dotted
         path (``{"disturbances.wind.dryden.w20_mps": 12.0}``, see :mod:`quadswarm.dotted`)."""
         try:
-            data = apply_changes(self.model_dump(), {**(changes or {}), **fields})
+            twice = sorted(set(changes or {}) & set(fields)) if isinstance(changes, dict) else []
+            if twice:
+                raise ValueError(f"{', '.join(twice)}: given twice (in the mapping and as a "
+                                 "keyword)")
+            data = apply_changes(self.model_dump(), {**(changes or {}), **fields}
+                                 if isinstance(changes, dict) or changes is None else changes)
         except ValueError as exc:
             raise ScenarioError(f"{self.name}: {exc}") from None
         return _validate(data, self.name)

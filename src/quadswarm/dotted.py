@@ -18,7 +18,7 @@ def split_path(path: str) -> list[str | int]:
     """Keys of a dotted path; whole-number keys become list indices."""
     if not isinstance(path, str) or not path or any(not k for k in path.split(".")):
         raise ValueError(f"{path!r} is not a dotted path (keys separated by single dots)")
-    return [int(k) if k.isdigit() else k for k in path.split(".")]
+    return [int(k) if k.isascii() and k.isdigit() else k for k in path.split(".")]  # not '²'
 
 
 def get_path(data: Any, path: str) -> Any:
@@ -37,6 +37,9 @@ def set_path(data: dict[str, Any], path: str, value: Any) -> None:
     node: Any = data
     for depth, key in enumerate(keys[:-1]):
         if isinstance(node, dict) and node.get(key) is None and isinstance(key, str):
+            if isinstance(keys[depth + 1], int):
+                raise ValueError(f"{path}: {_prefix(keys, depth + 1)} is not set (null): it "
+                                 "has no item to change; give the whole list")
             node[key] = {}
         node = _child(node, key, path, depth)
     last = keys[-1]
@@ -50,6 +53,9 @@ def set_path(data: dict[str, Any], path: str, value: Any) -> None:
 def apply_changes(data: Mapping[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
     """A deep copy of ``data`` (tuples become lists) with every ``path: value`` of ``changes``
     set, in order."""
+    if not isinstance(changes, Mapping):
+        raise ValueError(f"changes must be a mapping of dotted paths to values, got "
+                         f"{type(changes).__name__}")
     out = _copy(data)
     for path, value in changes.items():
         set_path(out, path, copy.deepcopy(value))
@@ -68,7 +74,8 @@ def _child(node: Any, key: str | int, path: str, depth: int) -> Any:
     where = _prefix(split_path(path), depth)
     if isinstance(node, list):
         if not isinstance(key, int):
-            raise ValueError(f"{path}: {where} is a list; index it with a number")
+            raise ValueError(f"{path}: {where} is a list; index it with a number from 0 to "
+                             f"{len(node) - 1}")
         if key >= len(node):
             raise ValueError(f"{path}: index {key} out of range ({where} has {len(node)} items)")
         return node[key]
