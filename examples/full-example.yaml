@@ -19,6 +19,7 @@ vehicle:
   friction: true                 # aerodynamic friction -k φ̇² (eq 11)
   friction_form: literal         # literal -k φ̇² (eq 11 as printed) or odd -k φ̇|φ̇|
   actuator_limits: false         # false: ideal actuators, as the paper
+  allocation: torque-priority    # with limits: torques first (air mode) or thrust-priority
 
 uncertainty:                     # true m = m (1 + p), J = J (1 + p), per agent (Remark 2)
   mass: 0.2                      # common part of p_m (scenario 1: +20 %)

@@ -264,7 +264,8 @@ def test_only_what_may_be_packed_is():
         assert packing.runs_per_pack(_setups(name, [1, 2], duration_s=0.1), threads=1) == 2
     # more than half of PACKED_AGENTS fill a pack alone
     big = packing.PACKED_AGENTS // 2 + 1
-    grid = _setups("grid-1000", [1, 2], duration_s=0.01, **{"formation.n_agents": big})
+    grid = _setups("grid-1000", [1, 2], duration_s=0.01, record_period_s=0.01,
+                   **{"formation.n_agents": big})
     assert packing.runs_per_pack(grid, threads=1) == 1
 
 
