@@ -194,6 +194,9 @@ def _choose_cache_dir() -> Path:
 
 
 _CACHE_DIR = _choose_cache_dir()
+_KEPT = (f"once: the machine code is cached in {_CACHE_DIR}"
+         if _CACHE_DIR == configured_cache_dir() else "for this process only: no usable cache")
+"""Where a compiled loop is kept, for the notices."""
 numba.config.CACHE_DIR = str(_CACHE_DIR)
 # only the directory above, never a cache beside the sources (it would not see edits of the
 # modules a function calls, see the module docstring)
@@ -215,9 +218,17 @@ def _digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+_discarded: list[str] = []  # the damaged cache entries discarded by this process
+
+
 def _discard(path: Path, what: str) -> None:
-    log.warning("quadswarm: discarded a damaged compile-cache %s (%s); the code is compiled "
-                "again", what, path.name)
+    """Remove a damaged cache file and its checksum; one notice per process (a cache damaged
+    as a whole gave a line for each of its entries)."""
+    if not _discarded:
+        log.warning("quadswarm: discarded a damaged compile-cache %s (%s); the code is compiled "
+                    "again (any further damaged entries are discarded without a notice)", what,
+                    path.name)
+    _discarded.append(path.name)
     for damaged in (path, path.with_name(path.name + _CHECK)):
         with contextlib.suppress(OSError):
             damaged.unlink()
@@ -387,8 +398,7 @@ class _Notice(event.Listener):
             return
         what = describe(tuple(data.get("args", ())))
         if what:
-            log.info("quadswarm: compiling %s (once: the machine code is cached in %s)", what,
-                     _CACHE_DIR)
+            log.info("quadswarm: compiling %s (%s)", what, _KEPT)
 
     def on_end(self, ev: event.Event) -> None:
         pass
