@@ -72,6 +72,11 @@ def test_a_batch_refuses_counts_and_seeds_that_are_not_whole_numbers(seeds, opti
         qs.simulate_batch([setup], threads=2.5)
 
 
+def test_a_batch_takes_only_a_boolean_for_keep_datasets():
+    with pytest.raises(qs.errors.InputError, match="keep_datasets must be True or False, got 'no'"):
+        qs.run_batch("paper-s1", [1], duration_s=0.01, keep_datasets="no")
+
+
 def test_a_batch_takes_numpy_integers_and_ranges_as_seeds():
     out = qs.run_batch("paper-s1", np.array([3, 4], np.uint64), duration_s=0.01,
                        keep_datasets=False)

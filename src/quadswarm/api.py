@@ -191,6 +191,8 @@ def run_batch(scenario: Scenario | str | Path, seeds: Iterable[int],
     sc = _scenario(scenario, changes)
     controller = _controller(sc, controller)
     seeds = _seeds(seeds)
+    if not isinstance(keep_datasets, bool):  # "no" would count as true
+        raise InputError(f"keep_datasets must be True or False, got {keep_datasets!r}")
     chunk_size = whole_number(chunk_size, "chunk_size")
     if threads is not None:
         threads = whole_number(threads, "threads")
