@@ -430,7 +430,9 @@ def staged_directory(target: str | os.PathLike[str], *, force: bool = False) -> 
             yield stage
         except KeyboardInterrupt:
             if any(stage.iterdir()):
-                mark_incomplete(stage, "interrupted before the end; what was computed is here")
+                mark_incomplete(stage, "interrupted before the command ended; what it wrote "
+                                "before is here (a run's metrics.json says whether its "
+                                "simulation ended)")
                 _commit(stage, target, force)
             raise
         except StorageError as exc:  # name the file as the user knows it, not the temporary
