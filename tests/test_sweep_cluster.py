@@ -209,6 +209,8 @@ def test_sigterm_stops_the_sweep_keeping_every_finished_chunk(spec_file, tmp_pat
     assert not list((out / "runs").glob(".*"))  # no temporary file left behind
     rows = read_table(out)
     assert len(rows) == 2 * len(done) and rows["run"].is_unique
+    sessions = json.loads((out / "manifest.json").read_text())["sessions"]
+    assert [(s["chunks"], s["ended"]) for s in sessions] == [(len(done), "interrupted")]
     assert not _group_alive(proc.pid, wait_s=30), "worker processes outlived the command"
 
 

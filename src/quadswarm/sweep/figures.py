@@ -94,6 +94,7 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
     what = "success rate" if kind == "success" else "median RMSE after the transient"
     fig = new_figure((4.2 * n + 1.0, 3.8), f"{study.spec.name}: {what}")
     axes = fig.subplots(1, n, squeeze=False)[0]
+    shown = False  # any value to put on a colour scale
     for ax, controller in zip(axes, study.controllers, strict=True):
         grid = np.full((len(values[pair[1]]), len(values[pair[0]])), np.nan)
         mine = rows[rows["controller"] == controller]
@@ -104,6 +105,7 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
             else:
                 ok = part.loc[part["status"] == "ok", "rmse_after_transient_m"]
                 grid[i, j] = ok.median() if len(ok) else np.nan
+        shown |= bool(np.isfinite(grid).any())
         image = ax.imshow(grid, origin="lower", aspect="auto",
                           cmap="RdYlGn" if kind == "success" else "viridis_r",
                           vmin=0 if kind == "success" else None,
@@ -116,8 +118,9 @@ def fig_heatmap(study: Study, table: pd.DataFrame, kind: str) -> Figure:
         ax.set_xlabel(pair[0], fontsize="small")
         ax.set_ylabel(pair[1], fontsize="small")
         ax.set_title(controller)
-    fig.colorbar(image, ax=list(axes), shrink=0.9,
-                 label="success rate" if kind == "success" else "median RMSE after transient [m]")
+    if shown:  # else every cell says "–", and a scale would show made-up values
+        fig.colorbar(image, ax=list(axes), shrink=0.9, label="success rate" if kind == "success"
+                     else "median RMSE after transient [m]")
     return fig
 
 

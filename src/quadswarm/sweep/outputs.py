@@ -126,7 +126,8 @@ def render_html(study: Study, summary: pd.DataFrame, figures: dict[str, Path],
     ]
     facts += [[f"session {i + 1}", f"{s.get('chunks', 0)} chunks on {s.get('scheduler')} "
                f"({s.get('workers', '?')} workers) in {s.get('wall_s', 0):.1f} s, finished "
-               f"{s.get('finished_utc', '')}"] for i, s in enumerate(sessions)]
+               f"{s.get('finished_utc', '')}" + (f" ({s['ended']})" if "ended" in s else "")]
+              for i, s in enumerate(sessions)]
     head, rows = display_rows(summary, [p for p, _ in study.axes])
     parts = [
         f"<!doctype html><html><head><meta charset='utf-8'><title>{_e(spec.name)}</title>"

@@ -133,13 +133,36 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
     the manifest; raises :class:`SweepFailed` (after writing every chunk that finished) when
     some chunks failed, and :class:`~quadswarm.errors.Interrupted` on Ctrl-C or SIGTERM.
     """
-    from distributed import as_completed
-
     t0 = time.perf_counter()
     failed: dict[int, str] = {}
     session: dict[str, Any] = {"chunks": len(todo), "scheduler": scheduler or "LocalCluster"}
     if not todo:
         return session | {"wall_s": 0.0}
+    saved: list[int] = []
+    try:
+        _run(study, store, todo, workers, scheduler, progress, session, saved, failed)
+    except BaseException as exc:  # the chunks saved so far are a session of the manifest too
+        if saved:
+            ended = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+            store.add_session(session | {"chunks": len(saved), "ended": ended,
+                                         "wall_s": round(time.perf_counter() - t0, 3)})
+        raise
+    session["wall_s"] = round(time.perf_counter() - t0, 3)
+    if failed:
+        store.add_session(session | {"chunks": len(saved), "ended": "some chunks failed"})
+        k, why = sorted(failed.items())[0]
+        raise SweepFailed(f"{len(failed)} of {len(todo)} chunks failed (chunk {k}: {why}); "
+                          "the others are saved, --resume retries the failed ones")
+    return session
+
+
+def _run(study: Study, store: Store, todo: list[int], workers: int | None,
+         scheduler: str | None, progress: Any, session: dict[str, Any], saved: list[int],
+         failed: dict[int, str]) -> None:
+    """The body of :func:`run_chunks`: ``session`` gets the cluster, ``saved`` each chunk
+    written, ``failed`` each chunk's error."""
+    from distributed import as_completed
+
     with _interruptible(), _client(workers, scheduler) as client:
         threads = _host_threads(client)
         session |= {"workers": len(client.scheduler_info(n_workers=-1)["workers"]),
@@ -170,13 +193,8 @@ def run_chunks(study: Study, store: Store, todo: list[int], *, workers: int | No
                 except SweepError as exc:  # the rows of another chunking of this spec
                     failed[k] = str(exc)
                     continue
+                saved.append(k)
                 if progress is not None:
                     progress(len(rows), sum(r["status"] == "diverged" for r in rows))
         finally:
             client.cancel(list(futures))
-    session["wall_s"] = round(time.perf_counter() - t0, 3)
-    if failed:
-        k, why = sorted(failed.items())[0]
-        raise SweepFailed(f"{len(failed)} of {len(todo)} chunks failed (chunk {k}: {why}); "
-                          "the others are saved, --resume retries the failed ones")
-    return session
