@@ -238,6 +238,13 @@ def test_other_unraisable_exceptions_still_reach_the_previous_hook(handlers):
     Broken()
     gc.collect()
     assert [type(u.exc_value) for u in seen] == [ValueError]
+    # once interrupted, a finalizer of what the interrupt cut short fails: noise, dropped
+    from quadswarm import errors
+
+    errors._received.append(signal.SIGINT)
+    Broken()
+    gc.collect()
+    assert [type(u.exc_value) for u in seen] == [ValueError]
 
 
 def test_sigterm_while_writing_leaves_no_temporary(tmp_path):

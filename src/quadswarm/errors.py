@@ -205,14 +205,19 @@ def _redeliver_dropped_interrupt(unraisable: Any) -> None:
     that Python could not raise, because the signal came while a garbage-collection callback
     or a finalizer ran (Python prints such exceptions and drops them: a sweep on Dask went on
     to its end after a SIGTERM), is raised again in the main thread, and nothing is printed;
-    any other unraisable exception goes to the hook there was before. The signal comes again
-    from a helper thread :data:`REDELIVERY_DELAY_S` later (``_thread.interrupt_main``,
-    through :func:`on_signal`): raised from the hook itself it would be dropped once more."""
+    any other unraisable exception goes to the hook there was before, except once the
+    process was interrupted (the finalizer of an object whose construction the interrupt cut
+    short then fails, as llvmlite's did mid-compile: noise after the one line; shown with
+    ``QUADSWARM_DEBUG=1``). The signal comes again from a helper thread
+    :data:`REDELIVERY_DELAY_S` later (``_thread.interrupt_main``, through :func:`on_signal`):
+    raised from the hook itself it would be dropped once more."""
     exc = unraisable.exc_value
     if isinstance(exc, Interrupted):
         again = threading.Timer(REDELIVERY_DELAY_S, _thread.interrupt_main, (exc.signum,))
         again.daemon = True
         again.start()
+        return
+    if _received and not os.environ.get("QUADSWARM_DEBUG"):
         return
     _hooks[0](unraisable)
 
