@@ -967,6 +967,29 @@ def _loop_args(setups: Sequence[SimulationSetup]) -> tuple[Inputs, LiveState, Re
             stack([loop_work(spec, s.inputs) for s in setups]))
 
 
+def _step_error(spec: Controller, exc: Exception) -> ControllerError:
+    """The one-line error for an exception raised in the loop of a controller from a file:
+    an index out of bounds (where QUADSWARM_BOUNDSCHECK=1 checks them), or what its step
+    raised."""
+    if isinstance(exc, IndexError):
+        return ControllerError(
+            f"{spec.source}: an index out of bounds in the compiled loop, most likely in this "
+            "controller's step (QUADSWARM_BOUNDSCHECK=1 checks them): look at the indices it "
+            "reads and writes (agents 0 to N - 1, edges ptr[i] to ptr[i + 1] - 1)")
+    return ControllerError(f"{spec.source}: its step raised {type(exc).__name__}: {exc}")
+
+
+def _naming_the_step(compiled: Callable[..., Any], spec: Controller) -> Callable[..., Any]:
+    """``compiled``, raising what it raises as the one line of :func:`_step_error`."""
+    def call(*args: Any) -> Any:
+        try:
+            return compiled(*args)
+        except Exception as exc:  # noqa: BLE001 - whatever the step raised, in one line
+            raise _step_error(spec, exc) from None
+
+    return call
+
+
 def _compiled(spec: Controller, args: tuple, notice: bool = True) -> Callable[..., Any]:
     """The loop (:func:`run_range`) for controller ``spec`` and the stacked bundles ``args``,
     compiled or loaded from the cache (with ``notice``, a one-line notice when it compiles),
@@ -1036,6 +1059,8 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
     """
     n_runs = live.x.shape[0]
     compiled = _compiled(spec, args)
+    if spec.source:  # what the loop raises comes from the step of a file (a bug if built in)
+        compiled = _naming_the_step(compiled, spec)
     threads = max(1, min(threads, n_runs))
     size = max(1, -(-n_runs // (4 * threads)))  # a few slices per thread balance the load
     slices = [(a, min(a + size, n_runs)) for a in range(0, n_runs, size)]
@@ -1065,13 +1090,6 @@ def _drive(args: tuple, spec: Controller, live: LiveState, total: int, threads: 
             future.cancel()
         wait(pending)
         return wall, True
-    except IndexError:  # only where indices are checked (QUADSWARM_BOUNDSCHECK=1)
-        if not spec.source:  # the package's own code: a bug
-            raise
-        raise ControllerError(
-            f"{spec.source}: an index out of bounds in the compiled loop, most likely in this "
-            "controller's step (QUADSWARM_BOUNDSCHECK=1 checks them): look at the indices it "
-            "reads and writes (agents 0 to N - 1, edges ptr[i] to ptr[i + 1] - 1)") from None
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import inspect
 import sys
+import uuid
 from dataclasses import replace
 from pathlib import Path
 
@@ -63,22 +65,44 @@ def _builtin_tag(spec: Controller) -> str:
     return f"builtin:{fn.__module__}.{fn.__qualname__}"
 
 
+def _in_package(spec: Controller) -> bool:
+    """Whether the step of ``spec`` is one of the package's own."""
+    return python(spec.step).__module__.startswith(f"{__name__}.")
+
+
+def _source_digest(fn) -> str:
+    """A hash of the source of a step from outside the package: of its whole file (the
+    loop's disk cache sees edits of the package's own files only), else of its own text,
+    else (no source at all) one unique to this process, never found in the cache."""
+    try:
+        source = Path(inspect.getsourcefile(fn) or "").read_bytes()
+    except (TypeError, OSError):
+        try:
+            source = inspect.getsource(fn).encode()
+        except (TypeError, OSError):
+            return uuid.uuid4().hex[:16]
+    return hashlib.sha256(source).hexdigest()[:16]
+
+
 def register(spec: Controller, tag: str | None = None) -> Controller:
     """Check ``spec`` against the contract, give it its tag and add it to :data:`REGISTRY`.
 
-    Returns the registered spec (with ``tag`` set). The name of a built-in controller cannot
-    be taken by another one; a controller loaded from a file replaces an earlier one of the
+    Returns the registered spec (with ``tag`` set: for a step from outside the package, its
+    module and name and the hash of its source file, so that an edit of that file compiles
+    the loop again). The name of a built-in controller cannot be taken by another one; one
+    of yours (from a file, or registered again after an edit) replaces an earlier one of the
     same name (the name is what its options go under).
     """
     spec.check()
     fn = python(spec.step)
-    if not fn.__module__.startswith(f"{__name__}."):  # a step of yours may allocate
+    if not _in_package(spec):  # a step of yours may allocate
         options = {k: v for k, v in getattr(spec.step, "targetoptions", {}).items()
                    if k != "nopython" and v is not None}  # yours, if you compiled it
         spec = replace(spec, step=jit_counting(fn, **options))
+        tag = tag or f"{_builtin_tag(spec)}:{_source_digest(fn)}"  # an edit: compiled again
     tag = tag or _builtin_tag(spec)
     known = REGISTRY.get(spec.name)
-    if known is not None and known.tag != tag and not known.source:
+    if known is not None and known.tag != tag and _in_package(known):
         raise ControllerError(f"controller name {spec.name!r} is taken by a built-in "
                               "controller; give yours another name")
     spec = replace(spec, tag=tag)
@@ -87,8 +111,9 @@ def register(spec: Controller, tag: str | None = None) -> Controller:
     return spec
 
 
-for _spec in (abrinftsmc.CONTROLLER, abrinftsmc.LITERAL, openloop.CONTROLLER, pcfsmc.CONTROLLER,
-              drfc.CONTROLLER, pid.CONTROLLER):
+_PACKAGE_SPECS = (abrinftsmc.CONTROLLER, abrinftsmc.LITERAL, openloop.CONTROLLER,
+                  pcfsmc.CONTROLLER, drfc.CONTROLLER, pid.CONTROLLER)
+for _spec in _PACKAGE_SPECS:
     register(_spec)
 BUILTIN_TAGS: dict[str, str] = {name: spec.tag for name, spec in REGISTRY.items()}
 """The package's own controllers (every process has them) by name, with their tags."""
@@ -96,7 +121,17 @@ BUILTIN_TAGS: dict[str, str] = {name: spec.tag for name, spec in REGISTRY.items(
 
 def is_file_reference(name: str) -> bool:
     """Whether a controller name refers to a file (``path.py`` or ``path.py:NAME``)."""
-    return name.split(":")[0].endswith(".py") or ".py:" in name
+    return name.endswith(".py") or ".py:" in name  # a folder of the path may hold a ':'
+
+
+def split_file_reference(reference: str) -> tuple[str, str]:
+    """``(path, NAME)`` of ``path.py:NAME``, or ``(path, "")`` of ``path.py``: the path ends
+    at the last ``.py`` that ends the reference or comes before its ``:NAME`` (a folder of
+    the path may hold ``.py`` or ``:`` itself)."""
+    if reference.endswith(".py"):
+        return reference, ""
+    path_text, _, attr = reference.rpartition(".py:")
+    return path_text + ".py", attr
 
 
 def get_controller(name: str) -> Controller:
@@ -118,9 +153,8 @@ def get_controller(name: str) -> Controller:
 
 def load_controller_file(reference: str) -> Controller:
     """Load and register the controller of ``path.py[:NAME]`` (see the module docstring)."""
-    path_text, _, attr = reference.partition(".py")
-    path = Path(path_text + ".py").expanduser().resolve()
-    attr = attr.removeprefix(":")
+    path_text, attr = split_file_reference(reference)
+    path = Path(path_text).expanduser().resolve()
     where = f"{path}"
     try:
         source = path.read_bytes()
@@ -128,13 +162,13 @@ def load_controller_file(reference: str) -> Controller:
         raise ControllerError(f"{where}: cannot read the controller file "
                               f"({exc.strerror or exc})") from None
     digest = hashlib.sha256(source).hexdigest()[:16]
-    module = _import_file(path, digest)
+    module = _import_file(path, source, digest)
     if attr:
         spec = getattr(module, attr, None)
         if spec is None:
             raise ControllerError(f"{where}: defines no {attr!r}")
     else:
-        found = [v for v in vars(module).values() if isinstance(v, Controller)]
+        found = _own_controllers(module)
         if len(found) != 1:
             raise ControllerError(f"{where}: defines {len(found)} Controller values; name one "
                                   "as path.py:NAME")
@@ -150,7 +184,17 @@ def load_controller_file(reference: str) -> Controller:
         raise ControllerError(f"{where}: {exc}") from None
 
 
-def _import_file(path: Path, digest: str):
+def _own_controllers(module) -> list[Controller]:
+    """The distinct :class:`Controller` values of ``module``: one under two names counts
+    once, and the package's own, imported there, not at all."""
+    package = {id(spec) for spec in (*_PACKAGE_SPECS, *REGISTRY.values())}
+    return list({id(v): v for v in vars(module).values()
+                 if isinstance(v, Controller) and id(v) not in package}.values())
+
+
+def _import_file(path: Path, source: bytes, digest: str):
+    """The module of the file at ``path`` made from ``source``, the very bytes whose hash
+    ``digest`` tags its compiled loop (the file may be saved again while it is imported)."""
     name = f"quadswarm_user_{digest}"
     if name in sys.modules:
         return sys.modules[name]
@@ -160,9 +204,9 @@ def _import_file(path: Path, digest: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     try:
-        spec.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - any error in the user's file is reported in one line
-        del sys.modules[name]
+        exec(compile(source, str(path), "exec", dont_inherit=True), module.__dict__)  # noqa: S102
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - any error in the user's file
+        del sys.modules[name]  # is reported in one line; sys.exit() there would end the run
         raise ControllerError(f"{path}: cannot load it: {type(exc).__name__}: {exc}") from None
     return module
 

@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba.extending import register_jitable
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from .._jit import python
 from ..graph import PACKET, Network
@@ -98,9 +98,10 @@ class ControllerError(ValueError):
 
 class ControllerOptions(BaseModel):
     """Base of every controller's options model: unknown keys are refused, and so are NaN
-    and infinite numbers."""
+    and infinite numbers; the defaults are validated too (a default outside its own
+    bounds fails when the options are validated, not in flight)."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
 
 
 class Command(NamedTuple):
@@ -151,9 +152,28 @@ def _field_format(name: str, kind: FieldKind, what: str, floats_only: bool) -> t
     raise ControllerError(f"{what} field {name!r}: kind {kind!r} is not one of {allowed}")
 
 
+def _field_pairs(fields: Any, what: str) -> list[tuple[str, FieldKind]]:
+    """``fields`` as a list of ``(name, kind)`` pairs, each name an identifier.
+
+    Raises :class:`ControllerError` for anything else (a mapping, one bare pair, a number).
+    """
+    if fields is None:
+        return []
+    if isinstance(fields, (str, bytes, Mapping)) or not isinstance(fields, Sequence):
+        raise ControllerError(f"{what}: fields must be a sequence of (name, kind) pairs, got "
+                              f"{type(fields).__name__} {fields!r}")
+    for pair in fields:
+        if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and isinstance(pair[0], str)
+                and pair[0].isidentifier()):
+            raise ControllerError(f"{what}: {pair!r} is not a (name, kind) pair with an "
+                                  "identifier for its name")
+    return [tuple(pair) for pair in fields]
+
+
 def record_dtype(fields: Fields, what: str, floats_only: bool = False) -> np.dtype:
     """A structured dtype from ``(name, kind)`` pairs; duplicate names are refused. No fields
     give one unused float ``_empty`` (the compiled loop needs a record of non-zero size)."""
+    fields = _field_pairs(fields, what)
     if not fields:
         return np.dtype([("_empty", "f8")], align=True)
     names = [name for name, _ in fields]
@@ -170,6 +190,9 @@ def pack_record(dtype: np.dtype, values: Mapping[str, Any], what: str,
     Every field must be given (unless ``defaults_zero``), no unknown name is accepted, and a
     value must broadcast to the field's shape: each mistake fails here with the field named.
     """
+    if not isinstance(values, Mapping):
+        raise ControllerError(f"{what}: build must return a dict by field name, got "
+                              f"{type(values).__name__}")
     names = set(dtype.names or ())
     unknown = sorted(set(values) - names)
     if unknown:
@@ -186,7 +209,20 @@ def pack_record(dtype: np.dtype, values: Mapping[str, Any], what: str,
             want = dtype.fields[name][0]
             raise ControllerError(f"{what}: field {name!r} ({want.shape or 'scalar'} "
                                   f"{want.base}) cannot take {value!r}: {exc}") from None
+        _check_packed(out[name], value, f"{what}: field {name!r}")
     return out
+
+
+def _check_packed(packed: np.ndarray, value: Any, what: str) -> None:
+    """Refuse what packing would change silently: NaN in a float field, a fraction in an int
+    field (1.7 would become 1), anything but 0 or 1 in a bool field (0.5 would become True)."""
+    if packed.dtype.kind == "f":
+        if np.isnan(packed).any():
+            raise ControllerError(f"{what} is NaN")
+        return
+    if np.any(np.asarray(value, dtype=float) != packed):
+        want = "0 or 1 (bool)" if packed.dtype.kind == "b" else "a whole number (int)"
+        raise ControllerError(f"{what} must be {want}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -230,13 +266,34 @@ class Controller:
         return self.options
 
     def is_distributed(self, options: BaseModel) -> bool:
-        """:attr:`distributed` for these validated options."""
+        """:attr:`distributed` for these validated options; a function of yours that raises
+        gets one line naming your file (:class:`ControllerError`)."""
         d = self.distributed
-        return bool(d(options) if callable(d) else d)
+        if not callable(d):
+            return bool(d)
+        try:
+            return bool(d(options))
+        except Exception as exc:
+            if not self.source:  # the package's own: a bug
+                raise
+            raise ControllerError(f"controller {self.name!r} ({self.source}): distributed "
+                                  f"failed: {type(exc).__name__}: {exc}") from None
 
     def validated_options(self, values: Mapping[str, Any] | None = None) -> BaseModel:
-        """Validated options: the variant's defaults overridden by ``values``."""
-        return self.options(**{**self.option_defaults, **(values or {})})
+        """Validated options: the variant's defaults overridden by ``values``.
+
+        Raises pydantic's ``ValidationError``; for a controller from a file (whose defaults
+        may be wrong too), :class:`ControllerError`: one line, each field and what is wrong.
+        """
+        try:
+            return self.options(**{**self.option_defaults, **(values or {})})
+        except ValidationError as exc:
+            if not self.source:
+                raise
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}"
+                                 for e in exc.errors())
+            raise ControllerError(f"controller {self.name!r} ({self.source}) options: "
+                                  f"{problems}") from None
 
     @property
     def params_dtype(self) -> np.dtype:
@@ -277,13 +334,15 @@ class Controller:
     def instantiate(self, options: BaseModel, x0: np.ndarray,
                     period_s: float) -> tuple[np.ndarray, np.ndarray]:
         """The params record and the (N,) initial state records of one run."""
-        what = f"controller {self.name!r}"
+        what = f"controller {self.name!r}" + (f" ({self.source})" if self.source else "")
+        caught = Exception if self.source else (TypeError, ValueError)  # a bug if built in
         try:
             param_values, state_values = self.build(options, x0, period_s)
-        except (TypeError, ValueError) as exc:
+        except caught as exc:
             if isinstance(exc, ControllerError):
                 raise
-            raise ControllerError(f"{what}: build failed: {exc}") from None
+            because = f"{type(exc).__name__}: {exc}" if self.source else f"{exc}"
+            raise ControllerError(f"{what}: build failed: {because}") from None
         params = pack_record(self.params_dtype, param_values, f"{what} params")
         state = pack_record(self.state_dtype, state_values, f"{what} state",
                             shape=(x0.shape[0],), defaults_zero=True)
@@ -294,7 +353,13 @@ class Controller:
 
         Raises :class:`ControllerError` naming what is wrong.
         """
+        if not (isinstance(self.name, str) and self.name.strip() and ":" not in self.name
+                and not self.name.endswith(".py")):
+            raise ControllerError(f"controller name {self.name!r}: a name is a non-empty "
+                                  "string, without ':' and not ending in .py")
         what = f"controller {self.name!r}"
+        if not callable(self.build):
+            raise ControllerError(f"{what}: build is not a function")
         if not (isinstance(self.options, type) and issubclass(self.options, BaseModel)):
             raise ControllerError(f"{what}: options must be a pydantic model class")
         if self.options.model_config.get("extra") != "forbid":
@@ -308,6 +373,7 @@ class Controller:
                 and (lanes == (0, 0) or min(lanes) >= 1)):
             raise ControllerError(f"{what}: lanes must be (rows, columns per agent), both "
                                   f">= 1, or (0, 0) for none; got {lanes!r}")
+        self._check_recorded_entries(what)
         for label, name, k in self.recorded:
             if name not in (state.names or ()):
                 raise ControllerError(f"{what}: recorded {label!r} names no state field "
@@ -329,3 +395,16 @@ class Controller:
             raise ControllerError(
                 f"{what}: step takes {len(params)} parameters ({', '.join(params)}); "
                 f"{because}, so the contract is {len(want)}: ({', '.join(want)})")
+
+    def _check_recorded_entries(self, what: str) -> None:
+        """Each :attr:`recorded` entry is a ``(label, field, index)`` triple of its types."""
+        if isinstance(self.recorded, (str, bytes, Mapping)) or not isinstance(self.recorded,
+                                                                             Sequence):
+            raise ControllerError(f"{what}: recorded must be a sequence of (label, state "
+                                  f"field, index) triples, got {self.recorded!r}")
+        for entry in self.recorded:
+            if not (isinstance(entry, (tuple, list)) and len(entry) == 3
+                    and isinstance(entry[0], str) and isinstance(entry[1], str)
+                    and isinstance(entry[2], int) and not isinstance(entry[2], bool)):
+                raise ControllerError(f"{what}: recorded entry {entry!r} is not a (label, "
+                                      "state field, index) triple")

@@ -90,7 +90,8 @@ def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, .
 
     ``None``: :func:`default_controllers`; a string is split at commas. A controller from a
     file (``path.py:NAME``) is loaded and named by its own name. Raises :class:`ValueError`
-    (one line, listing the known names) for an unknown name or an empty list.
+    (one line, listing the known names) for an unknown name or an empty list, and for two
+    controllers of one name (two files): the runs are named by it, and only one would fly.
     """
     from ..controllers import get_controller
 
@@ -102,11 +103,12 @@ def resolve_controllers(controllers: Sequence[str] | str | None) -> tuple[str, .
         names = [str(c).strip() for c in controllers]
     if not names:
         raise ValueError("no controllers to compare")
-    out: list[str] = []
+    out: dict[str, str] = {}  # name -> where it comes from ("" built in)
     for name in names:
-        name = get_controller(name).name  # ValueError for an unknown name; a file: its name
-        if name not in out:
-            out.append(name)
+        spec = get_controller(name)  # ValueError for an unknown name; a file: its name
+        if out.setdefault(spec.name, spec.source) != spec.source:  # flown by name: only one
+            raise ValueError(f"{name}: its controller is named {spec.name!r}, like that of "
+                             f"{out[spec.name] or 'the package'}; give one of them another name")
     return tuple(out)
 
 
