@@ -5,7 +5,9 @@ Everything that goes wrong is one line on stderr, ``quadswarm: error: ...`` (or
 ``quadswarm: interrupted: ...``), with the exit status of its kind (:mod:`quadswarm.errors`,
 ``docs/errors.md``): 2 for bad input (a usage error of the command line included) and for a
 scenario too large for the memory, 74 when the file system refuses, 130 for Ctrl-C and 143
-for SIGTERM, 70 for an internal error (a bug; ``QUADSWARM_DEBUG=1`` shows its traceback). A run
+for SIGTERM, 70 for an internal error (a bug; ``QUADSWARM_DEBUG=1`` shows its traceback), 141
+(128 + SIGPIPE, as the shell reports ``yes | head``) and nothing on stderr when the reader of
+standard output has gone (``quadswarm scenarios | head -1``). A run
 that diverges still writes its results, says so on stderr and exits with 1; in ``compare`` and
 ``reproduce`` a diverged run is one of the results (its table rows say so): each is noted on
 stderr and the exit status stays 0.
@@ -25,6 +27,8 @@ import functools
 import json
 import logging
 import os
+import select
+import signal
 import sys
 import warnings
 from collections.abc import Callable, Iterator
@@ -35,6 +39,7 @@ import typer
 
 from .errors import (
     INTERNAL_STATUS,
+    InputError,
     Interrupted,
     QuadswarmError,
     install_signal_handlers,
@@ -49,6 +54,36 @@ app = typer.Typer(
 )
 
 _CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+BROKEN_PIPE_STATUS = 128 + signal.SIGPIPE
+"""Exit status when the reader of standard output has gone (``| head``): 141, the shell's."""
+
+
+def _debug() -> bool:
+    """True when ``$QUADSWARM_DEBUG`` asks for tracebacks (set, and neither empty nor 0)."""
+    return os.environ.get("QUADSWARM_DEBUG", "").strip() not in ("", "0")
+
+
+def _stdout_gone(exc: BaseException) -> bool:
+    """True when ``exc`` is a broken pipe and the reader of standard output has gone (the
+    write end of a pipe without reader polls as an error; a broken socket elsewhere, as a
+    Dask connection, leaves standard output as it was)."""
+    if not isinstance(exc, BrokenPipeError):
+        return False
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no stdout, or no poll (Windows)
+        return False
+
+
+def _silence_stdout() -> None:
+    """Point standard output at the null device, so that the interpreter's last flush of what
+    could not be written prints nothing (Python's documented recipe for SIGPIPE)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 def _notices_to_stderr() -> None:
@@ -100,7 +135,10 @@ def _guarded(command: Callable[..., Any]) -> Callable[..., Any]:
         except (typer.Exit, typer.Abort, SystemExit):
             raise
         except BaseException as exc:
-            if os.environ.get("QUADSWARM_DEBUG"):
+            if _stdout_gone(exc):  # "| head": the reader has what it wanted
+                _silence_stdout()
+                raise typer.Exit(BROKEN_PIPE_STATUS) from None
+            if _debug():
                 raise
             message, status = describe(exc)
             kind = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
@@ -316,7 +354,7 @@ def reproduce_command(
                   command_line="quadswarm " + " ".join(sys.argv[1:]))
     names = [load_scenario(n).name for n in names]  # folder names
     for name in names:
-        typer.echo(f"{name}: runs, tables and figures in {out / name}")
+        typer.echo(f"{name}: runs, tables{' and figures' if plots else ''} in {out / name}")
     typer.echo(f"report: {out / 'report.html'}")
     for name in names:
         summary = json.loads((out / name / "comparison.json").read_text())
@@ -367,12 +405,24 @@ def _load(scenario: str, **changes: Any):
     """The scenario with the given top-level fields replaced (``None``: kept)."""
     from .config import load_scenario
 
+    if not scenario:  # Path("") is ".", the current directory: "is a directory"
+        raise InputError("SCENARIO is empty: give a preset name (quadswarm scenarios) or the "
+                         "path of a scenario file")
     sc = load_scenario(scenario)
     changes = {k: v for k, v in changes.items() if v is not None}
     return sc.with_changes(**changes) if changes else sc
 
 
 # --- entry point ----------------------------------------------------------------------------
+
+
+def _command_path(argv: list[str] | None) -> str:
+    """``quadswarm COMMAND`` of a command line whose usage error has no context (``--force=1``
+    is reported by the parser, before a command's context exists), else ``quadswarm``."""
+    args = sys.argv[1:] if argv is None else argv
+    name = next((a for a in args if not a.startswith("-")), None)
+    known = typer.main.get_command(app).commands
+    return f"quadswarm {name}" if name in known else "quadswarm"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -386,15 +436,19 @@ def main(argv: list[str] | None = None) -> int:
             exc.show()
             return exc.exit_code
         ctx = getattr(exc, "ctx", None)
-        where = ctx.command_path if ctx is not None else "quadswarm"
+        where = ctx.command_path if ctx is not None else _command_path(argv)
         typer.echo(f"quadswarm: error: {' '.join(exc.format_message().split())} (see: "
                    f"{where} -h)", err=True)
         return exc.exit_code
     except typer.Abort:
         typer.echo("quadswarm: interrupted", err=True)
         return 130
+    except SystemExit:  # click ends "-h | head" so, after wrapping the streams to be quiet
+        if type(sys.stdout).__name__.endswith("PacifyFlushWrapper"):
+            return BROKEN_PIPE_STATUS
+        raise
     except BaseException as exc:  # outside a command (typer itself, an import)
-        if isinstance(exc, SystemExit) or os.environ.get("QUADSWARM_DEBUG"):
+        if _debug():
             raise
         message, status = describe(exc)
         typer.echo(f"quadswarm: error: {message}", err=True)

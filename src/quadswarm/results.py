@@ -463,7 +463,7 @@ def _check_target(target: Path, force: bool) -> Path:
     if occupied and not force:
         raise InputError(f"output directory {target} already exists and is not empty (use "
                          "--force, or force=True in Python, to replace it as a whole)")
-    if occupied and Path.cwd().resolve().is_relative_to(target.resolve()):
+    if target.is_dir() and _holds_cwd(target):  # empty too: see _holds_cwd
         raise InputError(f"output directory {target} holds the current directory: it cannot "
                          "be replaced; choose another output directory")
     if occupied and not (target / MARKER).is_file():
@@ -471,6 +471,15 @@ def _check_target(target: Path, force: bool) -> Path:
                          f"{MARKER} file): --force replaces only quadswarm's own results; "
                          "choose another output directory or empty it yourself")
     return target
+
+
+def _holds_cwd(target: Path) -> bool:
+    """True when the directory ``target`` is or holds the current directory: replaced, even
+    empty, it would leave the user's shell in a deleted folder that shows no results."""
+    try:
+        return Path.cwd().resolve().is_relative_to(target.resolve())
+    except OSError:  # the current directory was deleted: it is not inside target
+        return False
 
 
 def _make_parents(target: Path) -> None:
