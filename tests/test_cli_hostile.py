@@ -90,3 +90,19 @@ def test_reproduce_without_plots_does_not_announce_figures(tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"paper-s1: runs, tables in {out / 'paper-s1'}" in r.stdout
     assert "figures" not in r.stdout and not list(out.rglob("*.png"))
+
+
+def test_a_reader_of_stderr_that_has_gone_does_not_lose_a_compare(tmp_path):
+    """``compare ... 2>&1 >/dev/null | head -0``: rich's console ended the process with status
+    1 when its progress bar met the broken pipe, and the staged comparison was removed."""
+    out = tmp_path / "cmp"
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        r = subprocess.run([sys.executable, "-m", "quadswarm", "compare", "paper-s1",
+                            "--controllers", "pid", "--duration", "0.05", "--no-plots",
+                            "--out", str(out)], stdout=subprocess.DEVNULL, stderr=write,
+                           env={**os.environ, "MPLBACKEND": "Agg"}, timeout=600)
+    finally:
+        os.close(write)
+    assert (out / "comparison.json").is_file(), r.returncode

@@ -378,6 +378,7 @@ the data and the other figures are written.
 | 2 | bad input, or a run too large for the memory | `InputError`, `ResourceError` |
 | 74 | the file system refuses: read-only, full, a file on the path, permission | `StorageError` |
 | 130, 143 | interrupted by Ctrl-C (SIGINT), by SIGTERM | `Interrupted` |
+| 141 | the reader of standard output has gone (piped into `head`): nothing said | – |
 | 70 | an internal error (a bug); `QUADSWARM_DEBUG=1` shows the traceback | – |
 
 Scenario errors are `ScenarioError`s, an `InputError`.

@@ -43,6 +43,8 @@ SPEC = {
     "keep": [{"worst": 1, "by": "rmse_after_transient_m"}, {"runs": [3]}],
 }
 ENV = {**os.environ, "MPLBACKEND": "Agg"}
+DASK = str(Path(sys.executable).with_name("dask"))
+"""The ``dask`` command of this environment (it need not be on PATH)."""
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +128,7 @@ def test_kept_runs_store_their_time_series_and_reproduce_their_rows(reference):
 def test_external_scheduler_and_workers_give_the_identical_table(reference, spec_file,
                                                                  tmp_path):
     scheduler_file = tmp_path / "scheduler.json"
-    procs = [subprocess.Popen(["dask", "scheduler", "--scheduler-file", str(scheduler_file),
+    procs = [subprocess.Popen([DASK, "scheduler", "--scheduler-file", str(scheduler_file),
                                "--port", "0", "--no-dashboard", "--host", "127.0.0.1"],
                               env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               start_new_session=True)]
@@ -136,7 +138,7 @@ def test_external_scheduler_and_workers_give_the_identical_table(reference, spec
             time.sleep(0.2)
         address = json.loads(scheduler_file.read_text())["address"]
         procs.append(subprocess.Popen(
-            ["dask", "worker", address, "--nworkers", "2", "--nthreads", "1",
+            [DASK, "worker", address, "--nworkers", "2", "--nthreads", "1",
              "--no-dashboard", "--host", "127.0.0.1"],
             env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             start_new_session=True))

@@ -257,3 +257,16 @@ def deferred_signals() -> Iterator[None]:
             signum = _pending[-1]
             _pending.clear()
             raise Interrupted(_signal_text(signum), signum)
+
+
+def stderr_console() -> Any:
+    """A rich console on stderr for progress bars that stops drawing when the reader of stderr
+    has gone (``2>&1 | head``), and lets the command go on: rich's own ends the process
+    with status 1, which threw away what the command had computed and not yet written."""
+    from rich.console import Console
+
+    class _Console(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True
+
+    return _Console(stderr=True)

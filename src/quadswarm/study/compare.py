@@ -42,7 +42,7 @@ import xarray as xr
 
 from ..api import RunResult, run, write_run
 from ..config import Scenario, load_scenario
-from ..errors import Interrupted, deferred_signals, last_signal
+from ..errors import Interrupted, deferred_signals, last_signal, stderr_console
 from ..plotting import drawn_or_warn, plot_run, save_png
 from ..results import package_version, write_json
 from ..warmup import compile_loops
@@ -151,7 +151,6 @@ class _Bar:
     """A rich progress bar on stderr, used as a ``progress`` callable."""
 
     def __init__(self, total: int, description: str) -> None:
-        from rich.console import Console
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -162,7 +161,7 @@ class _Bar:
 
         self._progress = Progress(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-            TimeElapsedColumn(), console=Console(stderr=True), transient=False,
+            TimeElapsedColumn(), console=stderr_console(), transient=False,
         )
         self._task = self._progress.add_task(description, total=total)
         self._progress.start()

@@ -6,7 +6,6 @@ import contextlib
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from rich.console import Console
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -17,6 +16,7 @@ from rich.progress import (
 )
 from rich.text import Text
 
+from ..errors import stderr_console
 from .spec import Study
 
 __all__ = ["progress_bar"]
@@ -41,7 +41,7 @@ def progress_bar(enabled: bool, study: Study, store: Any,
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("runs"), _Rate(), TimeRemainingColumn(),
                TextColumn("{task.fields[diverged]} diverged"))
-    with Progress(*columns, console=Console(stderr=True)) as bar:
+    with Progress(*columns, console=stderr_console()) as bar:
         task = bar.add_task(study.spec.name, total=study.n_runs,
                             completed=0 if before is None else len(before), diverged=diverged)
 
