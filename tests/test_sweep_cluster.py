@@ -279,6 +279,16 @@ def test_resume_refuses_another_version_and_a_damaged_manifest(reference, spec_f
             qs.sweep(spec_file, out, resume=True)
 
 
+def test_resume_where_there_is_no_sweep_starts_nothing(spec_file, tmp_path):
+    for out in (tmp_path / "typo", tmp_path / "empty"):
+        if out.name == "empty":
+            out.mkdir()
+        with pytest.raises(SweepError, match="nothing to resume"):
+            qs.sweep(spec_file, out, resume=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+    assert not any((tmp_path / "empty").iterdir())
+
+
 def test_a_chunk_with_the_rows_of_other_runs_is_not_saved(reference, tmp_path):
     out = _copy(reference, tmp_path)
     rows = read_table(out).iloc[0:8].to_dict("records")  # chunk 0's rows

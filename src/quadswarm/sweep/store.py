@@ -50,8 +50,8 @@ class Store:
 
     def open(self, study: Study, resume: bool) -> tuple[Study, set[int]]:
         """Start a new sweep in an empty (or absent) ``out``, or with ``resume`` continue the one
-        there; returns the study (with the chunk size of the manifest when resuming) and the
-        chunks already done."""
+        there (refused where there is none); returns the study (with the chunk size of the
+        manifest when resuming) and the chunks already done."""
         if self.manifest_path.is_file():
             if not resume:
                 raise SweepError(f"{self.out} holds a sweep already: --resume continues it, or "
@@ -69,6 +69,9 @@ class Store:
                     "refuses to mix their results; choose another --out")
             spec = study.spec.model_copy(update={"chunk_size": manifest["chunk_size"]})
             study = dataclasses.replace(study, spec=spec)
+        elif resume:  # a mistyped --out would start hours of work in the wrong place
+            raise SweepError(f"{self.out}: nothing to resume (no {MANIFEST}); run without "
+                             "--resume to start the sweep there")
         elif self.out.exists() and (not self.out.is_dir() or any(self.out.iterdir())):
             raise SweepError(f"output {self.out} exists and is not an empty directory or a "
                              f"sweep (no {MANIFEST})")
