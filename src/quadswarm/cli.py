@@ -42,6 +42,7 @@ from .errors import (
     InputError,
     Interrupted,
     QuadswarmError,
+    debug,
     install_signal_handlers,
     last_signal,
     storage_error,
@@ -57,11 +58,6 @@ _CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "Clic
 
 BROKEN_PIPE_STATUS = 128 + signal.SIGPIPE
 """Exit status when the reader of standard output has gone (``| head``): 141, the shell's."""
-
-
-def _debug() -> bool:
-    """True when ``$QUADSWARM_DEBUG`` asks for tracebacks (set, and neither empty nor 0)."""
-    return os.environ.get("QUADSWARM_DEBUG", "").strip() not in ("", "0")
 
 
 def _stdout_gone(exc: BaseException) -> bool:
@@ -138,7 +134,7 @@ def _guarded(command: Callable[..., Any]) -> Callable[..., Any]:
             if _stdout_gone(exc):  # "| head": the reader has what it wanted
                 _silence_stdout()
                 raise typer.Exit(BROKEN_PIPE_STATUS) from None
-            if _debug():
+            if debug():
                 raise
             message, status = describe(exc)
             kind = "interrupted" if isinstance(exc, KeyboardInterrupt) else "error"
@@ -448,7 +444,7 @@ def main(argv: list[str] | None = None) -> int:
             return BROKEN_PIPE_STATUS
         raise
     except BaseException as exc:  # outside a command (typer itself, an import)
-        if _debug():
+        if debug():
             raise
         message, status = describe(exc)
         typer.echo(f"quadswarm: error: {message}", err=True)

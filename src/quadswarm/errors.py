@@ -99,6 +99,11 @@ class StorageError(QuadswarmError, OSError):
         return self.strerror if self.strerror is not None else super().__str__()
 
 
+def debug() -> bool:
+    """True when ``$QUADSWARM_DEBUG`` asks for tracebacks (set, and neither empty nor 0)."""
+    return os.environ.get("QUADSWARM_DEBUG", "").strip() not in ("", "0")
+
+
 def whole_number(value: Any, name: str, minimum: int = 1) -> int:
     """``value`` as an ``int`` if it is a whole number (a Python or numpy integer, not a bool)
     of at least ``minimum``; otherwise an :class:`InputError` naming ``name``. A float such as
@@ -217,7 +222,7 @@ def _redeliver_dropped_interrupt(unraisable: Any) -> None:
         again.daemon = True
         again.start()
         return
-    if _received and not os.environ.get("QUADSWARM_DEBUG"):
+    if _received and not debug():
         return
     _hooks[0](unraisable)
 
